@@ -1,0 +1,1 @@
+"""Guidance and control laws of the flight computer (sections IV, VII.a)."""

@@ -1,0 +1,90 @@
+"""Three-step adaptive dynamic surface controller for the flight-path angle, eqs (30)-(50).
+
+Inputs per sample: gamma, theta_p = alpha + gamma, q [rad, rad/s], V [ft/s], the reference
+y_r = gamma_d and its derivative [rad, rad/s]. Output: elevator deltaE [rad]. Four RBF networks
+approximate g1^-1 f1 (33), g1^-1 (34), g3^-1 f3 (46) and g3^-1 (47); velocity enters them
+normalised by V_norm_fps. The first-order filters (38), (42) are discretised exactly
+(z += (1 - exp(-dt/tau)) (xbar - z)); the weights by explicit Euler.
+
+`frozen` stops all adaptation (safe mode); the filters keep running so the transfer back is bumpless.
+"""
+from __future__ import annotations
+
+import math
+
+from fcs.config import DSCConfig
+from fcs.control.rbf import RBFNetwork
+
+
+class DSCController:
+    def __init__(self, cfg: DSCConfig, dt_s: float, elevator_trim_rad: float) -> None:
+        self.cfg = cfg
+        self.elevator_trim_rad = elevator_trim_rad
+        self.dt_s = dt_s
+        self.gf1 = RBFNetwork(cfg.gf1)
+        self.g1 = RBFNetwork(cfg.g1)
+        self.gf3 = RBFNetwork(cfg.gf3)
+        self.g3 = RBFNetwork(cfg.g3)
+        self._k2 = 1.0 - math.exp(-dt_s / cfg.tau2_s)
+        self._k3 = 1.0 - math.exp(-dt_s / cfg.tau3_s)
+        self.frozen = False
+        self.started = False
+        self.z2 = self.z3 = 0.0
+        self.S1 = self.S2 = self.S3 = 0.0
+        self.xbar2 = self.xbar3 = 0.0
+        self.z2_dot = self.z3_dot = 0.0
+
+    def _set_inputs(self, gamma: float, theta: float, q: float, V: float) -> None:
+        vn = V / self.cfg.V_norm_fps
+        x = self.gf1.x
+        x[0] = gamma
+        x[1] = theta
+        x[2] = vn
+        x = self.gf3.x
+        x[0] = gamma
+        x[1] = theta
+        x[2] = q
+        x[3] = vn
+        self.g1.x[0] = vn
+        self.g3.x[0] = vn
+
+    def step(self, gamma: float, theta: float, q: float, V: float, y_r: float, y_r_dot: float) -> float:
+        """Elevator command for this sample; then advances filters and weights by dt."""
+        c = self.cfg
+        self._set_inputs(gamma, theta, q, V)
+        self.gf1.basis()
+        self.g1.basis()
+        self.gf3.basis()
+        self.g3.basis()
+        if not self.started and c.weight_init == "trim":
+            # Warm start: weights that hold the present pitch and the trim elevator (ERRATA E10).
+            self.gf1.set_min_norm_output(-theta)
+            self.gf3.set_min_norm_output(-self.elevator_trim_rad)
+        S1 = gamma - y_r                                                        # (30)
+        xbar2 = -self.gf1.output() + self.g1.output() * y_r_dot - c.alpha1 * S1  # (35)
+        if not self.started:
+            self.z2 = xbar2                                                     # (38) z2(0)
+        z2_dot = (xbar2 - self.z2) / c.tau2_s                                   # (53)
+        S2 = theta - self.z2                                                    # (39)
+        xbar3 = -c.alpha2 * S2 + z2_dot                                         # (41)
+        if not self.started:
+            self.z3 = xbar3                                                     # (42) z3(0)
+            self.started = True
+        z3_dot = (xbar3 - self.z3) / c.tau3_s
+        S3 = q - self.z3                                                        # (43)
+        dE = -self.gf3.output() + self.g3.output() * z3_dot - c.alpha3 * S3     # (48)
+        if not self.frozen:
+            dt = self.dt_s
+            self.gf1.adapt(S1, dt)                                              # (36)
+            self.g1.adapt(-S1 * y_r_dot, dt)                                    # (37)
+            self.gf3.adapt(S3, dt)                                              # (49)
+            self.g3.adapt(-S3 * z3_dot, dt)                                     # (50)
+        self.z2 += self._k2 * (xbar2 - self.z2)                                 # (38)
+        self.z3 += self._k3 * (xbar3 - self.z3)                                 # (42)
+        self.S1, self.S2, self.S3 = S1, S2, S3
+        self.xbar2, self.xbar3 = xbar2, xbar3
+        self.z2_dot, self.z3_dot = z2_dot, z3_dot
+        return dE
+
+    def networks(self) -> dict[str, RBFNetwork]:
+        return {"gf1": self.gf1, "g1": self.g1, "gf3": self.gf3, "g3": self.g3}

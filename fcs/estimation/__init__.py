@@ -1,0 +1,1 @@
+"""State estimators of the flight computer (section VI and a filterpy UKF)."""

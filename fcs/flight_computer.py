@@ -1,0 +1,131 @@
+"""The flight computer's control cycle: estimator, guidance, PI airspeed and DSC altitude control.
+
+`FlightComputer.step(sample, tick)` is one 1 kHz cycle and a pure step function of (state,
+measurement, time step): the mission time is tick * dt_s (injected), no clock is read, nothing is
+printed, logged or allocated. Order within a cycle (zero-order hold on the commands):
+  1. input check of the sample (non-finite / out-of-range / missing channel -> rejected and
+     counted, the last command is held, nothing is fed to the estimator or controllers);
+  2. the estimate for this sample (truth or observer);
+  3. filtered demands h_d, V_d (section VII) and the flight-path demand gamma_d, eq (24);
+  4. DSC elevator (30)-(50) and PI throttle;
+  5. the estimator and command filters advance to the next sample.
+"""
+from __future__ import annotations
+
+import math
+
+from fcs.config import FcsConfig
+from fcs.control.command_filter import ThirdOrderFilter
+from fcs.control.commands import CommandSchedule
+from fcs.control.dsc import DSCController
+from fcs.control.flight_path import flight_path_demand
+from fcs.control.pi_speed import PISpeedController
+from fcs.estimation.estimator import Estimate, make_estimator
+from fcs.io_types import MODE_NORMAL, MODE_SAFE, ActuatorCommand, SensorSample
+
+# Input-check reasons (index into FlightComputer.input_rejects)
+REJECT_NON_FINITE, REJECT_OUT_OF_RANGE, REJECT_MISSING_CHANNEL = range(3)
+INPUT_REJECT_REASONS = ("non_finite", "out_of_range", "missing_channel")
+
+# Physical bounds of a plausible sample at this flight condition, paper units.
+BOUNDS = {"V_fps": (1000.0, 30000.0), "h_ft": (0.0, 400000.0), "q_radps": (-5.0, 5.0),
+          "gamma_rad": (-1.5, 1.5), "alpha_rad": (-1.5, 1.5)}
+
+
+class FlightComputer:
+    def __init__(self, cfg: FcsConfig, schedule: CommandSchedule) -> None:
+        self.cfg = cfg
+        self.schedule = schedule
+        self.dt_s = cfg.dt_s
+        self.h_filter = ThirdOrderFilter(cfg.altitude_filter.gain, cfg.altitude_filter.pole_radps, cfg.dt_s)
+        self.V_filter = ThirdOrderFilter(cfg.speed_filter.gain, cfg.speed_filter.pole_radps, cfg.dt_s)
+        self.h_filter.reset(schedule.h0_ft)
+        self.V_filter.reset(schedule.V0_fps)
+        self.pi = PISpeedController(cfg.pi, cfg.trim.throttle)
+        self.dsc = DSCController(cfg.dsc, cfg.dt_s, cfg.trim.elevator_rad)
+        self.estimator = make_estimator(cfg, 0.0, cfg.trim.alpha_rad)
+        self.est = Estimate()
+        self.cmd = ActuatorCommand()
+        self.cmd.elevator_rad = cfg.trim.elevator_rad
+        self.cmd.throttle = cfg.trim.throttle
+        self.input_rejects = [0, 0, 0]
+        self.cycles = 0
+        self.safe_mode = False
+        self._started = False
+        # Signals of the last cycle (for histories and telemetry)
+        self.t_s = 0.0
+        self.h_cmd_ft = schedule.h0_ft
+        self.V_cmd_fps = schedule.V0_fps
+        self.gamma_d_rad = 0.0
+        self.gamma_d_dot_radps = 0.0
+        self.h_d_ft = schedule.h0_ft
+        self.V_d_fps = schedule.V0_fps
+
+    # -- input check ---------------------------------------------------------------------------
+    def _check(self, s: SensorSample) -> int:
+        """-1 if the sample is usable, else a REJECT_* reason."""
+        need = self.estimator.required_valid
+        if s.valid & need != need:
+            return REJECT_MISSING_CHANNEL
+        for name, (lo, hi) in BOUNDS.items():
+            v = getattr(s, name)
+            if not math.isfinite(v):
+                return REJECT_NON_FINITE
+            if not lo <= v <= hi:
+                return REJECT_OUT_OF_RANGE
+        return -1
+
+    # -- safe mode (sensor loss) ---------------------------------------------------------------
+    def set_adaptation_frozen(self, frozen: bool) -> None:
+        """Freeze NN adaptation, the PI integrator and observer adaptation (safe mode)."""
+        self.dsc.frozen = frozen
+        self.pi.frozen = frozen
+        if hasattr(self.estimator, "frozen"):
+            self.estimator.frozen = frozen
+
+    def enter_safe_mode(self) -> None:
+        self.safe_mode = True
+        self.set_adaptation_frozen(True)
+        self.cmd.mode = MODE_SAFE
+
+    def leave_safe_mode(self, s: SensorSample) -> None:
+        """Re-seed the observer from the measurements and resume; commands continue from the held ones."""
+        self.safe_mode = False
+        self.set_adaptation_frozen(False)
+        self.estimator.reset(s)
+        self.cmd.mode = MODE_NORMAL
+
+    # -- the cycle -------------------------------------------------------------------------------
+    def step(self, s: SensorSample, tick: int) -> ActuatorCommand:
+        """One control cycle for sample `s` at mission time tick * dt; returns the (reused) command."""
+        cmd = self.cmd
+        cmd.step, cmd.t_us, cmd.stamp_ns = s.step, s.t_us, s.stamp_ns
+        reason = self._check(s)
+        if reason >= 0:
+            self.input_rejects[reason] += 1
+            return cmd  # hold the last command
+        if not self._started:
+            self.estimator.reset(s)
+            self._started = True
+        self.cycles += 1
+        dt = self.dt_s
+        t = tick * dt
+        self.t_s = t
+        est = self.est
+        self.estimator.output(s, est)
+        hf, Vf = self.h_filter, self.V_filter
+        hf_y, Vf_y = hf.y, Vf.y
+        gd, gd_dot = flight_path_demand(s.h_ft, hf.y, s.V_fps, est.gamma_rad, hf.y_dot,
+                                        self.cfg.guidance.k_hf_per_s)                  # (24)
+        dE = self.dsc.step(est.gamma_rad, est.theta_rad, est.q_radps, s.V_fps, gd, gd_dot)
+        beta_c = self.pi.step(Vf.y, s.V_fps, dt)
+        self.estimator.advance(s, dE, beta_c, dt)
+        self.h_cmd_ft = self.schedule.h_cmd_ft(t)
+        self.V_cmd_fps = self.schedule.V_cmd_fps(t)
+        hf.advance(self.h_cmd_ft)
+        Vf.advance(self.V_cmd_fps)
+        self.gamma_d_rad, self.gamma_d_dot_radps = gd, gd_dot
+        self.h_d_ft, self.V_d_fps = hf_y, Vf_y
+        cmd.elevator_rad = dE
+        cmd.throttle = beta_c
+        return cmd

@@ -1,0 +1,18 @@
+"""The MAVLink 2 edge shared by the flight computer and the plant simulator.
+
+  dialect/hsv.xml   the project's messages (HSV_SENSOR, HSV_ACTUATOR, HSV_LINK_STATUS)
+  dialect_loader    mavgen at first use -> load_dialect(), register_with_mavutil()
+  codec             LinkEncoder, SensorReceiver, CommandReceiver, fcs_codec(), plant_codec()
+  reasons           decode outcome codes (ACCEPTED, OTHER, rejections)
+  key_file          generate_key_file(), load_key_file()
+  endpoint          UdpEndpoint (non-blocking, 127.0.0.1)
+  tlog_writer       TlogWriter (background .tlog)
+  wire_units        SI <-> paper units and float32 quantisation (shared with the in-process runner)
+
+Importing this package sets MAVLINK20=1 (unless already set) before anything imports
+pymavlink: otherwise mavutil starts in MAVLink 1 mode and, on the first MAVLink 2 frame,
+switches dialect modules and silently drops a configured signing key.
+"""
+import os as _os
+
+_os.environ.setdefault("MAVLINK20", "1")

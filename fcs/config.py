@@ -93,6 +93,9 @@ class SMOConfig:
     phi_h_ft: float = 0.75    # boundary layer of sat(h~/Phi_h)
     phi_q_radps: float = 1.0  # boundary layer of sat(q~/Phi_q)
     V_norm_fps: float = 15160.0
+    # Rate in (81)/(99): "q" (measured, as the error dynamics (89) assume; gives the poles of ERRATA E14,
+    # -0.80 +- 0.52j) or "q_hat" (as printed in (81), (99) and (124); slow poles -1.37 and -0.23).
+    alpha_rate_source: str = "q"
     # NN form (96)-(99): f_qc(gamma^, theta^, q, dE, V) and f_gammac(gamma^, theta^, V), section VII.b
     # qc: 2 centres per dimension (N = 32). The paper gives no count; with 3 (N = 243) the q^
     # adaptation loop has omega ~ sqrt(Gamma_qc |xi|^2) ~ 51 rad/s at damping ~0.016 and rings at 8 Hz.
@@ -175,6 +178,8 @@ def _check(cfg: FcsConfig) -> None:
         if not (math.isfinite(net.leakage) and net.leakage >= 0):
             raise ConfigError(f"{key}.leakage must be >= 0, got {net.leakage!r}")
     s = cfg.smo
+    if s.alpha_rate_source not in ("q", "q_hat"):
+        raise ConfigError(f"smo.alpha_rate_source must be 'q' or 'q_hat', got {s.alpha_rate_source!r}")
     for k in ("eta1_ob", "eta2_ob", "eta3_ob", "eta4_ob", "k_h", "k_q", "k_gamma", "k_alpha",
               "phi_h_ft", "phi_q_radps", "V_norm_fps"):
         positive(f"smo.{k}", getattr(s, k))

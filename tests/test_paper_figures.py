@@ -61,21 +61,34 @@ def test_nn_observer_keeps_the_initial_alpha_error_because_theta_is_integrated(p
     assert np.all(np.abs(err[h["t_s"] > 5] - 1.5) < 0.2)
 
 
-def test_model_form_observer_on_the_uncertain_plant_is_biased_by_about_2_deg(paper_run):
-    """ERRATA E16 documented: the model form (78)-(81) on the paper-corner plant.
+def test_model_form_observer_in_the_loop_diverges_on_the_uncertain_plant(paper_run):
+    """ERRATA E16 documented: the model form (78)-(81) in the loop on the paper-corner plant.
 
-    E16 reports a ~2 deg alpha^ bias and a divergence after 20-34 s. Here the bias is reproduced
-    (the nominal model's lift and moment are wrong by the Table 1 deltas), but the closed loop
-    does not diverge within 60 s: it settles with a steady altitude error of about +14 ft.
+    Its nominal lift and moment are wrong by the Table 1 deltas, alpha^ is biased by degrees, the DSC
+    acts on the wrong pitch and the closed loop diverges after about 20 s (E16: 20-34 s).
     """
-    m = metrics(paper_run, "fig6", "smo-model")
     sc, r = paper_run("fig6", "smo-model")
+    m = metrics(paper_run, "fig6", "smo-model")
     h = r.history
-    late = h["t_s"] > 40
-    bias = np.degrees(np.mean(h["alpha_rad"][late] - h["alpha_est_rad"][late]))
-    assert 1.5 < bias < 2.5
-    assert not m["diverged"]
-    assert 5.0 < m["altitude_final_error_ft"] < 25.0
+    print("model-form SMO on paper-corner: diverged", r.diverged, r.divergence_reason,
+          "at t =", r.steps_run * sc.dt_s, "s")
+    assert m["diverged"] and r.divergence_reason
+    assert 15.0 < r.steps_run * sc.dt_s < 40.0
+    early = (h["t_s"] > 1.0) & (h["t_s"] < 8.0)
+    assert np.max(np.abs(np.degrees(h["alpha_rad"][early] - h["alpha_est_rad"][early]))) > 1.5
+
+
+def test_model_form_with_q_hat_in_eq_81_does_not_diverge_but_converges_slowly():
+    """The printed (81) uses q^; then the alpha~ poles are -1.37 and -0.23 (not E14's -0.80 +- 0.52j):
+    the loop holds on the uncertain plant for 60 s, and on the nominal plant alpha^ converges 3x slower."""
+    from sim_bridge.runner import run_inprocess
+    from sim_bridge.scenario import load_scenario
+    over = {"estimator": "smo-model", "smo": {"alpha_rate_source": "q_hat"}}
+    r = run_inprocess(load_scenario("fig6", fcs=over))
+    assert not r.diverged
+    h = run_inprocess(load_scenario("fig6", duration_s=12.0, plant={"preset": "nominal"}, fcs=over)).history
+    err = np.degrees(np.abs(h["alpha_rad"] - h["alpha_est_rad"]))
+    assert 0.1 < err[10000] < 0.5
 
 
 def test_model_form_observer_converges_on_the_nominal_plant():

@@ -3,7 +3,9 @@
 Measured: V, h, q. Estimated: h^, q^, gamma^, alpha^. Both forms share the injections
 eta1 h~ + k_h sat(h~/Phi_h) into h^ and eta2 q~ + k_q sat(q~/Phi_q) into q^ (h~ = h - h^,
 q~ = q - q^). Resolutions of the printed equations (ERRATA E13, E15):
-  - (81), (99): alpha^' = q^ - gamma^' + ...  (the print has q^ - gamma^, dimensionally wrong);
+  - (81), (99): alpha^' = q - gamma^' + ...  (the print has q^ - gamma^, dimensionally wrong);
+    the rate is the measured q by default, as the error dynamics (89) assume (ERRATA E14's poles
+    -0.80 +- 0.52j); smo.alpha_rate_source = "q_hat" uses q^ as printed (slow poles -1.37, -0.23);
   - (98), (99) inject gamma~ and alpha~, which are not measured, with undefined Phi_gamma, Phi_alpha:
     the NN form uses the h~ and q~ injections of (78)-(81) (as (116) does).
 The NN form replaces M^/I and the gamma dynamics by RBF networks f^_qc (97) and f^_gammac (98), with
@@ -32,6 +34,7 @@ class _SMOBase:
         self.h_hat = self.q_hat = self.gamma_hat = self.alpha_hat = 0.0
         self.h_err = self.q_err = 0.0
         self.frozen = False
+        self._rate_from_q_hat = cfg.alpha_rate_source == "q_hat"
 
     def reset(self, h_ft: float, q_radps: float, gamma_rad: float, alpha_rad: float) -> None:
         self.h_hat, self.q_hat, self.gamma_hat, self.alpha_hat = h_ft, q_radps, gamma_rad, alpha_rad
@@ -53,7 +56,8 @@ class _SMOBase:
         h_dot = V * math.sin(self.gamma_hat) + c.eta1_ob * h_err + c.k_h * sh       # (78) / (96)
         q_dot = q_model + c.eta2_ob * q_err + c.k_q * sq                             # (79) / (97)
         g_dot = g_model + c.eta3_ob * h_err + c.k_gamma * sh                         # (80) / (98)
-        a_dot = self.q_hat - g_dot + c.eta4_ob * q_err + c.k_alpha * sq              # (81) / (99)
+        rate = self.q_hat if self._rate_from_q_hat else q
+        a_dot = rate - g_dot + c.eta4_ob * q_err + c.k_alpha * sq                    # (81) / (99)
         if not self.frozen:
             self._adapt(V, q_err, sh, dt)
         self.h_hat += dt * h_dot

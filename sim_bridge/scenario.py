@@ -9,23 +9,21 @@ before anything runs; errors name the key.
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
-from fcs.config import ConfigError, FcsConfig, load_config
+from fcs.config import FcsConfig
 from fcs.control.commands import CommandSchedule
+from fcs.mission import MissionError, mission_from_dict, number, read_toml, table
 from sim_bridge.params import PARAM_NAMES, PlantParams, plant_params
 from sim_bridge.plant_sim import SUITES
 from sim_bridge.trim import H_TRIM_FT, V_TRIM_FPS, trim
 
 
-class ScenarioError(ValueError):
-    """A scenario that cannot run; the message names the key."""
-
+ScenarioError = MissionError  # one error type for both sides of a scenario file
 
 OFFSET_KEYS = {"V_fps": 0, "h_ft": 1, "gamma_deg": 2, "alpha_deg": 3, "q_degps": 4}
 SENSOR_PRESETS = ("ideal", "realistic")
@@ -43,11 +41,10 @@ class Scenario:
     initial_offsets: dict = field(default_factory=dict)  # OFFSET_KEYS -> value
     schedule: CommandSchedule = field(default_factory=CommandSchedule)
     fcs: FcsConfig = field(default_factory=FcsConfig)
-    fcs_overrides: dict = field(default_factory=dict)
     sensor_suite: str = "full"
     sensor_preset: str = "ideal"
     sensor_seed: int = 1
-    source: str = ""
+    source: str = ""  # the TOML file it was read from
 
     @property
     def n_steps(self) -> int:
@@ -66,82 +63,30 @@ class Scenario:
         return x0
 
 
-def _table(d: dict, key: str, known: set[str]) -> dict:
-    t = d.get(key, {})
-    if not isinstance(t, dict):
-        raise ScenarioError(f"[{key}] must be a table")
-    for k in t:
-        if k not in known:
-            raise ScenarioError(f"unknown key {key}.{k}; known: {', '.join(sorted(known))}")
-    return t
-
-
-def _number(key: str, v, lo: float = -math.inf, hi: float = math.inf, positive=False) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-        raise ScenarioError(f"{key} must be a finite number, got {v!r}")
-    if positive and v <= 0:
-        raise ScenarioError(f"{key} must be positive, got {v!r}")
-    if not lo <= v <= hi:
-        raise ScenarioError(f"{key} = {v!r} is outside [{lo}, {hi}]")
-    return float(v)
-
-
-def _steps(key: str, v) -> tuple[tuple[float, float], ...]:
-    if not isinstance(v, list):
-        raise ScenarioError(f"{key} must be a list of [t_s, size] pairs")
-    out = []
-    for i, item in enumerate(v):
-        if not (isinstance(item, list) and len(item) == 2):
-            raise ScenarioError(f"{key}[{i}] must be a [t_s, size] pair, got {item!r}")
-        out.append((_number(f"{key}[{i}].t_s", item[0], 0.0), _number(f"{key}[{i}].size", item[1])))
-    return tuple(out)
-
-
 def scenario_from_dict(d: dict, source: str = "") -> Scenario:
-    top = {"name", "description", "duration_s", "dt_s", "plant_substeps", "plant", "initial",
-           "commands", "fcs", "sensors"}
-    for k in d:
-        if k not in top:
-            raise ScenarioError(f"unknown key {k!r}; known: {', '.join(sorted(top))}")
-    name = d.get("name")
-    if not isinstance(name, str) or not name:
-        raise ScenarioError("name must be a non-empty string")
-    duration = _number("duration_s", d.get("duration_s", 60.0), 0.0, 3600.0, positive=True)
-    dt = _number("dt_s", d.get("dt_s", 0.001), 0.0, 0.05, positive=True)
+    """Both sides of a scenario: the flight computer's mission (fcs.mission) and the plant's part."""
+    mission = mission_from_dict(d)
     substeps = d.get("plant_substeps", 1)
     if isinstance(substeps, bool) or not isinstance(substeps, int) or not 1 <= substeps <= 100:
         raise ScenarioError(f"plant_substeps must be an integer in 1..100, got {substeps!r}")
-    plant_t = _table(d, "plant", {"preset", *PARAM_NAMES})
+    plant_t = table(d, "plant", {"preset", *PARAM_NAMES})
     preset = plant_t.get("preset", "nominal")
     overrides = {k: v for k, v in plant_t.items() if k != "preset"}
     for k, v in overrides.items():
         if not isinstance(v, bool):
-            _number(f"plant.{k}", v)
+            number(f"plant.{k}", v)
     try:
         plant = plant_params(preset, **overrides)
     except ValueError as exc:
         raise ScenarioError(f"plant: {exc}") from exc
-    init_t = _table(d, "initial", set(OFFSET_KEYS))
-    offsets = {k: _number(f"initial.{k}", v) for k, v in init_t.items()}
-    cmd_t = _table(d, "commands", {"altitude_steps", "speed_steps"})
-    schedule = CommandSchedule(altitude_steps=_steps("commands.altitude_steps", cmd_t.get("altitude_steps", [])),
-                               speed_steps=_steps("commands.speed_steps", cmd_t.get("speed_steps", [])))
-    fcs_over = d.get("fcs", {})
-    fcs_over = dict(fcs_over) if isinstance(fcs_over, dict) else fcs_over
-    if isinstance(fcs_over, dict):
-        fcs_over.setdefault("dt_s", dt)
-        if fcs_over["dt_s"] != dt:
-            raise ScenarioError("fcs.dt_s must equal dt_s (the controller runs once per plant step)")
-    try:
-        fcs_cfg = load_config(fcs_over)
-    except ConfigError as exc:
-        raise ScenarioError(f"fcs: {exc}") from exc
-    sens_t = _table(d, "sensors", {"suite", "preset", "seed"})
-    default_suite = "full" if fcs_cfg.estimator == "truth" else "air-data"
-    suite = sens_t.get("suite", default_suite)
+    init_t = table(d, "initial", set(OFFSET_KEYS))
+    offsets = {k: number(f"initial.{k}", v) for k, v in init_t.items()}
+    sens_t = table(d, "sensors", {"suite", "preset", "seed"})
+    estimator = mission.fcs.estimator
+    suite = sens_t.get("suite", "full" if estimator == "truth" else "air-data")
     if suite not in SUITES:
         raise ScenarioError(f"sensors.suite must be one of {', '.join(SUITES)}, got {suite!r}")
-    if fcs_cfg.estimator == "truth" and suite != "full":
+    if estimator == "truth" and suite != "full":
         raise ScenarioError("sensors.suite must be 'full' for estimator 'truth' (gamma and alpha measured)")
     sens_preset = sens_t.get("preset", "ideal")
     if sens_preset not in SENSOR_PRESETS:
@@ -152,10 +97,10 @@ def scenario_from_dict(d: dict, source: str = "") -> Scenario:
     desc = d.get("description", "")
     if not isinstance(desc, str):
         raise ScenarioError("description must be a string")
-    return Scenario(name=name, description=desc, duration_s=duration, dt_s=dt, plant_substeps=substeps,
-                    plant=plant, plant_preset=preset, initial_offsets=offsets, schedule=schedule,
-                    fcs=fcs_cfg, fcs_overrides=fcs_over if isinstance(fcs_over, dict) else {},
-                    sensor_suite=suite, sensor_preset=sens_preset, sensor_seed=seed, source=source)
+    return Scenario(name=mission.name, description=desc, duration_s=mission.duration_s, dt_s=mission.dt_s,
+                    plant_substeps=substeps, plant=plant, plant_preset=preset, initial_offsets=offsets,
+                    schedule=mission.schedule, fcs=mission.fcs, sensor_suite=suite,
+                    sensor_preset=sens_preset, sensor_seed=seed, source=source)
 
 
 def builtin_names() -> list[str]:
@@ -163,24 +108,23 @@ def builtin_names() -> list[str]:
     return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
 
 
-def load_scenario(name_or_path: str, **overrides) -> Scenario:
-    """A built-in scenario by name (fig2..fig7) or a TOML file by path; top-level `overrides`
-    (e.g. duration_s=10) replace the file's values before checking."""
+def scenario_path(name_or_path: str) -> Path:
+    """The TOML file of a built-in scenario name (fig2..fig7) or of a path."""
     path = Path(name_or_path)
     if path.suffix == ".toml" or path.exists():
         if not path.is_file():
             raise ScenarioError(f"scenario file {name_or_path} does not exist")
-        text = path.read_bytes()
-        source = str(path)
-    else:
-        names = builtin_names()
-        if name_or_path not in names:
-            raise ScenarioError(f"unknown scenario {name_or_path!r}; built-in: {', '.join(names)}")
-        text = (resources.files("sim_bridge") / "scenarios" / f"{name_or_path}.toml").read_bytes()
-        source = f"builtin:{name_or_path}"
-    try:
-        data = tomllib.loads(text.decode("utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ScenarioError(f"cannot parse scenario {name_or_path}: {exc}") from exc
+        return path
+    names = builtin_names()
+    if name_or_path not in names:
+        raise ScenarioError(f"unknown scenario {name_or_path!r}; built-in: {', '.join(names)}")
+    return Path(str(resources.files("sim_bridge") / "scenarios" / f"{name_or_path}.toml"))
+
+
+def load_scenario(name_or_path: str, **overrides) -> Scenario:
+    """A built-in scenario by name or a TOML file by path; top-level `overrides` (e.g.
+    duration_s=10, fcs={...}) replace the file's values before checking."""
+    path = scenario_path(name_or_path)
+    data = read_toml(path)
     data.update({k: v for k, v in overrides.items() if v is not None})
-    return scenario_from_dict(data, source)
+    return scenario_from_dict(data, str(path))

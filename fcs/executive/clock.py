@@ -1,0 +1,127 @@
+"""Clocks for the executive, all in integer nanoseconds.
+
+Every clock has `now_ns() -> int` and `wait_until_ns(deadline_ns, spin_margin_ns) -> None`
+(returns once `now_ns() >= deadline_ns`).
+
+The one real time base is `monotonic_ns()` (= `time.monotonic_ns`, CLOCK_MONOTONIC on Linux).
+It is system-wide, so the plant and the flight computer can stamp sensor samples and actuator
+commands with it and subtract each other's stamps for cross-process latency. `perf_counter_ns`
+reads the same clock on Linux (CPython 3.11); `monotonic_ns` was picked because its contract
+(never adjusted, one clock for all processes on Linux) is the one the latency figures rely on.
+"""
+from __future__ import annotations
+
+import time
+
+# The module-level time base used everywhere (fcs and plant): CLOCK_MONOTONIC [ns].
+monotonic_ns = time.monotonic_ns
+
+_NS_PER_S = 1_000_000_000
+
+
+def sleep_then_spin_until_ns(deadline_ns: int, spin_margin_ns: int,
+                             now_ns=monotonic_ns, sleep_s=time.sleep) -> None:
+    """Wait until `now_ns() >= deadline_ns`: sleep all but the last `spin_margin_ns`, then spin.
+
+    A plain sleep wakes hundreds of microseconds late on a loaded VM; spinning on the clock
+    for the last part lands within a few microseconds. `now_ns` / `sleep_s` are injectable so
+    the logic can be checked without wall time. No allocation beyond the float sleep argument.
+    """
+    remaining_ns = deadline_ns - now_ns()
+    if remaining_ns > spin_margin_ns:
+        sleep_s((remaining_ns - spin_margin_ns) / _NS_PER_S)
+    while now_ns() < deadline_ns:
+        pass
+
+
+class MonotonicClock:
+    """Real time: CLOCK_MONOTONIC [ns]; waits by sleeping then spinning."""
+
+    __slots__ = ("now_ns",)
+
+    def __init__(self) -> None:
+        # Bound builtin: reading the clock costs no Python frame on the hot path.
+        self.now_ns = monotonic_ns
+
+    def wait_until_ns(self, deadline_ns: int, spin_margin_ns: int = 300_000) -> None:
+        """Sleep, then spin the last `spin_margin_ns`, until the clock reaches `deadline_ns`."""
+        sleep_then_spin_until_ns(deadline_ns, spin_margin_ns, monotonic_ns, time.sleep)
+
+
+class LockstepClock:
+    """Time driven by the sensor samples: now_ns() is the last sample time [ns].
+
+    In lockstep mode the flight computer runs one cycle per received sample; this clock gives
+    tasks the plant's simulated time. It cannot wait (nothing advances it but samples).
+    A sample time going backwards is rejected and counted, never applied.
+    """
+
+    __slots__ = ("_t_ns", "rejected")
+
+    def __init__(self, t_us: int = 0) -> None:
+        if t_us < 0:
+            raise ValueError(f"LockstepClock: start time must be >= 0 us, got {t_us}")
+        self._t_ns = int(t_us) * 1000
+        self.rejected = 0  # sample times that went backwards (or were negative)
+
+    def set_sample_time_us(self, t_us: int) -> bool:
+        """Move the clock to sample time `t_us` [us]; returns False (and counts) if it went back."""
+        t_ns = t_us * 1000
+        if t_ns < self._t_ns or t_ns < 0:
+            self.rejected += 1
+            return False
+        self._t_ns = t_ns
+        return True
+
+    def now_ns(self) -> int:
+        return self._t_ns
+
+    def wait_until_ns(self, deadline_ns: int, spin_margin_ns: int = 0) -> None:
+        if deadline_ns > self._t_ns:
+            raise RuntimeError(
+                "LockstepClock cannot wait: it only advances with sensor samples "
+                "(drive Executive.run_cycle per sample instead of using a ticker)")
+
+
+class FakeClock:
+    """Test clock [ns]: time moves only through advance()/set() and waiting.
+
+    wait_until_ns() jumps straight to the deadline (no sleep) plus an optional one-shot
+    extra delay queued by `delay_next_wake(ns)`, which models a late OS wake-up.
+    """
+
+    __slots__ = ("_t_ns", "_extra_wake_ns", "waits")
+
+    def __init__(self, start_ns: int = 0) -> None:
+        if start_ns < 0:
+            raise ValueError(f"FakeClock: start_ns must be >= 0, got {start_ns}")
+        self._t_ns = int(start_ns)
+        self._extra_wake_ns = 0
+        self.waits = 0  # number of wait_until_ns calls that had to wait
+
+    def now_ns(self) -> int:
+        return self._t_ns
+
+    def advance(self, ns: int) -> None:
+        """Move time forward by `ns` [ns] (>= 0)."""
+        if ns < 0:
+            raise ValueError(f"FakeClock.advance: ns must be >= 0, got {ns}")
+        self._t_ns += int(ns)
+
+    def set(self, ns: int) -> None:
+        """Set the time to `ns` [ns]; a monotonic clock never goes back, so that is an error."""
+        if ns < self._t_ns:
+            raise ValueError(f"FakeClock.set: cannot go back from {self._t_ns} to {ns} ns")
+        self._t_ns = int(ns)
+
+    def delay_next_wake(self, ns: int) -> None:
+        """Make the next wait wake `ns` [ns] after its deadline (a late OS wake-up)."""
+        if ns < 0:
+            raise ValueError(f"FakeClock.delay_next_wake: ns must be >= 0, got {ns}")
+        self._extra_wake_ns = int(ns)
+
+    def wait_until_ns(self, deadline_ns: int, spin_margin_ns: int = 0) -> None:
+        if deadline_ns > self._t_ns:
+            self.waits += 1
+            self._t_ns = deadline_ns + self._extra_wake_ns
+            self._extra_wake_ns = 0

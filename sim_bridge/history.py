@@ -1,9 +1,10 @@
-"""Time histories of a closed-loop run on the controller's time base, preallocated.
+"""The plant's time history of a closed-loop run on the controller's time base, preallocated.
 
-Row k holds the plant truth at t_k (the state the k-th sensor sample was taken from), the
-flight computer's commands and estimates computed at step k, and the filtered demands.
-The same recorder serves the in-process runner and the lockstep plant process (which records
-the command it received for step k), so their histories can be compared bit for bit.
+Row k holds the plant truth at t_k (the state the k-th sensor sample was taken from) and the
+actuator command the plant applied over [t_k, t_k+1]. The flight computer's internals are
+recorded by fcs.recorder.FcsRecorder on the same step index; `merge_histories` joins the two.
+The in-process runner and the `sim-bridge` process use the same recorder, so their histories
+can be compared bit for bit.
 """
 from __future__ import annotations
 
@@ -11,21 +12,19 @@ from pathlib import Path
 
 import numpy as np
 
+from fcs.recorder import save_npz
+
 TRUTH_KEYS = ("t_s", "h_ft", "V_fps", "gamma_rad", "alpha_rad", "q_radps", "theta_rad", "beta")
 COMMAND_KEYS = ("elevator_rad", "throttle")
-FCS_KEYS = ("h_cmd_ft", "V_cmd_fps", "h_filt_ft", "V_filt_fps", "gamma_d_rad",
-            "gamma_est_rad", "alpha_est_rad", "S1", "S2", "S3")
 
 
 class History:
-    def __init__(self, n_steps: int, with_fcs: bool = True) -> None:
-        keys = TRUTH_KEYS + COMMAND_KEYS + (FCS_KEYS if with_fcs else ())
-        self.arrays = {k: np.full(n_steps, np.nan) for k in keys}
+    def __init__(self, n_steps: int) -> None:
+        self.arrays = {k: np.full(n_steps, np.nan) for k in TRUTH_KEYS + COMMAND_KEYS}
         self.n = 0
         self._truth = [self.arrays[k] for k in TRUTH_KEYS]
         self._elev = self.arrays["elevator_rad"]
         self._thr = self.arrays["throttle"]
-        self._fcs = [self.arrays[k] for k in FCS_KEYS] if with_fcs else None
 
     def record_truth(self, k: int, t_s: float, x: list) -> None:
         """x: plant state list (V, h, gamma, alpha, q, beta, beta_dot)."""
@@ -45,31 +44,24 @@ class History:
         self._elev[k] = elevator_rad
         self._thr[k] = throttle
 
-    def record_fcs(self, k: int, fc) -> None:
-        """Internals of an fcs.flight_computer.FlightComputer after its step k."""
-        a = self._fcs
-        a[0][k] = fc.h_cmd_ft
-        a[1][k] = fc.V_cmd_fps
-        a[2][k] = fc.h_d_ft
-        a[3][k] = fc.V_d_fps
-        a[4][k] = fc.gamma_d_rad
-        a[5][k] = fc.est.gamma_rad
-        a[6][k] = fc.est.alpha_rad
-        a[7][k] = fc.dsc.S1
-        a[8][k] = fc.dsc.S2
-        a[9][k] = fc.dsc.S3
-
     def result(self) -> dict[str, np.ndarray]:
         """The recorded rows only (a run that stopped early is truncated)."""
         return {k: v[: self.n].copy() for k, v in self.arrays.items()}
 
 
+def merge_histories(plant: dict[str, np.ndarray], fcs: dict[str, np.ndarray] | None) -> dict[str, np.ndarray]:
+    """Plant rows and flight-computer rows on the same step index (truncated to the shorter)."""
+    if not fcs:
+        return dict(plant)
+    n = min(len(plant["t_s"]), min(len(v) for v in fcs.values()))
+    out = {k: v[:n] for k, v in plant.items()}
+    out.update({k: v[:n] for k, v in fcs.items()})
+    return out
+
+
 def save_history(path: str | Path, hist: dict[str, np.ndarray]) -> None:
     """history.npz, written atomically (temp file + rename)."""
-    path = Path(path)
-    tmp = path.with_suffix(".tmp.npz")
-    np.savez(tmp, **hist)
-    tmp.replace(path)
+    save_npz(path, hist)
 
 
 def load_history(path: str | Path) -> dict[str, np.ndarray]:

@@ -59,7 +59,7 @@ def compute_metrics(hist: dict[str, np.ndarray], scenario, mode: str, diverged: 
     m["altitude_settling_time_s"] = None if diverged else settling_time(t, h, h_final, ALTITUDE_BAND_FT)
     if dh_step != 0:
         m["altitude_overshoot_ft"] = _f(max(0.0, float(np.max((h - h_final) * math.copysign(1, dh_step)))))
-        m["altitude_max_deviation_ft"] = _f(np.max(np.abs(h - hist["h_filt_ft"]))) if "h_filt_ft" in hist else None
+        m["altitude_max_deviation_ft"] = _f(np.nanmax(np.abs(h - hist["h_filt_ft"]))) if "h_filt_ft" in hist else None
     else:
         m["altitude_overshoot_ft"] = None
         m["altitude_max_deviation_ft"] = _f(np.max(np.abs(h - sched.h0_ft)))
@@ -67,7 +67,7 @@ def compute_metrics(hist: dict[str, np.ndarray], scenario, mode: str, diverged: 
     m["speed_settling_time_s"] = None if diverged else settling_time(t, V, V_final, SPEED_BAND_FPS)
     m["speed_final_error_fps"] = _f(V[-1] - V_final)
     if dV_step != 0:
-        m["speed_max_deviation_fps"] = _f(np.max(np.abs(V - hist["V_filt_fps"]))) if "V_filt_fps" in hist else None
+        m["speed_max_deviation_fps"] = _f(np.nanmax(np.abs(V - hist["V_filt_fps"]))) if "V_filt_fps" in hist else None
     else:
         m["speed_max_deviation_fps"] = _f(np.max(np.abs(V - sched.V0_fps)))
     m["elevator_max_abs_deg"] = _f(np.degrees(np.nanmax(np.abs(hist["elevator_rad"]))))

@@ -16,7 +16,8 @@ import numpy as np
 from fcs.flight_computer import FlightComputer
 from fcs.io_types import ActuatorCommand, SensorSample
 from fcs.link.wire_units import quantise_command, quantise_sensor
-from sim_bridge.history import History
+from fcs.recorder import FcsRecorder
+from sim_bridge.history import History, merge_histories
 from sim_bridge.plant_sim import PlantSim
 from sim_bridge.scenario import Scenario
 from sim_bridge.sensors import make_sensor_model
@@ -46,6 +47,7 @@ def run_inprocess(sc: Scenario, quantise_wire: bool = True) -> RunResult:
     fc = FlightComputer(sc.fcs, sc.schedule)
     n = sc.n_steps
     hist = History(n)
+    fcs_rec = FcsRecorder(n)
     truth, seen = SensorSample(), SensorSample()
     cmd_seen = ActuatorCommand()
     reason = ""
@@ -64,12 +66,12 @@ def run_inprocess(sc: Scenario, quantise_wire: bool = True) -> RunResult:
             cmd_seen.copy_from(cmd)
         hist.record_truth(k, k * sc.dt_s, plant.integ.x)
         hist.record_command(k, cmd_seen.elevator_rad, cmd_seen.throttle)
-        hist.record_fcs(k, fc)
+        fcs_rec.record(k, fc)
         plant.apply(cmd_seen)
         plant.advance()
         reason = plant.diverged()
         if reason:
             break
     wall = time.perf_counter() - t0
-    return RunResult(sc, "inprocess", hist.result(), bool(reason), reason, k + 1, wall,
+    return RunResult(sc, "inprocess", merge_histories(hist.result(), fcs_rec.result()), bool(reason), reason, k + 1, wall,
                      {"input_rejects": list(fc.input_rejects)})

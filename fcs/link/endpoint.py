@@ -17,21 +17,29 @@ address are dropped before decoding and counted in `foreign_in`.
 
 Counters are plain ints: datagrams_in/out, bytes_in/out, send_errors, send_no_peer,
 recv_errors, foreign_in, peer_changes.
+
+Arrival times: with `rx_timestamps=True` every receive also reads the kernel's arrival stamp
+(SO_TIMESTAMPNS, CLOCK_REALTIME) and converts it to CLOCK_MONOTONIC in `rx_mono_ns`, so latency
+measured on arrival does not include the time the receiving process took to wake up. Call
+`refresh_clock_offset()` now and then (e.g. at 1 Hz) to follow slews of the wall clock.
 """
 from __future__ import annotations
 
 import select
 import socket
+import struct
 import time
 
 RX_BUF_BYTES = 65536
+SO_TIMESTAMPNS = getattr(socket, "SO_TIMESTAMPNS", 35)  # Linux value; Python does not export it
+_TIMESPEC = struct.Struct("qq")
 
 
 class UdpEndpoint:
     """One bound UDP socket (non-blocking) with a preallocated receive buffer."""
 
     def __init__(self, port: int = 0, host: str = "127.0.0.1", peer: tuple[str, int] | None = None,
-                 lock_peer: bool = False, rcvbuf_bytes: int = 1 << 20) -> None:
+                 lock_peer: bool = False, rcvbuf_bytes: int = 1 << 20, rx_timestamps: bool = False) -> None:
         self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
             self._sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, rcvbuf_bytes)
@@ -59,8 +67,23 @@ class UdpEndpoint:
         self.recv_errors = 0
         self.foreign_in = 0
         self.peer_changes = 0
+        self.rx_mono_ns = 0
+        self._rx_ts = False
+        self._rt_minus_mono_ns = 0
+        self._bufs = [self.rx_buf]
+        if rx_timestamps:
+            try:
+                self._sock.setsockopt(socket.SOL_SOCKET, SO_TIMESTAMPNS, 1)
+                self._rx_ts = True
+                self.refresh_clock_offset()
+            except OSError:
+                self._rx_ts = False  # no kernel stamps: rx_mono_ns falls back to the read time
         if peer is not None:
             self.set_peer(peer)
+
+    def refresh_clock_offset(self) -> None:
+        """Re-measure CLOCK_REALTIME - CLOCK_MONOTONIC for converting kernel arrival stamps."""
+        self._rt_minus_mono_ns = time.time_ns() - time.monotonic_ns()
 
     @property
     def port(self) -> int:
@@ -106,7 +129,15 @@ class UdpEndpoint:
         buf = self.rx_buf
         while True:
             try:
-                n, src = sock.recvfrom_into(buf)
+                if self._rx_ts:
+                    n, anc, _flags, src = sock.recvmsg_into(self._bufs, 64)
+                    if anc:
+                        sec, nsec = _TIMESPEC.unpack(anc[0][2])
+                        self.rx_mono_ns = sec * 1_000_000_000 + nsec - self._rt_minus_mono_ns
+                    else:
+                        self.rx_mono_ns = time.monotonic_ns()
+                else:
+                    n, src = sock.recvfrom_into(buf)
             except BlockingIOError:
                 return -1
             except OSError:  # e.g. ECONNREFUSED reported from an earlier send
@@ -120,11 +151,21 @@ class UdpEndpoint:
             self.bytes_in += n
             return n
 
-    def recv_wait(self, timeout_s: float) -> int:
-        """Like recv_nowait, but waits up to timeout_s [s] for a datagram; -1 on timeout."""
+    def recv_wait(self, timeout_s: float, spin_s: float = 0.0) -> int:
+        """Like recv_nowait, but waits up to timeout_s [s] for a datagram; -1 on timeout.
+
+        spin_s [s]: first poll without blocking for this long (lockstep: the answer usually comes
+        within ~100 us, and a sleeping process wakes slowly on a VM), then block in poll().
+        """
         n = self.recv_nowait()
         if n >= 0 or timeout_s <= 0.0:
             return n
+        if spin_s > 0.0:
+            spin_end = time.monotonic() + min(spin_s, timeout_s)
+            while time.monotonic() < spin_end:
+                n = self.recv_nowait()
+                if n >= 0:
+                    return n
         deadline = time.monotonic() + timeout_s
         while True:
             remaining_ms = (deadline - time.monotonic()) * 1000.0

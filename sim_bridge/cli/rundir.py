@@ -1,10 +1,11 @@
 """Run folders under logs/ and atomic JSON writing."""
 from __future__ import annotations
 
-import json
 import os
 import time
 from pathlib import Path
+
+from fcs.process.lifecycle import write_json_atomic
 
 
 def logs_root() -> Path:
@@ -33,21 +34,4 @@ def new_run_dir(label: str, out: str | None = None) -> Path:
 
 def write_json(path: str | Path, data) -> None:
     """Write JSON atomically (temp file + rename), so a killed process never leaves half a file."""
-    path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "w") as fh:
-        json.dump(data, fh, indent=2, sort_keys=False, default=_default)
-        fh.write("\n")
-    os.replace(tmp, path)
-
-
-def _default(o):
-    try:
-        import numpy as np
-        if isinstance(o, np.generic):
-            return o.item()
-        if isinstance(o, np.ndarray):
-            return o.tolist()
-    except ImportError:
-        pass
-    return str(o)
+    write_json_atomic(path, data)

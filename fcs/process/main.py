@@ -1,0 +1,140 @@
+"""`fcs`: the flight-computer process (observer + PI + DSC at a fixed rate on the executive).
+
+Reads its mission from a scenario TOML (only name, duration_s, dt_s, [commands] and [fcs]; it knows
+nothing of the plant), speaks first to the plant at 127.0.0.1:--plant-port with a signed HEARTBEAT,
+then closes the loop over MAVLink 2. Writes fcs_history.npz, fcs_summary.json and fcs_perf.npz into
+--run-dir; logs to stdout. Exit codes: 0 done or stopped by SIGINT/SIGTERM, 1 link failure, 2 bad input.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+os.environ.setdefault("MAVLINK20", "1")
+
+from fcs.link.key_file import KeyFileError, load_key_file  # noqa: E402
+from fcs.mission import MissionError, load_mission  # noqa: E402
+from fcs.process.lifecycle import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, Log, StopFlag, write_json_atomic  # noqa: E402
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="fcs", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--scenario", required=True,
+                   help="scenario TOML path (e.g. sim_bridge/scenarios/fig6.toml): the flight computer reads "
+                        "its commands, gains and estimator from it")
+    p.add_argument("--config", help="TOML of gain overrides (same keys as the scenario's [fcs] table), applied last")
+    p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep",
+                   help="lockstep: one cycle per sensor sample, clock = sample time; realtime: fixed-rate "
+                        "executive on the monotonic clock")
+    p.add_argument("--key-file", required=True, help="32-byte MAVLink 2 signing key file, mode 0600")
+    p.add_argument("--plant-port", type=int, default=14600, help="the plant's UDP port on 127.0.0.1 (default 14600)")
+    p.add_argument("--port", type=int, default=0, help="own UDP port on 127.0.0.1 (default 0: any free port)")
+    p.add_argument("--run-dir", default=".", help="folder for fcs_history.npz, fcs_summary.json, fcs_perf.npz")
+    p.add_argument("--duration", type=float, help="override the scenario's duration [s]")
+    p.add_argument("--control-budget-us", type=float, default=300.0,
+                   help="time budget of the 1 kHz control task; runs over it are counted as overruns (default 300)")
+    p.add_argument("--sensor-timeout-ms", type=float, default=20.0,
+                   help="realtime: safe mode after this long without a valid sensor sample (default 20)")
+    p.add_argument("--idle-timeout-s", type=float, default=10.0,
+                   help="give up when the plant has been silent this long (default 10)")
+    p.add_argument("--spin-wait-us", type=float, default=2000.0,
+                   help="lockstep: poll the socket without sleeping for this long before blocking (default 2000)")
+    p.add_argument("--phase-us", type=float, default=250.0,
+                   help="realtime: run each cycle this long after the plant's sample stamp (default 250)")
+    p.add_argument("--spin-margin-us", type=float, default=300.0,
+                   help="realtime: spin on the clock for the last part of each period (default 300)")
+    p.add_argument("--pin-cpu", type=int, default=-1, help="pin the process to this CPU (default: no pinning)")
+    p.add_argument("--rt-priority", action="store_true",
+                   help="try SCHED_FIFO (or a lower nice value) for the control loop; says whether it took effect")
+    p.add_argument("--telemetry", default="off",
+                   help="telemetry sink: off (default), rrd (a .rrd in the run folder), or connect:URL")
+    p.add_argument("--recording-id", default="", help="rerun recording id shared with the plant process")
+    return p
+
+
+def _apply_config(mission, path):
+    """The mission with the gain overrides of the TOML file at `path` applied (checked)."""
+    from dataclasses import replace
+
+    from fcs.config import ConfigError, load_config
+    from fcs.mission import read_toml
+    try:
+        cfg = load_config(read_toml(path), mission.fcs)
+    except ConfigError as exc:
+        raise MissionError(f"{path}: {exc}") from exc
+    return replace(mission, fcs=cfg)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    log = Log("fcs")
+    stop = StopFlag().install()
+    try:
+        mission = load_mission(args.scenario, args.duration)
+        if args.config:
+            mission = _apply_config(mission, args.config)
+        key = load_key_file(args.key_file)
+    except (MissionError, KeyFileError) as exc:
+        print(f"fcs: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    for name in ("sensor_timeout_ms", "idle_timeout_s", "control_budget_us"):
+        if getattr(args, name) <= 0:
+            print(f"fcs: error: --{name.replace('_', '-')} must be positive", file=sys.stderr)
+            return EXIT_BAD_INPUT
+    run_dir = Path(args.run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    from fcs.executive import realtime as rt
+    from fcs.executive.perf_io import save_perf
+    from fcs.executive.schedule import ScheduleError
+    from fcs.process.fcs_app import FcsApp, PlantSilent
+    from fcs.recorder import save_npz
+    try:
+        app = FcsApp(mission, args, key, log, stop.event)
+    except (OSError, ScheduleError) as exc:
+        print(f"fcs: error: {exc}", file=sys.stderr)
+        return EXIT_FAILED
+    log(f"mission {mission.name}: estimator {mission.fcs.estimator}, {mission.n_steps} steps at "
+        f"{app.rate_hz} Hz, mode {args.mode}, plant 127.0.0.1:{args.plant_port}, own port {app.ep.port}")
+    log("task table: " + ", ".join(f"{t.name} {t.rate_hz:g} Hz budget {t.budget_us:g} us" for t in app.tasks))
+    if args.pin_cpu >= 0:
+        r = rt.pin_cpu(args.pin_cpu)
+        log(f"pin to CPU {args.pin_cpu}: {'ok' if r.ok else 'not applied'} ({r.detail})")
+    prio = None
+    if args.rt_priority:
+        prio = rt.raise_priority()
+        log(f"real-time priority: {'ok' if prio.ok else 'not applied'} ({prio.detail})")
+    code = EXIT_OK
+    reason = "done"
+    try:
+        with rt.LoopGc():
+            if args.mode == "lockstep":
+                app.run_lockstep()
+            else:
+                app.run_realtime()
+    except PlantSilent as exc:
+        log(f"error: {exc}")
+        code, reason = EXIT_FAILED, "plant silent"
+    finally:
+        if stop.signal_name:
+            reason = f"stopped by {stop.signal_name}"
+        if prio is not None:
+            rt.restore_priority(prio)
+        summary = app.summary()
+        summary["exit_reason"] = reason
+        app.ep.close()
+        save_npz(run_dir / "fcs_history.npz", app.rec.result())
+        save_perf(run_dir / "fcs_perf.npz", app.exec.perf, app.tasks)
+        write_json_atomic(run_dir / "fcs_summary.json", summary)
+    ex = summary["executive"]
+    log(f"{reason}: last step {summary['last_step']}, {ex['cycles_run']} cycles, overruns {ex['overruns']}, "
+        f"slips {ex['slips']}, late samples {ex['late_samples']}, duplicates answered "
+        f"{summary['duplicates_answered']}, safe-mode entries {summary['safe_mode_entries']}, "
+        f"link rejects {summary['link_rejects']}")
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

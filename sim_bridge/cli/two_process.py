@@ -1,0 +1,87 @@
+"""`hsv run --mode lockstep|realtime`: both processes over MAVLink UDP, one run folder.
+
+Starts the plant (`python -m sim_bridge.process.main`), waits until it listens, optionally puts
+the seeded UDP fault proxy in between, starts the flight computer (`python -m fcs.process.main`),
+waits for both and stops both cleanly (also on Ctrl-C / SIGTERM: the children get SIGTERM, flush
+and exit). Then it joins their outputs into the run folder: history.npz (plant truth + commands
+and the flight computer's internals on one step index), metrics.json, plots, timing.json (real
+time), the .tlog and each process's log.
+"""
+from __future__ import annotations
+
+import signal
+import sys
+import time
+from pathlib import Path
+
+from fcs.link.key_file import generate_key_file
+from sim_bridge.cli.process_pair import ChildProcess, wait_ready_file
+from sim_bridge.scenario import scenario_path
+
+EXIT_FAILED = 1
+
+
+def run_two_process(sc, args, run_dir: Path) -> int:
+    from sim_bridge.cli.run_results import collect_results
+    mode = args.mode
+    key_path = run_dir / "link.key"
+    generate_key_file(key_path, overwrite=True)
+    path = str(scenario_path(args.scenario).resolve())
+    common = ["--scenario", path, "--mode", mode, "--key-file", str(key_path), "--run-dir", str(run_dir)]
+    if args.duration is not None:
+        common += ["--duration", str(args.duration)]
+    extra_plant = list(getattr(args, "plant_args", []) or [])
+    extra_fcs = list(getattr(args, "fcs_args", []) or [])
+    ready = run_dir / "plant.ready"
+    requested_stop = {"signal": None}
+
+    def on_signal(signum, _frame):
+        requested_stop["signal"] = signal.Signals(signum).name
+
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    plant = fcs = proxy = None
+    t0 = time.monotonic()
+    try:
+        plant = ChildProcess("plant", [sys.executable, "-m", "sim_bridge.process.main", *common, "--port", "0",
+                                       "--ready-file", str(ready), *extra_plant], run_dir / "plant.log")
+        info = wait_ready_file(ready, plant, timeout_s=60.0, stop=lambda: requested_stop["signal"])
+        if info is None:
+            print(f"hsv: error: the plant did not start (see {run_dir / 'plant.log'})", file=sys.stderr)
+            return EXIT_FAILED
+        port = info["port"]
+        if getattr(args, "faults", None):
+            from sim_bridge.faults.process_launcher import FaultProxyProcess
+            proxy = FaultProxyProcess(args.faults, port, work_dir=run_dir)
+            proxy.start()
+            port = proxy.listen_port
+        fcs = ChildProcess("fcs", [sys.executable, "-m", "fcs.process.main", *common, "--plant-port", str(port),
+                                   *extra_fcs], run_dir / "fcs.log")
+        _wait_pair(plant, fcs, lambda: requested_stop["signal"])
+    finally:
+        for child in (fcs, plant):
+            if child is not None:
+                child.stop()
+        proxy_stats = proxy.stop() if proxy is not None else None
+        for s, h in old.items():
+            signal.signal(s, h)
+    wall_s = time.monotonic() - t0
+    return collect_results(sc, args, run_dir, plant.returncode, fcs.returncode if fcs else None,
+                           requested_stop["signal"], wall_s, proxy_stats)
+
+
+def _wait_pair(plant, fcs, stop) -> None:
+    """Until both have exited; if one ends, give the other a grace period, then stop it."""
+    grace_deadline = None
+    while True:
+        if stop():
+            return
+        p_done, f_done = plant.poll() is not None, fcs.poll() is not None
+        if p_done and f_done:
+            return
+        if (p_done or f_done) and grace_deadline is None:
+            failed = (p_done and plant.returncode not in (0, 3)) or (f_done and fcs.returncode != 0)
+            grace_deadline = time.monotonic() + (1.0 if failed else 5.0)
+        if grace_deadline is not None and time.monotonic() > grace_deadline:
+            return
+        time.sleep(0.05)
+

@@ -121,10 +121,24 @@ def scenario_path(name_or_path: str) -> Path:
     return Path(str(resources.files("sim_bridge") / "scenarios" / f"{name_or_path}.toml"))
 
 
-def load_scenario(name_or_path: str, **overrides) -> Scenario:
-    """A built-in scenario by name or a TOML file by path; top-level `overrides` (e.g.
-    duration_s=10, fcs={...}) replace the file's values before checking."""
+def scenario_data(name_or_path: str, **overrides) -> tuple[Path, dict]:
+    """(file, its TOML tables with the top-level `overrides` applied), unchecked."""
     path = scenario_path(name_or_path)
     data = read_toml(path)
     data.update({k: v for k, v in overrides.items() if v is not None})
+    return path, data
+
+
+def load_scenario(name_or_path: str, **overrides) -> Scenario:
+    """A built-in scenario by name or a TOML file by path; top-level `overrides` (e.g.
+    duration_s=10, fcs={...}) replace the file's values before checking."""
+    path, data = scenario_data(name_or_path, **overrides)
     return scenario_from_dict(data, str(path))
+
+
+def write_resolved_scenario(name_or_path: str, out_path: Path, **overrides) -> Path:
+    """The scenario with its overrides as one TOML file (run folders: what exactly was flown)."""
+    from sim_bridge.toml_write import dumps
+    _, data = scenario_data(name_or_path, **overrides)
+    out_path.write_text(dumps(data))
+    return out_path

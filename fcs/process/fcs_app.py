@@ -48,6 +48,10 @@ class FcsApp:
         self.ep = UdpEndpoint(opts.port, peer=("127.0.0.1", opts.plant_port), lock_peer=True)
         self.sample = SensorSample()
         self.rate_hz = int(round(1.0 / mission.dt_s))
+        self.period_ns = int(round(mission.dt_s * 1e9))
+        self.phase_ns = int(opts.phase_us * 1000)
+        self.grid_ns = 0
+        self.phase_relocks = 0
         self.tasks = [
             TaskSpec("control", self.rate_hz, 0, opts.control_budget_us),
             TaskSpec("link", 10, 3 % max(1, self.rate_hz // 10), 200.0),
@@ -72,6 +76,8 @@ class FcsApp:
     def _control(self, tick: int, now_ns: int) -> None:
         if self.opts.mode == "realtime":
             self._drain()
+            if self.have_new:
+                self._lock_phase(self.sample)
             if self.sample.step < tick:
                 self.exec.perf.note_late_sample()  # the sample for this tick is not here (yet)
             if not self.have_new:
@@ -89,6 +95,20 @@ class FcsApp:
         if self.ep.send(self.enc.encode_command(cmd)):
             self.commands_sent += 1
         self.last_step_done = s.step
+
+    def _lock_phase(self, s: SensorSample) -> None:
+        """Phase-lock the ticker to the plant's sample grid.
+
+        The plant sends sample k at its tick k, never before, often a little after (a late wake-up,
+        above all the first one). The earliest stamp_k - k * period seen so far is the best estimate
+        of the plant's grid; each tick k runs `phase_us` after it. Moving the epoch between ticks
+        is allowed by the ticker and counts no slip.
+        """
+        grid_ns = s.stamp_ns - s.step * self.period_ns
+        if grid_ns < self.grid_ns - 20_000:
+            self.grid_ns = grid_ns
+            self.exec.ticker.set_epoch(grid_ns + self.phase_ns, 0)
+            self.phase_relocks += 1
 
     def _check_sensor_timeout(self, now_ns: int) -> None:
         silence_ns = now_ns - self.last_sample_ns
@@ -191,10 +211,10 @@ class FcsApp:
 
     def run_realtime(self) -> None:
         self._hello_until_first_sample()
-        period_ns = int(round(self.m.dt_s * 1e9))
-        ticker = Ticker(period_ns, MonotonicClock(), int(self.opts.spin_margin_us * 1000))
-        ticker.set_epoch(self.sample.stamp_ns + int(self.opts.phase_us * 1000), self.sample.step)
+        ticker = Ticker(self.period_ns, MonotonicClock(), int(self.opts.spin_margin_us * 1000))
         self.exec.ticker = ticker
+        self.grid_ns = self.sample.stamp_ns - self.sample.step * self.period_ns
+        ticker.set_epoch(self.grid_ns + self.phase_ns, 0)
         n_steps = self.m.n_steps
 
         def done() -> bool:
@@ -218,11 +238,13 @@ class FcsApp:
             "duplicates_answered": self.duplicates_answered,
             "end_of_run_seen": self.end_seen,
             "input_rejects": dict(zip(("non_finite", "out_of_range", "missing_channel"), self.fc.input_rejects)),
-            "link_rejects": {k: v for k, v in R.counts_by_name(self.rx.counts).items() if v},
+            "link_rejects": {**{k: v for k, v in R.counts_by_name(self.rx.counts).items() if v},
+                             **({"foreign_source": self.ep.foreign_in} if self.ep.foreign_in else {})},
             "steps_skipped": self.rx.steps_skipped,
             "safe_mode_entries": self.safe_entries,
             "safe_mode_entry_after_ms": self.safe_enter_delays_ms,
             "timesync": self.timesync.summary(),
+            "phase_relocks": self.phase_relocks,
             "achieved_rate_hz": round(ex["cycles_run"] / ex["span_s"], 2) if ex["span_s"] else None,
             "executive": ex,
         }

@@ -34,6 +34,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--port", type=int, default=0, help="own UDP port on 127.0.0.1 (default 0: any free port)")
     p.add_argument("--run-dir", default=".", help="folder for fcs_history.npz, fcs_summary.json, fcs_perf.npz")
     p.add_argument("--duration", type=float, help="override the scenario's duration [s]")
+    p.add_argument("--ready-file", help="write {'port': N, 'pid': P} here (atomically) once the socket is bound")
     p.add_argument("--control-budget-us", type=float, default=300.0,
                    help="time budget of the 1 kHz control task; runs over it are counted as overruns (default 300)")
     p.add_argument("--sensor-timeout-ms", type=float, default=20.0,
@@ -98,6 +99,8 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_FAILED
     log(f"mission {mission.name}: estimator {mission.fcs.estimator}, {mission.n_steps} steps at "
         f"{app.rate_hz} Hz, mode {args.mode}, plant 127.0.0.1:{args.plant_port}, own port {app.ep.port}")
+    if args.ready_file:
+        write_json_atomic(args.ready_file, {"port": app.ep.port, "pid": os.getpid()})
     log("task table: " + ", ".join(f"{t.name} {t.rate_hz:g} Hz budget {t.budget_us:g} us" for t in app.tasks))
     if args.pin_cpu >= 0:
         r = rt.pin_cpu(args.pin_cpu)

@@ -9,7 +9,7 @@ from sim_bridge.cli.summary import format_summary
 from sim_bridge.history import save_history
 from sim_bridge.metrics import compute_metrics
 from sim_bridge.plots import plot_run
-from sim_bridge.scenario import ScenarioError, load_scenario
+from sim_bridge.scenario import ScenarioError, load_scenario, write_resolved_scenario
 
 HELP = "Fly a scenario and write metrics.json, history.npz and plots into a run folder under logs/."
 
@@ -25,11 +25,23 @@ def add_arguments(p) -> None:
     p.add_argument("--out", help="run folder (default: a new folder under logs/)")
     p.add_argument("--duration", type=float, help="override the scenario's duration [s]")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    p.add_argument("--faults", metavar="SPEC",
+                   help="lockstep/realtime: put the seeded UDP fault proxy between the processes, e.g. "
+                        "loss=0.05,dup=0.02,reorder=0.01,corrupt=0.01,delay_ms=2,outage=20:0.5,seed=1 "
+                        "(up./down. prefixes for one direction)")
+
+
+def overrides(args) -> dict:
+    """Top-level scenario overrides from the command line."""
+    o = {"duration_s": args.duration}
+    if getattr(args, "rate", None):
+        o["dt_s"] = 1.0 / args.rate
+    return o
 
 
 def load_checked(args):
     try:
-        return load_scenario(args.scenario, duration_s=args.duration)
+        return load_scenario(args.scenario, **overrides(args))
     except (ScenarioError, ConfigError) as exc:
         print(f"hsv: error: {exc}", file=sys.stderr)
         return None
@@ -60,7 +72,19 @@ def main(args) -> int:
     sc = load_checked(args)
     if sc is None:
         return EXIT_BAD_INPUT
+    if args.faults:
+        from sim_bridge.faults.spec import FaultSpecError, parse_fault_spec
+        if args.mode == "inprocess":
+            print("hsv: error: --faults needs --mode lockstep or realtime (there is no link in process)",
+                  file=sys.stderr)
+            return EXIT_BAD_INPUT
+        try:
+            parse_fault_spec(args.faults)
+        except FaultSpecError as exc:
+            print(f"hsv: error: --faults: {exc}", file=sys.stderr)
+            return EXIT_BAD_INPUT
     run_dir = new_run_dir(f"{sc.name}-{args.mode}", args.out)
+    write_resolved_scenario(args.scenario, run_dir / "scenario.toml", **overrides(args))
     if args.mode == "inprocess":
         from sim_bridge.runner import run_inprocess
         result = run_inprocess(sc)

@@ -25,7 +25,7 @@ def _read_history(path: Path) -> dict:
         return {}
 
 
-def write_timing(run_dir: Path, plant: dict) -> dict | None:
+def write_timing(run_dir: Path, plant: dict, floor: dict | None = None) -> dict | None:
     """timing.json and timing.png of a real-time run (fcs executive + plant latency)."""
     from fcs.executive.perf_io import load_histogram, load_perf
     from fcs.executive.report import format_timing_table, timing_report, write_timing_json, write_timing_png
@@ -34,7 +34,7 @@ def write_timing(run_dir: Path, plant: dict) -> dict | None:
         latency = load_histogram(run_dir / "plant_latency.npz")
     except (OSError, ValueError, KeyError):
         return None
-    rep = timing_report(perf, latency=latency, late_commands=plant.get("late_commands", 0),
+    rep = timing_report(perf, latency=latency, floor=floor, late_commands=plant.get("late_commands", 0),
                         extra={"plant_achieved_rate_hz": plant.get("achieved_rate_hz"),
                                "plant_slips": plant.get("slips"),
                                "missing_at_deadline": plant.get("missing_at_deadline")})
@@ -82,7 +82,7 @@ def collect_results(sc, args, run_dir: Path, plant_rc, fcs_rc, stop_signal, wall
                      f"  down: lost {down.get('dropped_loss')} dup {down.get('duplicated')} "
                      f"reord {down.get('reordered')} corrupt {down.get('corrupted')} outage {down.get('dropped_outage')}")
     if args.mode == "realtime":
-        rep = write_timing(run_dir, plant)
+        rep = write_timing(run_dir, plant, getattr(args, "floor", None))
         if rep is not None:
             extra["timing"] = {k: rep[k] for k in ("period_error_us", "compute_us", "latency_us", "overruns",
                                                    "slips", "late_commands")}

@@ -16,7 +16,7 @@ from pathlib import Path
 
 from fcs.link.key_file import generate_key_file
 from sim_bridge.cli.process_pair import ChildProcess, wait_ready_file
-from sim_bridge.scenario import scenario_path
+from sim_bridge.cli.rundir import write_json
 
 EXIT_FAILED = 1
 
@@ -26,10 +26,8 @@ def run_two_process(sc, args, run_dir: Path) -> int:
     mode = args.mode
     key_path = run_dir / "link.key"
     generate_key_file(key_path, overwrite=True)
-    path = str(scenario_path(args.scenario).resolve())
+    path = str((run_dir / "scenario.toml").resolve())  # written by `hsv run` with the overrides applied
     common = ["--scenario", path, "--mode", mode, "--key-file", str(key_path), "--run-dir", str(run_dir)]
-    if args.duration is not None:
-        common += ["--duration", str(args.duration)]
     extra_plant = list(getattr(args, "plant_args", []) or [])
     extra_fcs = list(getattr(args, "fcs_args", []) or [])
     ready = run_dir / "plant.ready"
@@ -55,7 +53,9 @@ def run_two_process(sc, args, run_dir: Path) -> int:
             proxy.start()
             port = proxy.listen_port
         fcs = ChildProcess("fcs", [sys.executable, "-m", "fcs.process.main", *common, "--plant-port", str(port),
-                                   *extra_fcs], run_dir / "fcs.log")
+                                   "--ready-file", str(run_dir / "fcs.ready"), *extra_fcs], run_dir / "fcs.log")
+        write_json(run_dir / "pids.json", {"plant": plant.pid, "fcs": fcs.pid, "plant_port": info["port"],
+                                           "proxy_port": port if proxy is not None else None})
         _wait_pair(plant, fcs, lambda: requested_stop["signal"])
     finally:
         for child in (fcs, plant):

@@ -41,8 +41,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--gcs-rate-hz", type=int, default=10, help="rate of the ground-station messages (default 10)")
     p.add_argument("--connect-timeout-s", type=float, default=30.0,
                    help="give up if the flight computer has not spoken within this time (default 30)")
-    p.add_argument("--resend-ms", type=float, default=20.0,
-                   help="lockstep: resend the sample when its command has not come within this time (default 20)")
+    p.add_argument("--resend-ms", type=float, default=5.0,
+                   help="lockstep: resend the sample when its command has not come within this time (default 5)")
     p.add_argument("--spin-wait-us", type=float, default=2000.0,
                    help="lockstep: poll the socket without sleeping for this long before blocking (default 2000)")
     p.add_argument("--lockstep-timeout-s", type=float, default=10.0,
@@ -53,6 +53,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="realtime: then command trim throttle and elevator after this further time (default 200)")
     p.add_argument("--spin-margin-us", type=float, default=300.0,
                    help="realtime: spin on the clock for the last part of each period (default 300)")
+    p.add_argument("--pin-cpu", type=int, default=-1, help="pin the process to this CPU (default: no pinning)")
+    p.add_argument("--rt-priority", action="store_true",
+                   help="try SCHED_FIFO (or a lower nice value); the log says whether it took effect")
     p.add_argument("--telemetry", default="off",
                    help="telemetry sink: off (default), rrd (a .rrd in the run folder), or connect:URL")
     p.add_argument("--recording-id", default="", help="rerun recording id shared with the fcs process")
@@ -90,6 +93,13 @@ def main(argv: list[str] | None = None) -> int:
         f"mode {args.mode}, {sc.n_steps} steps of {sc.dt_s * 1e3:g} ms, listening on 127.0.0.1:{app.ep.port}")
     if args.ready_file:
         write_json_atomic(args.ready_file, {"port": app.ep.port, "pid": os.getpid()})
+    from fcs.executive import realtime as rt
+    if args.pin_cpu >= 0:
+        r = rt.pin_cpu(args.pin_cpu)
+        log(f"pin to CPU {args.pin_cpu}: {'ok' if r.ok else 'not applied'} ({r.detail})")
+    if args.rt_priority:
+        r = rt.raise_priority()
+        log(f"real-time priority: {'ok' if r.ok else 'not applied'} ({r.detail})")
     code = EXIT_OK
     try:
         if args.mode == "lockstep":

@@ -1,0 +1,52 @@
+"""Test helpers: run `hsv` as a real command (its own processes, real UDP on 127.0.0.1)."""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+
+def hsv(*args: str, timeout: float = 300.0, check: bool = True) -> subprocess.CompletedProcess:
+    r = subprocess.run([sys.executable, "-m", "sim_bridge.cli.main", *args], capture_output=True,
+                       text=True, timeout=timeout)
+    print(r.stdout[-3000:])
+    print(r.stderr[-2000:], file=sys.stderr)
+    if check and r.returncode != 0:
+        raise AssertionError(f"hsv {' '.join(args)} exited {r.returncode}: {r.stderr[-2000:]}")
+    return r
+
+
+def hsv_background(*args: str) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "sim_bridge.cli.main", *args],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def wait_for_file(path: Path, timeout_s: float = 60.0) -> dict:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if path.exists():
+            try:
+                return json.loads(path.read_text())
+            except ValueError:
+                pass
+        time.sleep(0.02)
+    raise AssertionError(f"{path} did not appear within {timeout_s} s")
+
+
+def load(run_dir: Path) -> tuple[dict, dict]:
+    metrics = json.loads((run_dir / "metrics.json").read_text())
+    with np.load(run_dir / "history.npz") as z:
+        hist = {k: z[k] for k in z.files}
+    return metrics, hist
+
+
+def assert_same_history(a: dict, b: dict, keys=None) -> None:
+    keys = keys or sorted(set(a) & set(b))
+    assert keys
+    for k in keys:
+        assert a[k].shape == b[k].shape, (k, a[k].shape, b[k].shape)
+        assert np.array_equal(a[k], b[k], equal_nan=True), (k, np.nanmax(np.abs(a[k] - b[k])))

@@ -16,6 +16,8 @@ from __future__ import annotations
 import time
 
 from fcs.executive.clock import MonotonicClock, monotonic_ns
+from fcs.executive.events import EV_SLIP as EXEC_SLIP
+from fcs.executive.events import EV_TASK_OVERRUN as EXEC_TASK_OVERRUN
 from fcs.executive.executive import Executive
 from fcs.executive.realtime import collect_since_freeze
 from fcs.executive.schedule import TaskSpec
@@ -26,6 +28,7 @@ from fcs.link import reasons as R
 from fcs.link.codec import fcs_codec
 from fcs.link.endpoint import UdpEndpoint
 from fcs.link.standard import TimesyncStats, heartbeat, timesync_reply, timesync_request
+from fcs.process.fcs_telemetry import EV_SAFE_MODE_OFF, EV_SAFE_MODE_ON, EV_SLIP, EV_TASK_OVERRUN
 from fcs.recorder import FcsRecorder
 
 FLAG_END_OF_RUN = 1 << 7  # plant_flags bit: the plant has finished the run
@@ -36,7 +39,7 @@ class PlantSilent(RuntimeError):
 
 
 class FcsApp:
-    def __init__(self, mission, opts, key: bytes, log, stop) -> None:
+    def __init__(self, mission, opts, key: bytes, log, stop, telemetry_factory=None) -> None:
         self.m = mission
         self.opts = opts
         self.log = log
@@ -52,14 +55,18 @@ class FcsApp:
         self.phase_ns = int(opts.phase_us * 1000)
         self.grid_ns = 0
         self.phase_relocks = 0
+        self.tlm = telemetry_factory(self) if telemetry_factory is not None else None
         self.tasks = [
             TaskSpec("control", self.rate_hz, 0, opts.control_budget_us),
             TaskSpec("link", 10, 3 % max(1, self.rate_hz // 10), 200.0),
             TaskSpec("housekeeping", 1, 7 % self.rate_hz, 600.0),
         ]
-        self.exec = Executive(self.rate_hz, self.tasks,
-                              {"control": self._control, "link": self._link, "housekeeping": self._housekeeping},
-                              MonotonicClock())
+        callbacks = {"control": self._control, "link": self._link, "housekeeping": self._housekeeping}
+        if self.tlm is not None:
+            rate = int(opts.telemetry_rate)
+            self.tasks.append(TaskSpec("telemetry", rate, 0, 100.0))  # same steps as the plant logs
+            callbacks["telemetry"] = self.tlm.task
+        self.exec = Executive(self.rate_hz, self.tasks, callbacks, MonotonicClock())
         self.timesync = TimesyncStats()
         self.have_new = False
         self.last_sample_ns = 0
@@ -71,9 +78,18 @@ class FcsApp:
         self.last_step_done = -1
         self._rx_prev = self._tx_prev = 0
         self.rx_rate_hz = self.tx_rate_hz = 0.0
+        self.last_period_error_ns = 0
+        self.last_compute_ns = 0
 
     # -- tasks ------------------------------------------------------------------------------------
     def _control(self, tick: int, now_ns: int) -> None:
+        ticker = self.exec.ticker
+        if ticker is not None:
+            self.last_period_error_ns = now_ns - ticker.deadline_ns
+        self._control_body(tick, now_ns)
+        self.last_compute_ns = monotonic_ns() - now_ns
+
+    def _control_body(self, tick: int, now_ns: int) -> None:
         if self.opts.mode == "realtime":
             self._drain()
             if self.have_new:
@@ -89,6 +105,8 @@ class FcsApp:
         s = self.sample
         if self.fc.safe_mode:
             self.fc.leave_safe_mode(s)
+            if self.tlm is not None:
+                self.tlm.event(EV_SAFE_MODE_OFF, s.step)
             self.log(f"sensor samples back at step {s.step}: safe mode off, observer re-seeded")
         cmd = self.fc.step(s, s.step)
         self.rec.record(s.step, self.fc)
@@ -115,6 +133,8 @@ class FcsApp:
         if not self.fc.safe_mode and silence_ns > self.opts.sensor_timeout_ms * 1e6:
             self.fc.enter_safe_mode()
             self.safe_entries += 1
+            if self.tlm is not None:
+                self.tlm.event(EV_SAFE_MODE_ON, silence_ns / 1e6)
             if len(self.safe_enter_delays_ms) < 100:
                 self.safe_enter_delays_ms.append(silence_ns / 1e6)
 
@@ -123,6 +143,8 @@ class FcsApp:
         self.rx_rate_hz = (self.ep.datagrams_in - self._rx_prev) * 10.0
         self.tx_rate_hz = (self.ep.datagrams_out - self._tx_prev) * 10.0
         self._rx_prev, self._tx_prev = self.ep.datagrams_in, self.ep.datagrams_out
+        if self.tlm is not None:
+            self.tlm.report_rejects()
 
     def _housekeeping(self, tick: int, now_ns: int) -> None:
         self._send_msg(heartbeat(self.d, critical=self.fc.safe_mode))
@@ -131,6 +153,11 @@ class FcsApp:
                                                  self.rx.steps_skipped, 0, self.rx.counts))
         for e in self.exec.events.drain():
             self.log(self.exec.format_event(e))
+            if self.tlm is not None:
+                if e.code == EXEC_TASK_OVERRUN:
+                    self.tlm.event(EV_TASK_OVERRUN, e.value)
+                elif e.code == EXEC_SLIP:
+                    self.tlm.event(EV_SLIP, e.value)
         collect_since_freeze(tick, now_ns)
 
     # -- receiving --------------------------------------------------------------------------------
@@ -247,4 +274,5 @@ class FcsApp:
             "phase_relocks": self.phase_relocks,
             "achieved_rate_hz": round(ex["cycles_run"] / ex["span_s"], 2) if ex["span_s"] else None,
             "executive": ex,
+            "telemetry": self.tlm.rec.summary() if self.tlm is not None else None,
         }

@@ -51,8 +51,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--rt-priority", action="store_true",
                    help="try SCHED_FIFO (or a lower nice value) for the control loop; says whether it took effect")
     p.add_argument("--telemetry", default="off",
-                   help="telemetry sink: off (default), rrd (a .rrd in the run folder), or connect:URL")
-    p.add_argument("--recording-id", default="", help="rerun recording id shared with the plant process")
+                   help="rerun telemetry sinks, comma-separated: off (default) | rrd[:PATH] (default PATH: "
+                        "RUN_DIR/fcs.rrd) | connect[:URL] | serve[:PORT] | viewer")
+    p.add_argument("--telemetry-rate", type=int, default=100,
+                   help="telemetry rows per second; must divide the loop rate (default 100, 1000 = every step)")
+    p.add_argument("--recording-id", default="",
+                   help="rerun recording id shared with the plant process (default: a new one)")
+    p.add_argument("--no-blueprint", action="store_true",
+                   help="do not send the fcs-only dashboard (the plant sends the whole run's one)")
     return p
 
 
@@ -81,6 +87,17 @@ def main(argv: list[str] | None = None) -> int:
     except (MissionError, KeyFileError) as exc:
         print(f"fcs: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    from fcs.telemetry.sink import TelemetrySinkError, parse_telemetry_spec
+    try:
+        sinks = parse_telemetry_spec(args.telemetry, default_rrd=str(Path(args.run_dir) / "fcs.rrd"))
+    except TelemetrySinkError as exc:
+        print(f"fcs: error: --telemetry: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    rate_hz = int(round(1.0 / mission.dt_s))
+    if args.telemetry_rate <= 0 or rate_hz % args.telemetry_rate:
+        print(f"fcs: error: --telemetry-rate {args.telemetry_rate} must divide the loop rate {rate_hz} Hz",
+              file=sys.stderr)
+        return EXIT_BAD_INPUT
     for name in ("sensor_timeout_ms", "idle_timeout_s", "control_budget_us"):
         if getattr(args, name) <= 0:
             print(f"fcs: error: --{name.replace('_', '-')} must be positive", file=sys.stderr)
@@ -92,8 +109,15 @@ def main(argv: list[str] | None = None) -> int:
     from fcs.executive.schedule import ScheduleError
     from fcs.process.fcs_app import FcsApp, PlantSilent
     from fcs.recorder import save_npz
+    factory = None
+    if sinks.enabled:
+        import uuid
+
+        from fcs.process.fcs_telemetry import FcsTelemetry
+        rid = args.recording_id or str(uuid.uuid4())
+        factory = lambda a: FcsTelemetry(a, sinks, rid, args.telemetry_rate, not args.no_blueprint)  # noqa: E731
     try:
-        app = FcsApp(mission, args, key, log, stop.event)
+        app = FcsApp(mission, args, key, log, stop.event, factory)
     except (OSError, ScheduleError) as exc:
         print(f"fcs: error: {exc}", file=sys.stderr)
         return EXIT_FAILED
@@ -109,6 +133,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.rt_priority:
         prio = rt.raise_priority()
         log(f"real-time priority: {'ok' if prio.ok else 'not applied'} ({prio.detail})")
+    if app.tlm is not None:
+        app.tlm.start()
+        for problem in app.tlm.rec.problems:
+            log(f"telemetry: {problem}")
     code = EXIT_OK
     reason = "done"
     try:
@@ -125,6 +153,9 @@ def main(argv: list[str] | None = None) -> int:
             reason = f"stopped by {stop.signal_name}"
         if prio is not None:
             rt.restore_priority(prio)
+        if app.tlm is not None:
+            for problem in app.tlm.close().get("problems", []):
+                log(f"telemetry: {problem}")
         summary = app.summary()
         summary["exit_reason"] = reason
         app.ep.close()

@@ -5,6 +5,7 @@ import sys
 
 from fcs.config import ConfigError
 from sim_bridge.cli.rundir import new_run_dir, write_json
+from sim_bridge.cli.telemetry_args import add_telemetry_arguments
 from sim_bridge.cli.summary import format_summary
 from sim_bridge.history import save_history
 from sim_bridge.metrics import compute_metrics
@@ -25,6 +26,7 @@ def add_arguments(p) -> None:
     p.add_argument("--out", help="run folder (default: a new folder under logs/)")
     p.add_argument("--duration", type=float, help="override the scenario's duration [s]")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    add_telemetry_arguments(p)
     p.add_argument("--faults", metavar="SPEC",
                    help="lockstep/realtime: put the seeded UDP fault proxy between the processes, e.g. "
                         "loss=0.05,dup=0.02,reorder=0.01,corrupt=0.01,delay_ms=2,outage=20:0.5,seed=1 "

@@ -55,6 +55,14 @@ def collect_results(sc, args, run_dir: Path, plant_rc, fcs_rc, stop_signal, wall
               f"see {run_dir}/plant.log and fcs.log", file=sys.stderr)
         return EXIT_FAILED
     steps = len(hist["t_s"])
+    from sim_bridge.cli.telemetry_args import merge_run_recording
+    tlm = merge_run_recording(run_dir, hist, getattr(args, "recording_id", None), args.telemetry_rate) \
+        if getattr(args, "telemetry", "off") == "on" else {"run_rrd": None}
+    for side, summ in (("plant", plant), ("fcs", fcs)):
+        t = summ.get("telemetry") or {}
+        tlm[f"{side}_rows_sent"] = t.get("rows_sent")
+        tlm[f"{side}_rows_dropped"] = t.get("rows_dropped")
+        tlm[f"{side}_problems"] = t.get("problems")
     extra = {
         "plant_exit_code": plant_rc, "fcs_exit_code": fcs_rc, "stopped_by": stop_signal,
         "resends": plant.get("resends"), "late_commands": plant.get("late_commands"),
@@ -66,6 +74,7 @@ def collect_results(sc, args, run_dir: Path, plant_rc, fcs_rc, stop_signal, wall
         "duplicates_answered": fcs.get("duplicates_answered"),
         "plant_failsafe": plant.get("failsafe"), "fcs_safe_mode_entries": fcs.get("safe_mode_entries"),
         "timesync": fcs.get("timesync"),
+        "telemetry": tlm,
     }
     if proxy_stats is not None:
         extra["fault_proxy"] = proxy_stats
@@ -75,6 +84,12 @@ def collect_results(sc, args, run_dir: Path, plant_rc, fcs_rc, stop_signal, wall
                  f"{plant.get('late_commands')}   latency p50/p99 {lat.get('p50')}/{lat.get('p99')} us   "
                  f"rates plant {plant.get('achieved_rate_hz')} Hz, fcs {fcs.get('achieved_rate_hz')} Hz")
     lines.append(f"  rejects                  plant {plant.get('rejects') or {}}   fcs {fcs.get('link_rejects') or {}}")
+    if tlm.get("run_rrd"):
+        lines.append(f"  telemetry                {tlm['run_rrd']}  (rows plant {tlm['plant_rows_sent']}, fcs "
+                     f"{tlm['fcs_rows_sent']}; dropped plant {tlm['plant_rows_dropped']}, fcs "
+                     f"{tlm['fcs_rows_dropped']}); open with: rerun {tlm['run_rrd']}")
+    elif tlm.get("merge_error"):
+        lines.append(f"  telemetry                merge failed ({tlm['merge_error']}); per-process files: {tlm['parts']}")
     if proxy_stats is not None:
         up, down = proxy_stats.get("up", {}), proxy_stats.get("down", {})
         lines.append(f"  fault proxy              up: lost {up.get('dropped_loss')} dup {up.get('duplicated')} "

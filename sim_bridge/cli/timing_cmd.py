@@ -8,6 +8,7 @@ slips, late commands, and the executive's jitter as a ratio to the floor.
 from __future__ import annotations
 
 from sim_bridge.cli.rundir import new_run_dir
+from sim_bridge.cli.telemetry_args import add_telemetry_arguments
 
 HELP = "Real-time timing test of both processes (timing.json, timing.png, a one-screen table)."
 
@@ -22,6 +23,7 @@ def add_arguments(p) -> None:
                    help="ask for SCHED_FIFO in both processes (needs privileges; the logs say whether it worked)")
     p.add_argument("--pin", action="store_true", help="pin the plant to CPU 0 and the fcs to CPU 1")
     p.add_argument("--out", help="run folder (default: a new folder under logs/)")
+    add_telemetry_arguments(p)
 
 
 def main(args) -> int:

@@ -17,6 +17,7 @@ from pathlib import Path
 from fcs.link.key_file import generate_key_file
 from sim_bridge.cli.process_pair import ChildProcess, wait_ready_file
 from sim_bridge.cli.rundir import write_json
+from sim_bridge.cli.telemetry_args import process_telemetry_args, recording_id
 
 EXIT_FAILED = 1
 
@@ -28,8 +29,10 @@ def run_two_process(sc, args, run_dir: Path) -> int:
     generate_key_file(key_path, overwrite=True)
     path = str((run_dir / "scenario.toml").resolve())  # written by `hsv run` with the overrides applied
     common = ["--scenario", path, "--mode", mode, "--key-file", str(key_path), "--run-dir", str(run_dir)]
-    extra_plant = list(getattr(args, "plant_args", []) or [])
-    extra_fcs = list(getattr(args, "fcs_args", []) or [])
+    tlm_plant, tlm_fcs = process_telemetry_args(args)
+    args.recording_id = recording_id(tlm_plant)
+    extra_plant = tlm_plant + list(getattr(args, "plant_args", []) or [])
+    extra_fcs = tlm_fcs + list(getattr(args, "fcs_args", []) or [])
     ready = run_dir / "plant.ready"
     requested_stop = {"signal": None}
 

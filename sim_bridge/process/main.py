@@ -57,8 +57,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--rt-priority", action="store_true",
                    help="try SCHED_FIFO (or a lower nice value); the log says whether it took effect")
     p.add_argument("--telemetry", default="off",
-                   help="telemetry sink: off (default), rrd (a .rrd in the run folder), or connect:URL")
-    p.add_argument("--recording-id", default="", help="rerun recording id shared with the fcs process")
+                   help="rerun telemetry sinks, comma-separated: off (default) | rrd[:PATH] (default PATH: "
+                        "RUN_DIR/plant.rrd) | connect[:URL] | serve[:PORT] | viewer")
+    p.add_argument("--telemetry-rate", type=int, default=100,
+                   help="telemetry rows per second of simulated time (default 100; 1000 = every step)")
+    p.add_argument("--recording-id", default="",
+                   help="rerun recording id shared with the fcs process (default: a new one)")
     return p
 
 
@@ -84,15 +88,29 @@ def main(argv: list[str] | None = None) -> int:
     from fcs.executive.perf_io import save_histogram
     from sim_bridge.history import save_history
     from sim_bridge.process.plant_app import LinkGaveUp, PlantApp
+    from fcs.telemetry.sink import TelemetrySinkError, parse_telemetry_spec
     try:
-        app = PlantApp(sc, args, key, log, stop.event)
+        sinks = parse_telemetry_spec(args.telemetry, default_rrd=str(run_dir / "plant.rrd"))
+    except TelemetrySinkError as exc:
+        print(f"sim-bridge: error: --telemetry: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    if args.telemetry_rate <= 0:
+        print("sim-bridge: error: --telemetry-rate must be positive", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    factory = None
+    if sinks.enabled:
+        import uuid
+
+        from sim_bridge.process.plant_telemetry import PlantTelemetry
+        rid = args.recording_id or str(uuid.uuid4())
+        factory = lambda a: PlantTelemetry(a, sinks, rid, args.telemetry_rate)  # noqa: E731
+    try:
+        app = PlantApp(sc, args, key, log, stop.event, factory)
     except OSError as exc:
         print(f"sim-bridge: error: {exc}", file=sys.stderr)
         return EXIT_FAILED
     log(f"scenario {sc.name} ({sc.plant_preset}, {sc.sensor_suite} sensors {sc.sensor_preset}), "
         f"mode {args.mode}, {sc.n_steps} steps of {sc.dt_s * 1e3:g} ms, listening on 127.0.0.1:{app.ep.port}")
-    if args.ready_file:
-        write_json_atomic(args.ready_file, {"port": app.ep.port, "pid": os.getpid()})
     from fcs.executive import realtime as rt
     if args.pin_cpu >= 0:
         r = rt.pin_cpu(args.pin_cpu)
@@ -100,6 +118,12 @@ def main(argv: list[str] | None = None) -> int:
     if args.rt_priority:
         r = rt.raise_priority()
         log(f"real-time priority: {'ok' if r.ok else 'not applied'} ({r.detail})")
+    if app.tlm is not None:
+        app.tlm.start()
+        for problem in app.tlm.rec.problems:
+            log(f"telemetry: {problem}")
+    if args.ready_file:  # after telemetry: a gRPC server (--telemetry serve) is up by now
+        write_json_atomic(args.ready_file, {"port": app.ep.port, "pid": os.getpid()})
     code = EXIT_OK
     try:
         if args.mode == "lockstep":
@@ -110,6 +134,9 @@ def main(argv: list[str] | None = None) -> int:
         log(f"error: {exc}")
         code = EXIT_FAILED
     finally:
+        if app.tlm is not None:
+            for problem in app.tlm.close().get("problems", []):
+                log(f"telemetry: {problem}")
         summary = app.summary()
         summary["exit_reason"] = (f"stopped by {stop.signal_name}" if stop.signal_name else
                                   "link gave up" if code == EXIT_FAILED else "done")

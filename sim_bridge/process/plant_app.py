@@ -36,7 +36,7 @@ class LinkGaveUp(RuntimeError):
 
 
 class PlantApp:
-    def __init__(self, scenario, opts, key: bytes, log, stop) -> None:
+    def __init__(self, scenario, opts, key: bytes, log, stop, telemetry_factory=None) -> None:
         self.sc = scenario
         self.opts = opts
         self.log = log
@@ -67,6 +67,9 @@ class PlantApp:
         self.t_end_ns = 0
         self.last_cmd_step = -1
         self.frames_out = 0
+        self.last_latency_ns = 0
+        self._fs_state = 0
+        self.tlm = telemetry_factory(self) if telemetry_factory is not None else None
 
     # -- I/O helpers (the loop's only I/O: datagrams and the tlog ring) -------------------------
     def _send(self, frame) -> None:
@@ -130,9 +133,29 @@ class PlantApp:
             if n >= 0:
                 self._receive(n)
         self.log(f"flight computer connected from {self.ep.peer[0]}:{self.ep.peer[1]}")
+        if self.tlm is not None:
+            from sim_bridge.process.plant_telemetry import EV_FCS_CONNECTED
+            self.tlm.event(EV_FCS_CONNECTED)
 
     def _record_truth(self, k: int) -> None:
         self.hist.record_truth(k, k * self.sc.dt_s, self.plant.integ.x)
+        if self.tlm is not None:
+            self.tlm.sample()
+            if k % 100 == 0:
+                self.tlm.report_rejects()
+
+    def _latency(self, cmd) -> None:
+        self.last_latency_ns = self.ep.rx_mono_ns - cmd.stamp_ns
+        self.latency.record(self.last_latency_ns)
+
+    def _failsafe_events(self, state: int) -> None:
+        if state == self._fs_state or self.tlm is None:
+            self._fs_state = state
+            return
+        from sim_bridge.process.plant_telemetry import EV_FAILSAFE_CLEAR, EV_FAILSAFE_HOLD, EV_FAILSAFE_TRIM
+        code = (EV_FAILSAFE_CLEAR, EV_FAILSAFE_HOLD, EV_FAILSAFE_TRIM)[state]
+        self.tlm.event(code, (monotonic_ns() - self.failsafe.last_valid_ns) / 1e6)
+        self._fs_state = state
 
     def _step_plant(self, k: int, elevator: float, throttle: float) -> None:
         """Integrate [t_k, t_k+1] with the command held; record it; check the envelope."""
@@ -172,7 +195,7 @@ class PlantApp:
                     continue
                 if self._receive(n) == R.ACCEPTED:
                     if cmd.step == k:
-                        self.latency.record(self.ep.rx_mono_ns - cmd.stamp_ns)
+                        self._latency(cmd)
                         break
                     # An authentic command for a later step cannot answer sample k (a flight
                     # computer bug): ignore it, and let the real answer for k still be accepted.
@@ -180,7 +203,7 @@ class PlantApp:
             self._step_plant(k, cmd.elevator_rad, cmd.throttle)
             self._periodic(k)
             if self.diverged:
-                self.log(f"vehicle left the envelope at t = {(k + 1) * self.sc.dt_s:.3f} s: {self.diverged}")
+                self._on_diverged((k + 1) * self.sc.dt_s)
                 break
         self.t_end_ns = monotonic_ns()
         self._finish_run()
@@ -209,13 +232,14 @@ class PlantApp:
                 if n < 0:
                     break
                 if self._receive(n) == R.ACCEPTED:
-                    self.latency.record(self.ep.rx_mono_ns - cmd.stamp_ns)
+                    self._latency(cmd)
                     self.failsafe.on_valid_command(self.ep.rx_mono_ns)
                     if cmd.step < k:
                         self.late_commands += 1  # its interval has started: applied late
                     if cmd.step > held_step:
                         held_step, held_elev, held_thr = cmd.step, cmd.elevator_rad, cmd.throttle
             state = self.failsafe.update(monotonic_ns())
+            self._failsafe_events(state)
             elev, thr = (self.trim_elevator, self.trim_throttle) if state == TRIM else (held_elev, held_thr)
             while k < tick and k < self.n:  # normally one interval; more after a slip
                 if held_step != k and state == 0:
@@ -226,13 +250,19 @@ class PlantApp:
                     self._record_truth(k)
                     self._periodic(k)
             if self.diverged:
-                self.log(f"vehicle left the envelope at t = {k * self.sc.dt_s:.3f} s: {self.diverged}")
+                self._on_diverged(k * self.sc.dt_s)
                 break
             if k < self.n:
                 self._send_sample()
         self.t_end_ns = monotonic_ns()
         self.slips, self.ticks_skipped = ticker.slips, ticker.ticks_skipped
         self._finish_run()
+
+    def _on_diverged(self, t_s: float) -> None:
+        self.log(f"vehicle left the envelope at t = {t_s:.3f} s: {self.diverged}")
+        if self.tlm is not None:
+            from sim_bridge.process.plant_telemetry import EV_DIVERGED
+            self.tlm.event(EV_DIVERGED, t_s)
 
     def _finish_run(self) -> None:
         """Tell the flight computer the run is over (a few times: it may be lost)."""
@@ -264,6 +294,7 @@ class PlantApp:
             "failsafe": self.failsafe.summary(),
             "tlog_frames": self.tlog.frames_appended if self.tlog else 0,
             "tlog_dropped": self.tlog.frames_dropped if self.tlog else 0,
+            "telemetry": self.tlm.rec.summary() if self.tlm is not None else None,
         }
         if hasattr(self, "slips"):
             out["slips"] = self.slips

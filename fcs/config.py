@@ -104,6 +104,73 @@ class SMOConfig:
 
 
 @dataclass(frozen=True)
+class UKFConfig:
+    """Unscented Kalman filter estimator (fcs.estimation.ukf), paper units.
+
+    State: V [ft/s], h [ft], gamma [rad], alpha [rad], q [rad/s] and five first-order Gauss-Markov
+    parameters: k_aero, the relative error of rho S / m that scales lift, drag and thrust [-];
+    b_gamma on gamma_dot [rad/s] (lift), b_q on q_dot [rad/s^2] (pitching moment), and the sensor
+    biases b_theta on the INS pitch [rad] and b_gyro on the rate gyro [rad/s]. The mean is propagated
+    at the loop rate (explicit Euler on the nominal model of fcs.estimation.onboard_model); the
+    filterpy predict/update runs at `correct_rate_hz` on the measurement residuals averaged over the
+    interval. 1 / (correct_rate_hz * dt_s) must be an integer.
+
+    sigma_*: 1-sigma noise of one measurement sample (R is sigma^2 / samples averaged). The defaults
+    suit the `ideal` sensors (float32 wire only); for other sensors set them from the datasheet
+    (sim_bridge.compare does this for the `realistic` preset).
+    delay_*_s: measurement delay compensated in h(x): h(t - d) = h - d V sin(gamma),
+    theta(t - d) = theta - d q.
+    proc_*_rts: process noise of each kinematic state as its 1-sigma random-walk growth [unit/sqrt(s)].
+    k_aero_sigma, bias_*_sigma: steady-state 1 sigma of each parameter; *_tau_s: its correlation time [s].
+    init_sigma_*: initial 1 sigma after a reset (V, h, q start at the measurement, gamma at 0,
+    alpha at trim.alpha_rad or theta - gamma when theta is measured; the parameters at 0 with their
+    steady-state sigma).
+    With V, h, q only, alpha and the lift scale are separable only through thrust changes and
+    manoeuvres; in steady flight alpha rests on the lift model within the k_aero / b_gamma priors.
+    ut_*: Merwe scaled sigma points (alpha, beta, kappa). engine_*: the nominal engine of eq (11),
+    driven by the throttle command, gives the thrust of the process model (ERRATA E2).
+    blend_time_s: each correction reaches the output linearly over this time (0: at once), so gamma^
+    and alpha^ have no steps (the DSC differentiates them twice through its 5 ms filters); the filter's
+    own mean jumps as usual. use_measured_q: output the gyro's q (as the SMOs do), not the filtered one.
+    """
+
+    correct_rate_hz: float = 50.0
+    blend_time_s: float = 0.3
+    use_measured_q: bool = True
+    sigma_V_fps: float = 0.01
+    sigma_h_ft: float = 0.01
+    sigma_q_radps: float = 1.0e-5
+    sigma_theta_rad: float = 1.0e-5
+    delay_h_s: float = 0.0
+    delay_theta_s: float = 0.0
+    proc_V_fps_rts: float = 0.05
+    proc_h_ft_rts: float = 0.01
+    proc_gamma_rad_rts: float = 3.0e-5
+    proc_alpha_rad_rts: float = 1.0e-5
+    proc_q_radps_rts: float = 1.0e-4
+    k_aero_sigma: float = 0.15
+    k_aero_tau_s: float = 600.0
+    bias_gamma_sigma_radps: float = 3.0e-4
+    bias_gamma_tau_s: float = 20.0
+    bias_q_sigma_radps2: float = 0.5
+    bias_q_tau_s: float = 5.0
+    bias_theta_sigma_rad: float = 1.0e-5
+    bias_theta_tau_s: float = 600.0
+    bias_gyro_sigma_radps: float = 1.0e-6
+    bias_gyro_tau_s: float = 600.0
+    init_sigma_V_fps: float = 1.0
+    init_sigma_h_ft: float = 1.0
+    init_sigma_gamma_rad: float = 0.01
+    init_sigma_alpha_rad: float = 0.035
+    init_sigma_q_radps: float = 1.0e-3
+    ut_alpha: float = 1.0
+    ut_beta: float = 2.0
+    ut_kappa: float = 0.0
+    engine_xi: float = 0.7
+    engine_wn_radps: float = 20.0
+
+
+@dataclass(frozen=True)
 class TrimConfig:
     """The nominal trim the flight computer knows (ERRATA E1, V = 15060 ft/s, h = 110000 ft).
 
@@ -129,6 +196,7 @@ class FcsConfig:
     pi: PIConfig = field(default_factory=PIConfig)
     dsc: DSCConfig = field(default_factory=DSCConfig)
     smo: SMOConfig = field(default_factory=SMOConfig)
+    ukf: UKFConfig = field(default_factory=UKFConfig)
 
 
 ESTIMATORS = ("truth", "smo-model", "smo-nn", "ukf")
@@ -187,6 +255,38 @@ def _check(cfg: FcsConfig) -> None:
         raise ConfigError(
             f"dt_s = {cfg.dt_s} s is above the observer's stability limit "
             f"{smo_euler_dt_limit_s(s):.6f} s (explicit Euler on the eta1 + k_h/Phi_h mode, ERRATA E14)")
+    _check_ukf(cfg)
+
+
+def ukf_correction_period_steps(cfg: FcsConfig) -> int:
+    """Loop steps per UKF correction, 1 / (ukf.correct_rate_hz * dt_s), rounded."""
+    return max(1, int(round(1.0 / (cfg.ukf.correct_rate_hz * cfg.dt_s))))
+
+
+def _check_ukf(cfg: FcsConfig) -> None:
+    u = cfg.ukf
+    for f in dataclasses.fields(u):
+        v = getattr(u, f.name)
+        if isinstance(v, bool):
+            continue
+        if not (isinstance(v, (int, float)) and math.isfinite(v)):
+            raise ConfigError(f"ukf.{f.name} must be a finite number, got {v!r}")
+        if f.name.startswith(("delay_", "blend_", "ut_beta", "ut_kappa")):
+            if not v >= 0:
+                raise ConfigError(f"ukf.{f.name} must be >= 0, got {v!r}")
+        elif not v > 0:
+            raise ConfigError(f"ukf.{f.name} must be positive, got {v!r}")
+    for k in ("delay_h_s", "delay_theta_s", "blend_time_s"):
+        if getattr(u, k) > 1.0:
+            raise ConfigError(f"ukf.{k} must be at most 1 s, got {getattr(u, k)!r}")
+    if u.ut_alpha > 1.0:
+        raise ConfigError(f"ukf.ut_alpha must lie in (0, 1], got {u.ut_alpha!r}")
+    if cfg.estimator == "ukf":
+        ratio = 1.0 / (u.correct_rate_hz * cfg.dt_s)
+        if ratio < 1.0 - 1e-9 or abs(ratio - round(ratio)) > 1e-6 * ratio:
+            raise ConfigError(
+                f"ukf.correct_rate_hz = {u.correct_rate_hz} Hz must divide the loop rate {1.0 / cfg.dt_s:g} Hz "
+                f"(1 / (correct_rate_hz * dt_s) = {ratio:.6g} is not a whole number of loop steps)")
 
 
 def _merge(obj, overrides: dict, prefix: str):

@@ -5,14 +5,14 @@ measurement, time step): the mission time is tick * dt_s (injected), no clock is
 printed, logged or allocated. Order within a cycle (zero-order hold on the commands):
   1. input check of the sample (non-finite / out-of-range / missing channel -> rejected and
      counted, the last command is held, nothing is fed to the estimator or controllers);
-  2. the estimate for this sample (truth or observer);
+  2. the estimate for this sample (truth or observer): the controllers use its h, V, q and
+     gamma, alpha (measured values pass straight through for truth and the SMOs, the paper's
+     assumption; the UKF gives filtered ones);
   3. filtered demands h_d, V_d (section VII) and the flight-path demand gamma_d, eq (24);
   4. DSC elevator (30)-(50) and PI throttle;
   5. the estimator and command filters advance to the next sample.
 """
 from __future__ import annotations
-
-import math
 
 from fcs.config import FcsConfig
 from fcs.control.command_filter import ThirdOrderFilter
@@ -21,15 +21,9 @@ from fcs.control.dsc import DSCController
 from fcs.control.flight_path import flight_path_demand
 from fcs.control.pi_speed import PISpeedController
 from fcs.estimation.estimator import Estimate, make_estimator
+from fcs.estimation.sample_check import INPUT_REJECT_REASONS, check_sample  # noqa: F401 (re-exported)
 from fcs.io_types import MODE_NORMAL, MODE_SAFE, ActuatorCommand, SensorSample
 
-# Input-check reasons (index into FlightComputer.input_rejects)
-REJECT_NON_FINITE, REJECT_OUT_OF_RANGE, REJECT_MISSING_CHANNEL = range(3)
-INPUT_REJECT_REASONS = ("non_finite", "out_of_range", "missing_channel")
-
-# Physical bounds of a plausible sample at this flight condition, paper units.
-BOUNDS = {"V_fps": (1000.0, 30000.0), "h_ft": (0.0, 400000.0), "q_radps": (-5.0, 5.0),
-          "gamma_rad": (-1.5, 1.5), "alpha_rad": (-1.5, 1.5)}
 
 
 class FlightComputer:
@@ -44,6 +38,9 @@ class FlightComputer:
         self.pi = PISpeedController(cfg.pi, cfg.trim.throttle)
         self.dsc = DSCController(cfg.dsc, cfg.dt_s, cfg.trim.elevator_rad)
         self.estimator = make_estimator(cfg, 0.0, cfg.trim.alpha_rad)
+        # A slow estimator task (the UKF's filterpy correction), scheduled by the caller at this rate.
+        rate = getattr(self.estimator, "correct_rate_hz", None)
+        self.estimator_task_divisor = int(round(1.0 / (rate * cfg.dt_s))) if rate else 0
         self.est = Estimate()
         self.cmd = ActuatorCommand()
         self.cmd.elevator_rad = cfg.trim.elevator_rad
@@ -52,6 +49,7 @@ class FlightComputer:
         self.cycles = 0
         self.safe_mode = False
         self._started = False
+        self._reseed_next = False
         # Signals of the last cycle (for histories and telemetry)
         self.t_s = 0.0
         self.h_cmd_ft = schedule.h0_ft
@@ -63,17 +61,8 @@ class FlightComputer:
 
     # -- input check ---------------------------------------------------------------------------
     def _check(self, s: SensorSample) -> int:
-        """-1 if the sample is usable, else a REJECT_* reason."""
-        need = self.estimator.required_valid
-        if s.valid & need != need:
-            return REJECT_MISSING_CHANNEL
-        for name, (lo, hi) in BOUNDS.items():
-            v = getattr(s, name)
-            if not math.isfinite(v):
-                return REJECT_NON_FINITE
-            if not lo <= v <= hi:
-                return REJECT_OUT_OF_RANGE
-        return -1
+        """-1 if the sample is usable, else a REJECT_* reason (fcs.estimation.sample_check)."""
+        return check_sample(s, self.estimator.required_valid)
 
     # -- safe mode (sensor loss) ---------------------------------------------------------------
     def set_adaptation_frozen(self, frozen: bool) -> None:
@@ -92,8 +81,34 @@ class FlightComputer:
         """Re-seed the observer from the measurements and resume; commands continue from the held ones."""
         self.safe_mode = False
         self.set_adaptation_frozen(False)
-        self.estimator.reset(s)
+        self.estimator.reseed(s)
         self.cmd.mode = MODE_NORMAL
+
+    def estimator_task(self, tick: int, now_ns: int = 0) -> None:
+        """The estimator's slow task (every estimator_task_divisor ticks, after the control step)."""
+        est = self.estimator
+        if est.correction_due:
+            est.correct(tick)
+
+    # -- warm restart --------------------------------------------------------------------------
+    def state(self) -> dict:
+        """Everything adaptive or dynamic, for a checkpoint (off the hot path: it allocates)."""
+        d = {"h_filter": self.h_filter.state(), "V_filter": self.V_filter.state(), "pi": self.pi.state(),
+             "dsc": self.dsc.state(), "estimator": self.estimator.state(),
+             "cmd": {"elevator_rad": self.cmd.elevator_rad, "throttle": self.cmd.throttle}}
+        return d
+
+    def set_state(self, d: dict) -> None:
+        """Restore a checkpoint; the estimator is re-seeded from the first sample that follows."""
+        self.h_filter.set_state(d["h_filter"])
+        self.V_filter.set_state(d["V_filter"])
+        self.pi.set_state(d["pi"])
+        self.dsc.set_state(d["dsc"])
+        self.estimator.set_state(d["estimator"])
+        self.cmd.elevator_rad = float(d["cmd"]["elevator_rad"])
+        self.cmd.throttle = float(d["cmd"]["throttle"])
+        self._started = True
+        self._reseed_next = True
 
     # -- the cycle -------------------------------------------------------------------------------
     def step(self, s: SensorSample, tick: int) -> ActuatorCommand:
@@ -107,6 +122,9 @@ class FlightComputer:
         if not self._started:
             self.estimator.reset(s)
             self._started = True
+        elif self._reseed_next:
+            self.estimator.reseed(s)
+            self._reseed_next = False
         self.cycles += 1
         dt = self.dt_s
         t = tick * dt
@@ -115,10 +133,10 @@ class FlightComputer:
         self.estimator.output(s, est)
         hf, Vf = self.h_filter, self.V_filter
         hf_y, Vf_y = hf.y, Vf.y
-        gd, gd_dot = flight_path_demand(s.h_ft, hf.y, s.V_fps, est.gamma_rad, hf.y_dot,
+        gd, gd_dot = flight_path_demand(est.h_ft, hf_y, est.V_fps, est.gamma_rad, hf.y_dot,
                                         self.cfg.guidance.k_hf_per_s)                  # (24)
-        dE = self.dsc.step(est.gamma_rad, est.theta_rad, est.q_radps, s.V_fps, gd, gd_dot)
-        beta_c = self.pi.step(Vf.y, s.V_fps, dt)
+        dE = self.dsc.step(est.gamma_rad, est.theta_rad, est.q_radps, est.V_fps, gd, gd_dot)
+        beta_c = self.pi.step(Vf_y, est.V_fps, dt)
         self.estimator.advance(s, dE, beta_c, dt)
         self.h_cmd_ft = self.schedule.h_cmd_ft(t)
         self.V_cmd_fps = self.schedule.V_cmd_fps(t)

@@ -41,10 +41,19 @@ def make_plant(sc: Scenario) -> PlantSim:
                     sensor_model)
 
 
-def run_inprocess(sc: Scenario, quantise_wire: bool = True) -> RunResult:
-    """Fly scenario `sc` in one process; stops early (diverged) if the plant leaves the envelope."""
+def run_inprocess(sc: Scenario, quantise_wire: bool = True, wrap_estimator=None, after_step=None) -> RunResult:
+    """Fly scenario `sc` in one process; stops early (diverged) if the plant leaves the envelope.
+
+    wrap_estimator(estimator) -> estimator: e.g. a timing wrapper (sim_bridge.compare_run);
+    after_step(k, plant, fc): called after the plant has integrated step k.
+    The estimator's slow task (the UKF's correction) runs after the control step on the ticks the
+    fcs executive would run it, so a lockstep run over UDP matches this loop.
+    """
     plant = make_plant(sc)
     fc = FlightComputer(sc.fcs, sc.schedule)
+    if wrap_estimator is not None:
+        fc.estimator = wrap_estimator(fc.estimator)
+    div = fc.estimator_task_divisor
     n = sc.n_steps
     hist = History(n)
     fcs_rec = FcsRecorder(n)
@@ -60,6 +69,8 @@ def run_inprocess(sc: Scenario, quantise_wire: bool = True) -> RunResult:
         else:
             seen.copy_from(truth)
         cmd = fc.step(seen, k)
+        if div and k % div == 0:
+            fc.estimator_task(k)
         if quantise_wire:
             quantise_command(cmd, cmd_seen)
         else:
@@ -69,6 +80,8 @@ def run_inprocess(sc: Scenario, quantise_wire: bool = True) -> RunResult:
         fcs_rec.record(k, fc)
         plant.apply(cmd_seen)
         plant.advance()
+        if after_step is not None:
+            after_step(k, plant, fc)
         reason = plant.diverged()
         if reason:
             break

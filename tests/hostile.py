@@ -55,6 +55,15 @@ class Hostile:
             setattr(s, k, v)
         return bytes(enc.encode_sensor(s))
 
+    def spent_frames(self, n: int) -> tuple[list[bytes], bytes]:
+        """(n valid signed frames, a guard frame): send the guard first. It is signed later on the
+        same stream (so the receiver's replay window moves past the n frames) but has a NaN payload
+        (so it is refused). Bit flips of the n frames can then never be accepted: a flip that
+        restores one is a replay."""
+        frames = [self._good(self.insider, 10**6 + k) for k in range(n)]
+        guard = self.make("non_finite")
+        return frames, guard
+
     def make(self, kind: str, step: int = 10**6) -> bytes:
         g = self._good
         if kind == "not_mavlink":

@@ -78,7 +78,7 @@ class FakePlant:
                 c = ActuatorCommand()
                 c.copy_from(self.cmd)
                 return c
-        raise AssertionError(f"no command for step {s.step}")
+        raise AssertionError(f"no command for step {s.step}; plant-side decode counts {R.counts_by_name(self.rx.counts)}")
 
 
 def test_fcs_socket_rejects_hostile_datagrams_and_the_controller_never_sees_them(tmp_path):

@@ -38,6 +38,12 @@ class ThirdOrderFilter:
         self.y_dot = 0.0
         self.y_ddot = 0.0
 
+    def state(self) -> dict:
+        return {"y": self.y, "y_dot": self.y_dot, "y_ddot": self.y_ddot}
+
+    def set_state(self, d: dict) -> None:
+        self.y, self.y_dot, self.y_ddot = float(d["y"]), float(d["y_dot"]), float(d["y_ddot"])
+
     def advance(self, u: float) -> None:
         """Advance one step with the input u held over the step."""
         p, g = self._phi, self._gam

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from fcs.config import DSCConfig
 from fcs.control.rbf import RBFNetwork
 
@@ -29,6 +31,7 @@ class DSCController:
         self._k3 = 1.0 - math.exp(-dt_s / cfg.tau3_s)
         self.frozen = False
         self.started = False
+        self.weights_loaded = False
         self.z2 = self.z3 = 0.0
         self.S1 = self.S2 = self.S3 = 0.0
         self.xbar2 = self.xbar3 = 0.0
@@ -56,7 +59,7 @@ class DSCController:
         self.g1.basis()
         self.gf3.basis()
         self.g3.basis()
-        if not self.started and c.weight_init == "trim":
+        if not self.started and c.weight_init == "trim" and not self.weights_loaded:
             # Warm start: weights that hold the present pitch and the trim elevator (ERRATA E10).
             self.gf1.set_min_norm_output(-theta)
             self.gf3.set_min_norm_output(-self.elevator_trim_rad)
@@ -85,6 +88,22 @@ class DSCController:
         self.xbar2, self.xbar3 = xbar2, xbar3
         self.z2_dot, self.z3_dot = z2_dot, z3_dot
         return dE
+
+    def state(self) -> dict:
+        """Adaptive state for a checkpoint: the four networks' weights and the filter states."""
+        d = {f"theta_{k}": n.theta.copy() for k, n in self.networks().items()}
+        d.update(z2=self.z2, z3=self.z3, started=float(self.started))
+        return d
+
+    def set_state(self, d: dict, restart_filters: bool = True) -> None:
+        """Restore the weights; with restart_filters the filters (38), (42) re-initialise from the next
+        sample (z2(0) = xbar2(0), z3(0) = xbar3(0)) instead of continuing from a stale state, so a
+        warm restart takes over from the live plant without a kick."""
+        for k, n in self.networks().items():
+            np.copyto(n.theta, d[f"theta_{k}"])
+        self.z2, self.z3 = float(d["z2"]), float(d["z3"])
+        self.started = not restart_filters and bool(d["started"])
+        self.weights_loaded = True
 
     def networks(self) -> dict[str, RBFNetwork]:
         return {"gf1": self.gf1, "g1": self.g1, "gf3": self.gf3, "g3": self.g3}

@@ -22,6 +22,12 @@ class PISpeedController:
         self.integral = self.throttle_trim if throttle is None else throttle
         self.saturated = False
 
+    def state(self) -> dict:
+        return {"integral": self.integral}
+
+    def set_state(self, d: dict) -> None:
+        self.integral = float(d["integral"])
+
     def step(self, V_d_fps: float, V_fps: float, dt_s: float) -> float:
         """Throttle command beta_c for this sample; advances the integrator by dt_s."""
         c = self.cfg

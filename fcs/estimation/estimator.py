@@ -42,6 +42,15 @@ class TruthEstimator:
     def advance(self, s: SensorSample, elevator_rad: float, throttle: float, dt_s: float) -> None:
         pass
 
+    def reseed(self, s: SensorSample) -> None:
+        pass
+
+    def state(self) -> dict:
+        return {}
+
+    def set_state(self, d: dict) -> None:
+        pass
+
     def networks(self) -> dict:
         return {}
 
@@ -72,6 +81,16 @@ class SMOEstimator:
     def advance(self, s: SensorSample, elevator_rad: float, throttle: float, dt_s: float) -> None:
         self.obs.advance(s.V_fps, s.h_ft, s.q_radps, elevator_rad, throttle, dt_s)
 
+    def reseed(self, s: SensorSample) -> None:
+        """After a sensor outage: h^, q^ from the measurements, gamma^, alpha^ kept (no bump)."""
+        self.obs.reseed(s.h_ft, s.q_radps)
+
+    def state(self) -> dict:
+        return self.obs.state()
+
+    def set_state(self, d: dict) -> None:
+        self.obs.set_state(d)
+
     @property
     def frozen(self) -> bool:
         return self.obs.frozen
@@ -94,5 +113,5 @@ def make_estimator(cfg: FcsConfig, gamma0_rad: float = 0.0, alpha0_rad: float = 
         return SMOEstimator(NNSMO(cfg.smo), gamma0_rad, alpha0_rad)
     if cfg.estimator == "ukf":
         from fcs.estimation.ukf import UKFEstimator
-        return UKFEstimator(cfg)
+        return UKFEstimator(cfg, auto_correct=False)  # its correction is a task of its own
     raise ValueError(f"unknown estimator {cfg.estimator!r}")

@@ -39,6 +39,21 @@ class _SMOBase:
     def reset(self, h_ft: float, q_radps: float, gamma_rad: float, alpha_rad: float) -> None:
         self.h_hat, self.q_hat, self.gamma_hat, self.alpha_hat = h_ft, q_radps, gamma_rad, alpha_rad
 
+    def reseed(self, h_ft: float, q_radps: float) -> None:
+        """Measured states back to the measurements; gamma^, alpha^ keep their estimates."""
+        self.h_hat, self.q_hat = h_ft, q_radps
+
+    def state(self) -> dict:
+        d = {"h_hat": self.h_hat, "q_hat": self.q_hat, "gamma_hat": self.gamma_hat, "alpha_hat": self.alpha_hat}
+        d.update({f"theta_{k}": n.theta.copy() for k, n in self.networks().items()})
+        return d
+
+    def set_state(self, d: dict) -> None:
+        self.h_hat, self.q_hat = float(d["h_hat"]), float(d["q_hat"])
+        self.gamma_hat, self.alpha_hat = float(d["gamma_hat"]), float(d["alpha_hat"])
+        for k, n in self.networks().items():
+            n.theta[:] = d[f"theta_{k}"]
+
     def _models(self, V, h, q, dE, beta_c) -> tuple[float, float]:
         raise NotImplementedError
 

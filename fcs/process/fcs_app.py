@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import time
 
+from fcs.checkpoint import CheckpointWriter
 from fcs.executive.clock import MonotonicClock, monotonic_ns
 from fcs.executive.events import EV_SLIP as EXEC_SLIP
 from fcs.executive.events import EV_TASK_OVERRUN as EXEC_TASK_OVERRUN
@@ -60,8 +61,15 @@ class FcsApp:
             TaskSpec("control", self.rate_hz, 0, opts.control_budget_us),
             TaskSpec("link", 10, 3 % max(1, self.rate_hz // 10), 200.0),
             TaskSpec("housekeeping", 1, 7 % self.rate_hz, 600.0),
+            TaskSpec("checkpoint", 1, (self.rate_hz // 2) % self.rate_hz, 600.0),
         ]
-        callbacks = {"control": self._control, "link": self._link, "housekeeping": self._housekeeping}
+        callbacks = {"control": self._control, "link": self._link, "housekeeping": self._housekeeping,
+                     "checkpoint": self._checkpoint}
+        self.ckpt = CheckpointWriter(opts.checkpoint_path) if getattr(opts, "checkpoint_path", None) else None
+        if self.fc.estimator_task_divisor:
+            self.tasks.append(TaskSpec("estimator", self.rate_hz // self.fc.estimator_task_divisor, 0,
+                                       opts.estimator_budget_us))
+            callbacks["estimator"] = self.fc.estimator_task
         if self.tlm is not None:
             rate = int(opts.telemetry_rate)
             self.tasks.append(TaskSpec("telemetry", rate, 0, 100.0))  # same steps as the plant logs
@@ -78,8 +86,14 @@ class FcsApp:
         self.last_step_done = -1
         self._rx_prev = self._tx_prev = 0
         self.rx_rate_hz = self.tx_rate_hz = 0.0
+        self.resumed_from_step = None
         self.last_period_error_ns = 0
         self.last_compute_ns = 0
+
+    def resume(self, state: dict, meta: dict) -> None:
+        """Warm restart from a checkpoint of this mission (fcs.checkpoint)."""
+        self.fc.set_state(state)
+        self.resumed_from_step = int(meta["step"])
 
     # -- tasks ------------------------------------------------------------------------------------
     def _control(self, tick: int, now_ns: int) -> None:
@@ -159,6 +173,12 @@ class FcsApp:
                 elif e.code == EXEC_SLIP:
                     self.tlm.event(EV_SLIP, e.value)
         collect_since_freeze(tick, now_ns)
+
+    def _checkpoint(self, tick: int, now_ns: int) -> None:
+        """Adaptive state to the writer thread (1 Hz; allocates a few kB, off the 1 kHz path)."""
+        if self.ckpt is not None and self.last_step_done >= 0:
+            self.ckpt.capture(self.fc.state(), {"mission": self.m.name, "estimator": self.m.fcs.estimator,
+                                                "step": self.last_step_done})
 
     # -- receiving --------------------------------------------------------------------------------
     def _send_msg(self, msg) -> None:
@@ -275,4 +295,6 @@ class FcsApp:
             "achieved_rate_hz": round(ex["cycles_run"] / ex["span_s"], 2) if ex["span_s"] else None,
             "executive": ex,
             "telemetry": self.tlm.rec.summary() if self.tlm is not None else None,
+            "checkpoint": self.ckpt.summary() if self.ckpt is not None else None,
+            "resumed_from_step": self.resumed_from_step,
         }

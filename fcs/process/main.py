@@ -37,6 +37,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--ready-file", help="write {'port': N, 'pid': P} here (atomically) once the socket is bound")
     p.add_argument("--control-budget-us", type=float, default=300.0,
                    help="time budget of the 1 kHz control task; runs over it are counted as overruns (default 300)")
+    p.add_argument("--estimator-budget-us", type=float, default=900.0,
+                   help="time budget of the slow estimator task (the UKF's 50 Hz correction; default 900)")
     p.add_argument("--sensor-timeout-ms", type=float, default=20.0,
                    help="realtime: safe mode after this long without a valid sensor sample (default 20)")
     p.add_argument("--idle-timeout-s", type=float, default=10.0,
@@ -47,6 +49,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="realtime: run each cycle this long after the plant's sample stamp (default 250)")
     p.add_argument("--spin-margin-us", type=float, default=300.0,
                    help="realtime: spin on the clock for the last part of each period (default 300)")
+    p.add_argument("--resume", nargs="?", const="", metavar="CHECKPOINT",
+                   help="warm restart: restore the adaptive state from CHECKPOINT (default RUN_DIR/fcs_checkpoint.npz) "
+                        "and take over control from the live plant")
+    p.add_argument("--no-checkpoint", action="store_true",
+                   help="do not write RUN_DIR/fcs_checkpoint.npz (default: written atomically at 1 Hz)")
     p.add_argument("--pin-cpu", type=int, default=-1, help="pin the process to this CPU (default: no pinning)")
     p.add_argument("--rt-priority", action="store_true",
                    help="try SCHED_FIFO (or a lower nice value) for the control loop; says whether it took effect")
@@ -87,9 +94,25 @@ def main(argv: list[str] | None = None) -> int:
     except (MissionError, KeyFileError) as exc:
         print(f"fcs: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    from fcs.checkpoint import CheckpointError, read_checkpoint
+    ckpt_default = Path(args.run_dir) / "fcs_checkpoint.npz"
+    checkpoint = None
+    if args.resume is not None:
+        try:
+            checkpoint = read_checkpoint(args.resume or ckpt_default)
+        except CheckpointError as exc:
+            print(f"fcs: error: --resume: {exc}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        meta = checkpoint[1]
+        if meta.get("mission") != mission.name or meta.get("estimator") != mission.fcs.estimator:
+            print(f"fcs: error: --resume: the checkpoint is of mission {meta.get('mission')!r} with estimator "
+                  f"{meta.get('estimator')!r}, not {mission.name!r} with {mission.fcs.estimator!r}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+    args.checkpoint_path = None if args.no_checkpoint else str(ckpt_default)
     from fcs.telemetry.sink import TelemetrySinkError, parse_telemetry_spec
+    rrd_name = "fcs.rrd" if args.resume is None else "fcs-resumed.rrd"
     try:
-        sinks = parse_telemetry_spec(args.telemetry, default_rrd=str(Path(args.run_dir) / "fcs.rrd"))
+        sinks = parse_telemetry_spec(args.telemetry, default_rrd=str(Path(args.run_dir) / rrd_name))
     except TelemetrySinkError as exc:
         print(f"fcs: error: --telemetry: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -123,6 +146,9 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_FAILED
     log(f"mission {mission.name}: estimator {mission.fcs.estimator}, {mission.n_steps} steps at "
         f"{app.rate_hz} Hz, mode {args.mode}, plant 127.0.0.1:{args.plant_port}, own port {app.ep.port}")
+    if checkpoint is not None:
+        app.resume(*checkpoint)
+        log(f"resumed from the checkpoint of step {app.resumed_from_step}")
     if args.ready_file:
         write_json_atomic(args.ready_file, {"port": app.ep.port, "pid": os.getpid()})
     log("task table: " + ", ".join(f"{t.name} {t.rate_hz:g} Hz budget {t.budget_us:g} us" for t in app.tasks))
@@ -153,15 +179,18 @@ def main(argv: list[str] | None = None) -> int:
             reason = f"stopped by {stop.signal_name}"
         if prio is not None:
             rt.restore_priority(prio)
+        if app.ckpt is not None:
+            app.ckpt.close()
         if app.tlm is not None:
             for problem in app.tlm.close().get("problems", []):
                 log(f"telemetry: {problem}")
         summary = app.summary()
         summary["exit_reason"] = reason
         app.ep.close()
-        save_npz(run_dir / "fcs_history.npz", app.rec.result())
-        save_perf(run_dir / "fcs_perf.npz", app.exec.perf, app.tasks)
-        write_json_atomic(run_dir / "fcs_summary.json", summary)
+        suffix = "" if args.resume is None else "_resumed"
+        save_npz(run_dir / f"fcs_history{suffix}.npz", app.rec.result())
+        save_perf(run_dir / f"fcs_perf{suffix}.npz", app.exec.perf, app.tasks)
+        write_json_atomic(run_dir / f"fcs_summary{suffix}.json", summary)
     ex = summary["executive"]
     log(f"{reason}: last step {summary['last_step']}, {ex['cycles_run']} cycles, overruns {ex['overruns']}, "
         f"slips {ex['slips']}, late samples {ex['late_samples']}, duplicates answered "

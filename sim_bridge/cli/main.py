@@ -4,12 +4,15 @@ from __future__ import annotations
 import argparse
 import sys
 
-from sim_bridge.cli import bench_cmd, run_cmd, scenarios_cmd
+from sim_bridge.cli import bench_cmd, compare_cmd, keygen_cmd, run_cmd, scenarios_cmd, timing_cmd
 
 COMMANDS = {
     "run": run_cmd,
     "scenarios": scenarios_cmd,
     "bench": bench_cmd,
+    "timing": timing_cmd,
+    "keygen": keygen_cmd,
+    "compare-observers": compare_cmd,
 }
 
 

@@ -73,7 +73,13 @@ def run_two_process(sc, args, run_dir: Path) -> int:
 
 
 def _wait_pair(plant, fcs, stop) -> None:
-    """Until both have exited; if one ends, give the other a grace period, then stop it."""
+    """Until both have exited, or stop() says so.
+
+    The plant is the vehicle: if the flight computer dies, the plant flies on in its failsafe until
+    its run ends (real time) or it gives up waiting (lockstep), so that `fcs --resume` can take over.
+    Only a flight computer that refused its input (exit 2) stops the run at once. When the plant
+    ends, the flight computer gets a grace period to see the end of the run, then it is stopped.
+    """
     grace_deadline = None
     while True:
         if stop():
@@ -81,10 +87,10 @@ def _wait_pair(plant, fcs, stop) -> None:
         p_done, f_done = plant.poll() is not None, fcs.poll() is not None
         if p_done and f_done:
             return
-        if (p_done or f_done) and grace_deadline is None:
-            failed = (p_done and plant.returncode not in (0, 3)) or (f_done and fcs.returncode != 0)
-            grace_deadline = time.monotonic() + (1.0 if failed else 5.0)
+        if f_done and fcs.returncode == 2:
+            return
+        if p_done and grace_deadline is None:
+            grace_deadline = time.monotonic() + 5.0
         if grace_deadline is not None and time.monotonic() > grace_deadline:
             return
         time.sleep(0.05)
-

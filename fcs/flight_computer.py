@@ -104,7 +104,7 @@ class FlightComputer:
         self.V_filter.set_state(d["V_filter"])
         self.pi.set_state(d["pi"])
         self.dsc.set_state(d["dsc"])
-        self.estimator.set_state(d["estimator"])
+        self.estimator.set_state(d.get("estimator", {}))  # {} for the full-state estimator
         self.cmd.elevator_rad = float(d["cmd"]["elevator_rad"])
         self.cmd.throttle = float(d["cmd"]["throttle"])
         self._started = True

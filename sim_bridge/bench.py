@@ -98,7 +98,8 @@ def scipy_baseline(seconds: float) -> float:
     return seconds / wall
 
 
-def run_bench(steps: int = 20000, loop_seconds: float = 20.0) -> dict:
+def run_bench(steps: int = 20000, loop_seconds: float = 20.0, link: bool = True) -> dict:
+    from sim_bridge.bench_link import lockstep_bench, loopback_rtt_us, telemetry_overhead
     gc.collect()
     t_fc, t_pl = _timed_closed_loop("fig2", steps)
     t_smo = bench_smo(steps)
@@ -107,7 +108,7 @@ def run_bench(steps: int = 20000, loop_seconds: float = 20.0) -> dict:
     base_s = min(2.0, loop_seconds)
     scipy_x = scipy_baseline(base_s)
     inproc_x = r.steps_run * sc.dt_s / r.wall_s
-    return {
+    out = {
         "machine": {"python": platform.python_version(), "machine": platform.machine(),
                     "processor": platform.processor() or "unknown"},
         "controller_step_us": pct(t_fc[1000:]),
@@ -118,7 +119,13 @@ def run_bench(steps: int = 20000, loop_seconds: float = 20.0) -> dict:
         "scipy_baseline_x_realtime": round(scipy_x, 3),
         "scipy_baseline_seconds": base_s,
         "inprocess_vs_scipy_ratio": round(inproc_x / scipy_x, 1),
+        "inprocess_step_us": round(1e3 / inproc_x, 2),
     }
+    if link:
+        out.update(lockstep_bench(loop_seconds))
+        out["loopback_rtt_us"] = loopback_rtt_us()
+        out.update(telemetry_overhead())
+    return out
 
 
 def format_bench(r: dict) -> str:
@@ -130,7 +137,13 @@ def format_bench(r: dict) -> str:
              f"  {'in-process loop (fig6)':24s} {r['inprocess_x_realtime']:8.1f} x real time",
              f"  {'scipy solve_ivp baseline':24s} {r['scipy_baseline_x_realtime']:8.2f} x real time "
              f"(ratio {r['inprocess_vs_scipy_ratio']:.0f}x)"]
-    for key, label in (("lockstep_x_realtime", "lockstep over UDP"),):
-        if key in r:
-            lines.append(f"  {label:24s} {r[key]:8.1f} x real time")
+    if "lockstep_x_realtime" in r:
+        ls = r["lockstep_step_us"]
+        lines.append(f"  {'lockstep over UDP (fig6)':24s} {r['lockstep_x_realtime']:8.1f} x real time; one step "
+                     f"p50 {ls['p50']} us, p99 {ls['p99']} us  (= in-process step {r['inprocess_step_us']} us + "
+                     f"loopback round trip p50 {r['loopback_rtt_us']['p50']} us + decode/encode)")
+    if "telemetry_overhead_pct" in r:
+        on, off = r["cycle_compute_telemetry_on_us"], r["cycle_compute_telemetry_off_us"]
+        lines.append(f"  {'fcs cycle, telemetry':24s} off p50 {off['p50']} us, on p50 {on['p50']} us: "
+                     f"overhead {r['telemetry_overhead_pct']:+.1f} % (median)")
     return "\n".join(lines)

@@ -10,7 +10,7 @@ from fcs.telemetry.schema import DROPPED_EVENTS_PATH, DROPPED_ROWS_PATH
 
 RUN_PANELS: tuple[PanelSpec, ...] = (
     PanelSpec("Altitude [ft]: true, command, filtered demand", (
-        "/vehicle/state/h_ft", "/fcs/cmd/h_cmd_ft", "/fcs/cmd/h_filtered_ft")),
+        "/vehicle/state/h_ft", "/fcs/cmd/h_cmd_ft", "/fcs/cmd/h_filtered_ft", "/fcs/estimate/h_ft")),
     PanelSpec("Speed [ft/s]: true, command, filtered demand", (
         "/vehicle/state/V_fps", "/fcs/cmd/V_cmd_fps", "/fcs/cmd/V_filtered_fps")),
     PanelSpec("Flight-path angle [deg]: true vs estimated, demand", (

@@ -35,6 +35,29 @@ _ORANGE, _RED, _GREEN, _BLUE, _PURPLE, _GREY = ((255, 165, 60), (230, 70, 70), (
                                                (90, 140, 255), (180, 110, 230), (170, 170, 170))
 
 
+def register_reject_events(table: EventTable, base: int, side: str) -> None:
+    """One WARN event code per reject reason (base + reason code): '<side> link: N datagrams rejected (reason)'."""
+    for code, name in enumerate(R.REASON_NAMES):
+        if code >= R.FIRST_REJECT:
+            table.register(base + code, "WARN", f"{side} link: {{ivalue}} datagrams rejected ({name})")
+
+
+class RejectReporter:
+    """Turns growing reject counters (by reason) into events, at the caller's rate (off the 1 kHz path)."""
+
+    def __init__(self, counts, base: int, event) -> None:
+        self.counts, self.base, self.event = counts, base, event
+        self.seen = [0] * R.N_REASONS
+
+    def report(self) -> None:
+        counts, seen = self.counts, self.seen
+        for code in range(R.FIRST_REJECT, R.N_REASONS):
+            n = int(counts[code])
+            if n != seen[code]:
+                self.event(self.base + code, n - seen[code])
+                seen[code] = n
+
+
 def fcs_event_table() -> EventTable:
     t = default_event_table()
     t.register(EV_SAFE_MODE_ON, "ERROR", "fcs: safe mode ON: no valid sensor sample for {value:.1f} ms "
@@ -44,9 +67,7 @@ def fcs_event_table() -> EventTable:
     t.register(EV_SLIP, "WARN", "fcs: cycle slip, {ivalue} ticks skipped")
     t.register(EV_ALT_STEP, "INFO", "scenario: altitude command step {value:+.0f} ft")
     t.register(EV_SPEED_STEP, "INFO", "scenario: speed command step {value:+.0f} ft/s")
-    for code, name in enumerate(R.REASON_NAMES):
-        if code >= R.FIRST_REJECT:
-            t.register(EV_FCS_REJECT_BASE + code, "WARN", f"fcs link: {{ivalue}} datagrams rejected ({name})")
+    register_reject_events(t, EV_FCS_REJECT_BASE, "fcs")
     return t
 
 
@@ -102,7 +123,7 @@ class FcsTelemetry:
         self._observer = getattr(app.fc.estimator, "obs", None)  # an SMO's h^, q^
         self.nets = tuple(list(app.fc.dsc.networks().values()) + list(app.fc.estimator.networks().values()))
         self._reject_codes = tuple(R.REASON_NAMES.index(n) for n in REJECT_CHANNELS)
-        self._reject_seen = [0] * R.N_REASONS
+        self._rejects = RejectReporter(app.rx.counts, EV_FCS_REJECT_BASE, self.event)
         steps = [(t, EV_ALT_STEP, dh) for t, dh in app.m.schedule.altitude_steps]
         steps += [(t, EV_SPEED_STEP, dV) for t, dV in app.m.schedule.speed_steps]
         self._steps = sorted(steps)
@@ -167,13 +188,7 @@ class FcsTelemetry:
 
     def report_rejects(self) -> None:
         """Events for new rejects since the last call (the 10 Hz link task calls it)."""
-        counts = self.app.rx.counts
-        seen = self._reject_seen
-        for code in range(R.FIRST_REJECT, R.N_REASONS):
-            n = int(counts[code])
-            if n != seen[code]:
-                self.event(EV_FCS_REJECT_BASE + code, n - seen[code])
-                seen[code] = n
+        self._rejects.report()
 
     def close(self) -> dict:
         return self.rec.close()

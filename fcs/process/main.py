@@ -16,6 +16,8 @@ os.environ.setdefault("MAVLINK20", "1")
 
 from fcs.link.key_file import KeyFileError, load_key_file  # noqa: E402
 from fcs.mission import MissionError, load_mission  # noqa: E402
+from fcs.process.process_args import (StartupError, add_common_arguments, apply_realtime_settings,  # noqa: E402
+                                      check_positive, telemetry_sinks)
 from fcs.process.lifecycle import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, Log, StopFlag, write_json_atomic  # noqa: E402
 
 
@@ -25,16 +27,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scenario", required=True,
                    help="scenario TOML path (e.g. sim_bridge/scenarios/fig6.toml): the flight computer reads "
                         "its commands, gains and estimator from it")
+    add_common_arguments(p, peer="plant", rrd_name="fcs.rrd")
     p.add_argument("--config", help="TOML of gain overrides (same keys as the scenario's [fcs] table), applied last")
-    p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep",
-                   help="lockstep: one cycle per sensor sample, clock = sample time; realtime: fixed-rate "
-                        "executive on the monotonic clock")
-    p.add_argument("--key-file", required=True, help="32-byte MAVLink 2 signing key file, mode 0600")
     p.add_argument("--plant-port", type=int, default=14600, help="the plant's UDP port on 127.0.0.1 (default 14600)")
     p.add_argument("--port", type=int, default=0, help="own UDP port on 127.0.0.1 (default 0: any free port)")
-    p.add_argument("--run-dir", default=".", help="folder for fcs_history.npz, fcs_summary.json, fcs_perf.npz")
-    p.add_argument("--duration", type=float, help="override the scenario's duration [s]")
-    p.add_argument("--ready-file", help="write {'port': N, 'pid': P} here (atomically) once the socket is bound")
     p.add_argument("--control-budget-us", type=float, default=300.0,
                    help="time budget of the 1 kHz control task; runs over it are counted as overruns (default 300)")
     p.add_argument("--estimator-budget-us", type=float, default=900.0,
@@ -43,27 +39,13 @@ def build_parser() -> argparse.ArgumentParser:
                    help="realtime: safe mode after this long without a valid sensor sample (default 20)")
     p.add_argument("--idle-timeout-s", type=float, default=10.0,
                    help="give up when the plant has been silent this long (default 10)")
-    p.add_argument("--spin-wait-us", type=float, default=2000.0,
-                   help="lockstep: poll the socket without sleeping for this long before blocking (default 2000)")
     p.add_argument("--phase-us", type=float, default=250.0,
                    help="realtime: run each cycle this long after the plant's sample stamp (default 250)")
-    p.add_argument("--spin-margin-us", type=float, default=300.0,
-                   help="realtime: spin on the clock for the last part of each period (default 300)")
     p.add_argument("--resume", nargs="?", const="", metavar="CHECKPOINT",
                    help="warm restart: restore the adaptive state from CHECKPOINT (default RUN_DIR/fcs_checkpoint.npz) "
                         "and take over control from the live plant")
     p.add_argument("--no-checkpoint", action="store_true",
                    help="do not write RUN_DIR/fcs_checkpoint.npz (default: written atomically at 1 Hz)")
-    p.add_argument("--pin-cpu", type=int, default=-1, help="pin the process to this CPU (default: no pinning)")
-    p.add_argument("--rt-priority", action="store_true",
-                   help="try SCHED_FIFO (or a lower nice value) for the control loop; says whether it took effect")
-    p.add_argument("--telemetry", default="off",
-                   help="rerun telemetry sinks, comma-separated: off (default) | rrd[:PATH] (default PATH: "
-                        "RUN_DIR/fcs.rrd) | connect[:URL] | serve[:PORT] | viewer")
-    p.add_argument("--telemetry-rate", type=int, default=100,
-                   help="telemetry rows per second; must divide the loop rate (default 100, 1000 = every step)")
-    p.add_argument("--recording-id", default="",
-                   help="rerun recording id shared with the plant process (default: a new one)")
     p.add_argument("--no-blueprint", action="store_true",
                    help="do not send the fcs-only dashboard (the plant sends the whole run's one)")
     return p
@@ -109,23 +91,16 @@ def main(argv: list[str] | None = None) -> int:
                   f"{meta.get('estimator')!r}, not {mission.name!r} with {mission.fcs.estimator!r}", file=sys.stderr)
             return EXIT_BAD_INPUT
     args.checkpoint_path = None if args.no_checkpoint else str(ckpt_default)
-    from fcs.telemetry.sink import TelemetrySinkError, parse_telemetry_spec
-    rrd_name = "fcs.rrd" if args.resume is None else "fcs-resumed.rrd"
-    try:
-        sinks = parse_telemetry_spec(args.telemetry, default_rrd=str(Path(args.run_dir) / rrd_name))
-    except TelemetrySinkError as exc:
-        print(f"fcs: error: --telemetry: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    rate_hz = int(round(1.0 / mission.dt_s))
-    if args.telemetry_rate <= 0 or rate_hz % args.telemetry_rate:
-        print(f"fcs: error: --telemetry-rate {args.telemetry_rate} must divide the loop rate {rate_hz} Hz",
-              file=sys.stderr)
-        return EXIT_BAD_INPUT
-    for name in ("sensor_timeout_ms", "idle_timeout_s", "control_budget_us"):
-        if getattr(args, name) <= 0:
-            print(f"fcs: error: --{name.replace('_', '-')} must be positive", file=sys.stderr)
-            return EXIT_BAD_INPUT
     run_dir = Path(args.run_dir)
+    rate_hz = int(round(1.0 / mission.dt_s))
+    try:
+        check_positive(args, ("sensor_timeout_ms", "idle_timeout_s", "control_budget_us", "estimator_budget_us"))
+        sinks, rid = telemetry_sinks(args, run_dir, "fcs.rrd" if args.resume is None else "fcs-resumed.rrd")
+        if rate_hz % args.telemetry_rate:
+            raise StartupError(f"--telemetry-rate {args.telemetry_rate} must divide the loop rate {rate_hz} Hz")
+    except StartupError as exc:
+        print(f"fcs: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     run_dir.mkdir(parents=True, exist_ok=True)
     from fcs.executive import realtime as rt
     from fcs.executive.perf_io import save_perf
@@ -134,10 +109,7 @@ def main(argv: list[str] | None = None) -> int:
     from fcs.recorder import save_npz
     factory = None
     if sinks.enabled:
-        import uuid
-
         from fcs.process.fcs_telemetry import FcsTelemetry
-        rid = args.recording_id or str(uuid.uuid4())
         factory = lambda a: FcsTelemetry(a, sinks, rid, args.telemetry_rate, not args.no_blueprint)  # noqa: E731
     try:
         app = FcsApp(mission, args, key, log, stop.event, factory)
@@ -152,13 +124,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.ready_file:
         write_json_atomic(args.ready_file, {"port": app.ep.port, "pid": os.getpid()})
     log("task table: " + ", ".join(f"{t.name} {t.rate_hz:g} Hz budget {t.budget_us:g} us" for t in app.tasks))
-    if args.pin_cpu >= 0:
-        r = rt.pin_cpu(args.pin_cpu)
-        log(f"pin to CPU {args.pin_cpu}: {'ok' if r.ok else 'not applied'} ({r.detail})")
-    prio = None
-    if args.rt_priority:
-        prio = rt.raise_priority()
-        log(f"real-time priority: {'ok' if prio.ok else 'not applied'} ({prio.detail})")
+    prio = apply_realtime_settings(args, log)
     if app.tlm is not None:
         app.tlm.start()
         for problem in app.tlm.rec.problems:

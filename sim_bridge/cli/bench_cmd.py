@@ -11,12 +11,13 @@ def add_arguments(p) -> None:
     p.add_argument("--steps", type=int, default=20000, help="steps per micro-benchmark (default 20000)")
     p.add_argument("--loop-seconds", type=float, default=20.0,
                    help="simulated seconds of each closed-loop benchmark (default 20)")
+    p.add_argument("--no-link", action="store_true", help="skip the lockstep-over-UDP and telemetry benchmarks")
 
 
 def main(args) -> int:
     from sim_bridge.bench import format_bench, run_bench
     run_dir = new_run_dir("bench", args.out)
-    results = run_bench(args.steps, args.loop_seconds)
+    results = run_bench(args.steps, args.loop_seconds, link=not args.no_link)
     write_json(run_dir / "bench.json", results)
     print(format_bench(results))
     print(f"  written                  {run_dir / 'bench.json'}")

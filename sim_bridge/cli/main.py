@@ -4,7 +4,8 @@ from __future__ import annotations
 import argparse
 import sys
 
-from sim_bridge.cli import bench_cmd, compare_cmd, keygen_cmd, run_cmd, scenarios_cmd, timing_cmd
+from sim_bridge.cli import (bench_cmd, compare_cmd, keygen_cmd, run_cmd, scenarios_cmd, screenshot_cmd,
+                            timing_cmd)
 
 COMMANDS = {
     "run": run_cmd,
@@ -12,6 +13,7 @@ COMMANDS = {
     "bench": bench_cmd,
     "timing": timing_cmd,
     "keygen": keygen_cmd,
+    "screenshot": screenshot_cmd,
     "compare-observers": compare_cmd,
 }
 

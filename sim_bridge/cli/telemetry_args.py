@@ -64,15 +64,15 @@ def write_observer_error(path: Path, hist: dict, rid: str, rate_hz: int) -> bool
     t = hist["t_s"]
     step = max(1, int(round(1.0 / (rate_hz * (t[1] - t[0])))) if len(t) > 1 else 1)
     sel = slice(0, len(t), step)
+    from sim_bridge.process.plant_telemetry import observer_error_schema
     rec = rr.RecordingStream("hsv-hil", recording_id=rid)
     rec.save(str(path))
     times = rr.TimeColumn("sim_time", duration=t[sel])
-    for name, truth, est, color in (("gamma_deg", "gamma_rad", "gamma_est_rad", (180, 110, 230)),
-                                    ("alpha_deg", "alpha_rad", "alpha_est_rad", (255, 165, 60))):
-        ent = f"/observer_error/{name}"
-        rec.log(ent, rr.SeriesLines(colors=[color], names=[f"{name[:-4]} truth - estimate [deg]"]), static=True)
+    for ch, (truth, est) in zip(observer_error_schema().channels,
+                                (("gamma_rad", "gamma_est_rad"), ("alpha_rad", "alpha_est_rad"))):
+        rec.log(ch.entity_path, rr.SeriesLines(colors=[ch.color], names=[ch.display_name]), static=True)
         err = np.degrees(hist[truth][sel] - hist[est][sel])
-        rec.send_columns(ent, indexes=[times], columns=rr.Scalars.columns(scalars=err))
+        rec.send_columns(ch.entity_path, indexes=[times], columns=rr.Scalars.columns(scalars=err))
     rec.flush()
     rec.disconnect()
     return True

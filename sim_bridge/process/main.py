@@ -15,6 +15,8 @@ from pathlib import Path
 os.environ.setdefault("MAVLINK20", "1")
 
 from fcs.link.key_file import KeyFileError, load_key_file  # noqa: E402
+from fcs.process.process_args import (StartupError, add_common_arguments, apply_realtime_settings,  # noqa: E402
+                                      check_positive, telemetry_sinks)
 from fcs.process.lifecycle import (EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_FAILED, EXIT_OK, Log,  # noqa: E402
                                    StopFlag, write_json_atomic)
 
@@ -25,15 +27,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scenario", required=True,
                    help="built-in scenario name (fig2..fig7) or scenario TOML path: plant preset, initial "
                         "offsets, sensors, duration, time step")
-    p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep",
-                   help="lockstep: integrate step k only when the command for step k arrived (deterministic); "
-                        "realtime: step on the wall clock at the fixed rate whatever the controller does")
-    p.add_argument("--key-file", required=True,
-                   help="32-byte MAVLink 2 signing key file, mode 0600 (make one with `hsv keygen PATH`)")
+    add_common_arguments(p, peer="fcs", rrd_name="plant.rrd")
     p.add_argument("--port", type=int, default=14600, help="UDP port to listen on, 127.0.0.1 (0: any free port)")
-    p.add_argument("--run-dir", default=".", help="folder for plant_history.npz, plant_summary.json, traffic.tlog")
-    p.add_argument("--ready-file", help="write {'port': N} here (atomically) once listening")
-    p.add_argument("--duration", type=float, help="override the scenario's duration [s]")
     p.add_argument("--no-tlog", action="store_true", help="do not write traffic.tlog")
     p.add_argument("--gcs-port", type=int, default=0,
                    help="also send HEARTBEAT/ATTITUDE/VFR_HUD/GLOBAL_POSITION_INT (unsigned, send-only) to "
@@ -43,26 +38,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="give up if the flight computer has not spoken within this time (default 30)")
     p.add_argument("--resend-ms", type=float, default=5.0,
                    help="lockstep: resend the sample when its command has not come within this time (default 5)")
-    p.add_argument("--spin-wait-us", type=float, default=2000.0,
-                   help="lockstep: poll the socket without sleeping for this long before blocking (default 2000)")
     p.add_argument("--lockstep-timeout-s", type=float, default=10.0,
                    help="lockstep: give up when one step has waited this long (default 10)")
     p.add_argument("--failsafe-timeout-ms", type=float, default=50.0,
                    help="realtime: hold the last command after this long without a valid one (default 50)")
     p.add_argument("--failsafe-grace-ms", type=float, default=200.0,
                    help="realtime: then command trim throttle and elevator after this further time (default 200)")
-    p.add_argument("--spin-margin-us", type=float, default=300.0,
-                   help="realtime: spin on the clock for the last part of each period (default 300)")
-    p.add_argument("--pin-cpu", type=int, default=-1, help="pin the process to this CPU (default: no pinning)")
-    p.add_argument("--rt-priority", action="store_true",
-                   help="try SCHED_FIFO (or a lower nice value); the log says whether it took effect")
-    p.add_argument("--telemetry", default="off",
-                   help="rerun telemetry sinks, comma-separated: off (default) | rrd[:PATH] (default PATH: "
-                        "RUN_DIR/plant.rrd) | connect[:URL] | serve[:PORT] | viewer")
-    p.add_argument("--telemetry-rate", type=int, default=100,
-                   help="telemetry rows per second of simulated time (default 100; 1000 = every step)")
-    p.add_argument("--recording-id", default="",
-                   help="rerun recording id shared with the fcs process (default: a new one)")
     return p
 
 
@@ -77,32 +58,22 @@ def main(argv: list[str] | None = None) -> int:
     except (ScenarioError, KeyFileError) as exc:
         print(f"sim-bridge: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    for name in ("resend_ms", "lockstep_timeout_s", "failsafe_timeout_ms", "connect_timeout_s"):
-        if getattr(args, name) <= 0:
-            print(f"sim-bridge: error: --{name.replace('_', '-')} must be positive", file=sys.stderr)
-            return EXIT_BAD_INPUT
     run_dir = Path(args.run_dir)
+    try:
+        check_positive(args, ("resend_ms", "lockstep_timeout_s", "failsafe_timeout_ms", "connect_timeout_s"))
+        sinks, rid = telemetry_sinks(args, run_dir, "plant.rrd")
+    except StartupError as exc:
+        print(f"sim-bridge: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     run_dir.mkdir(parents=True, exist_ok=True)
     args.tlog = None if args.no_tlog else str(run_dir / "traffic.tlog")
     args.spin_wait_s = max(0.0, args.spin_wait_us) / 1e6
     from fcs.executive.perf_io import save_histogram
     from sim_bridge.history import save_history
     from sim_bridge.process.plant_app import LinkGaveUp, PlantApp
-    from fcs.telemetry.sink import TelemetrySinkError, parse_telemetry_spec
-    try:
-        sinks = parse_telemetry_spec(args.telemetry, default_rrd=str(run_dir / "plant.rrd"))
-    except TelemetrySinkError as exc:
-        print(f"sim-bridge: error: --telemetry: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    if args.telemetry_rate <= 0:
-        print("sim-bridge: error: --telemetry-rate must be positive", file=sys.stderr)
-        return EXIT_BAD_INPUT
     factory = None
     if sinks.enabled:
-        import uuid
-
         from sim_bridge.process.plant_telemetry import PlantTelemetry
-        rid = args.recording_id or str(uuid.uuid4())
         factory = lambda a: PlantTelemetry(a, sinks, rid, args.telemetry_rate)  # noqa: E731
     try:
         app = PlantApp(sc, args, key, log, stop.event, factory)
@@ -111,13 +82,7 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_FAILED
     log(f"scenario {sc.name} ({sc.plant_preset}, {sc.sensor_suite} sensors {sc.sensor_preset}), "
         f"mode {args.mode}, {sc.n_steps} steps of {sc.dt_s * 1e3:g} ms, listening on 127.0.0.1:{app.ep.port}")
-    from fcs.executive import realtime as rt
-    if args.pin_cpu >= 0:
-        r = rt.pin_cpu(args.pin_cpu)
-        log(f"pin to CPU {args.pin_cpu}: {'ok' if r.ok else 'not applied'} ({r.detail})")
-    if args.rt_priority:
-        r = rt.raise_priority()
-        log(f"real-time priority: {'ok' if r.ok else 'not applied'} ({r.detail})")
+    apply_realtime_settings(args, log)
     if app.tlm is not None:
         app.tlm.start()
         for problem in app.tlm.rec.problems:

@@ -11,7 +11,7 @@ import time
 
 from fcs.link import reasons as R
 from fcs.process.dashboard import RUN_PANELS
-from fcs.process.fcs_telemetry import REJECT_CHANNELS, fcs_schema
+from fcs.process.fcs_telemetry import REJECT_CHANNELS, RejectReporter, fcs_schema, register_reject_events
 from fcs.telemetry.blueprint import build_blueprint
 from fcs.telemetry.events import default_event_table
 from fcs.telemetry.recorder import TelemetryRecorder
@@ -50,6 +50,14 @@ def plant_schema() -> TelemetrySchema:
     return TelemetrySchema.from_tuples(rows)
 
 
+def observer_error_schema() -> TelemetrySchema:
+    """Truth - estimate, computed after the run from both processes' histories (sim_bridge.cli.telemetry_args)."""
+    return TelemetrySchema.from_tuples([
+        ("/observer_error/gamma_deg", "gamma truth - estimate", (180, 110, 230), "deg"),
+        ("/observer_error/alpha_deg", "alpha truth - estimate", _ORANGE, "deg"),
+    ])
+
+
 def plant_event_table():
     t = default_event_table()
     t.register(EV_FAILSAFE_HOLD, "ERROR", "plant failsafe: no valid command for {value:.1f} ms, holding the last one")
@@ -57,9 +65,7 @@ def plant_event_table():
     t.register(EV_FAILSAFE_CLEAR, "INFO", "plant failsafe cleared: valid commands again")
     t.register(EV_FCS_CONNECTED, "INFO", "plant: flight computer connected")
     t.register(EV_DIVERGED, "ERROR", "plant: vehicle left the envelope at t = {value:.3f} s")
-    for code, name in enumerate(R.REASON_NAMES):
-        if code >= R.FIRST_REJECT:
-            t.register(EV_PLANT_REJECT_BASE + code, "WARN", f"plant link: {{ivalue}} datagrams rejected ({name})")
+    register_reject_events(t, EV_PLANT_REJECT_BASE, "plant")
     return t
 
 
@@ -68,13 +74,13 @@ class PlantTelemetry:
         self.app = app
         self.schema = plant_schema()
         nn = app.sc.fcs.estimator == "smo-nn"
-        blueprint = build_blueprint(self.schema, fcs_schema(nn), panels=RUN_PANELS)
+        blueprint = build_blueprint(self.schema, fcs_schema(nn), observer_error_schema(), panels=RUN_PANELS)
         self.rec = TelemetryRecorder("hsv-hil", recording_id, self.schema, sinks, telemetry_rate_hz=rate_hz,
                                      event_table=plant_event_table(), blueprint=blueprint,
                                      recording_name=f"{app.sc.name} ({app.opts.mode})")
         self.row = self.schema.new_row()
         self._codes = tuple(R.REASON_NAMES.index(n) for n in REJECT_CHANNELS)
-        self._seen = [0] * R.N_REASONS
+        self._rejects = RejectReporter(app.rx.counts, EV_PLANT_REJECT_BASE, self.event)
         self._rx_prev = self._tx_prev = 0
         self._t_prev_ns = 0
         self.last_latency_ns = 0
@@ -117,12 +123,7 @@ class PlantTelemetry:
         self.rec.push(t_sim_ns, time.time_ns(), r)
 
     def report_rejects(self) -> None:
-        counts, seen = self.app.rx.counts, self._seen
-        for code in range(R.FIRST_REJECT, R.N_REASONS):
-            n = int(counts[code])
-            if n != seen[code]:
-                self.event(EV_PLANT_REJECT_BASE + code, n - seen[code])
-                seen[code] = n
+        self._rejects.report()
 
     def close(self) -> dict:
         return self.rec.close()

@@ -189,6 +189,9 @@ class FcsConfig:
 
     dt_s: float = 0.001
     estimator: str = "truth"  # truth | smo-model | smo-nn | ukf
+    # Bumpless transfer: after safe mode or a warm restart the commands fade linearly from what the
+    # vehicle applies (its actuator position feedback) to the controllers' over this time [s].
+    transfer_time_s: float = 0.5
     trim: TrimConfig = field(default_factory=TrimConfig)
     altitude_filter: CommandFilterConfig = CommandFilterConfig(0.125, 0.5)
     speed_filter: CommandFilterConfig = CommandFilterConfig(1.0, 1.0)
@@ -214,6 +217,7 @@ def _check(cfg: FcsConfig) -> None:
             raise ConfigError(f"{key} must be a positive finite number, got {v!r}")
 
     positive("dt_s", cfg.dt_s)
+    positive("transfer_time_s", cfg.transfer_time_s)
     if cfg.estimator not in ESTIMATORS:
         raise ConfigError(f"estimator must be one of {', '.join(ESTIMATORS)}, got {cfg.estimator!r}")
     for name in ("altitude_filter", "speed_filter"):

@@ -26,6 +26,9 @@ from fcs.io_types import MODE_NORMAL, MODE_SAFE, ActuatorCommand, SensorSample
 
 
 
+MAX_CATCH_UP = 20  # steps
+
+
 class FlightComputer:
     def __init__(self, cfg: FcsConfig, schedule: CommandSchedule) -> None:
         self.cfg = cfg
@@ -50,6 +53,9 @@ class FlightComputer:
         self.safe_mode = False
         self._started = False
         self._reseed_next = False
+        self._fade_w = 1.0  # >= 1: no transfer in progress
+        self._last_tick = -1
+        self._fade_from = (cfg.trim.elevator_rad, cfg.trim.throttle)
         # Signals of the last cycle (for histories and telemetry)
         self.t_s = 0.0
         self.h_cmd_ft = schedule.h0_ft
@@ -82,7 +88,13 @@ class FlightComputer:
         self.safe_mode = False
         self.set_adaptation_frozen(False)
         self.estimator.reseed(s)
+        self.begin_transfer(s)
         self.cmd.mode = MODE_NORMAL
+
+    def begin_transfer(self, s: SensorSample) -> None:
+        """Fade the commands in from what the vehicle applies now (bumpless transfer)."""
+        self._fade_from = (s.elevator_applied_rad, s.throttle_applied)
+        self._fade_w = 0.0
 
     def estimator_task(self, tick: int, now_ns: int = 0) -> None:
         """The estimator's slow task (every estimator_task_divisor ticks, after the control step)."""
@@ -124,19 +136,35 @@ class FlightComputer:
             self._started = True
         elif self._reseed_next:
             self.estimator.reseed(s)
+            self.begin_transfer(s)
             self._reseed_next = False
         self.cycles += 1
         dt = self.dt_s
+        # Steps since the last cycle: > 1 after a lost or late sample in real time. For short gaps
+        # (up to MAX_CATCH_UP steps) the command filters and the PI integrator catch up, so the
+        # reference keeps the vehicle's time base; after a longer gap (safe mode) they just resume.
+        n_elapsed = tick - self._last_tick if 0 <= self._last_tick < tick else 1
+        if n_elapsed > MAX_CATCH_UP:
+            n_elapsed = 1
+        self._last_tick = tick
         t = tick * dt
+        hf, Vf = self.h_filter, self.V_filter
+        for _ in range(n_elapsed - 1):  # the missed steps, with the raw commands held
+            hf.advance(self.h_cmd_ft)
+            Vf.advance(self.V_cmd_fps)
         self.t_s = t
         est = self.est
         self.estimator.output(s, est)
-        hf, Vf = self.h_filter, self.V_filter
         hf_y, Vf_y = hf.y, Vf.y
         gd, gd_dot = flight_path_demand(est.h_ft, hf_y, est.V_fps, est.gamma_rad, hf.y_dot,
                                         self.cfg.guidance.k_hf_per_s)                  # (24)
         dE = self.dsc.step(est.gamma_rad, est.theta_rad, est.q_radps, est.V_fps, gd, gd_dot)
-        beta_c = self.pi.step(Vf_y, est.V_fps, dt)
+        beta_c = self.pi.step(Vf_y, est.V_fps, dt * n_elapsed)
+        if self._fade_w < 1.0:  # bumpless transfer after safe mode or a warm restart
+            w = self._fade_w = min(1.0, self._fade_w + dt / self.cfg.transfer_time_s)
+            e0, t0 = self._fade_from
+            dE = e0 + w * (dE - e0)
+            beta_c = t0 + w * (beta_c - t0)
         self.estimator.advance(s, dE, beta_c, dt)
         self.h_cmd_ft = self.schedule.h_cmd_ft(t)
         self.V_cmd_fps = self.schedule.V_cmd_fps(t)

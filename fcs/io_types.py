@@ -33,7 +33,7 @@ class SensorSample:
     """
 
     __slots__ = ("step", "t_us", "stamp_ns", "V_fps", "h_ft", "gamma_rad", "alpha_rad",
-                 "q_radps", "theta_rad", "valid", "plant_flags")
+                 "q_radps", "theta_rad", "elevator_applied_rad", "throttle_applied", "valid", "plant_flags")
 
     def __init__(self) -> None:
         self.step = 0
@@ -45,6 +45,8 @@ class SensorSample:
         self.alpha_rad = 0.0
         self.q_radps = 0.0
         self.theta_rad = 0.0
+        self.elevator_applied_rad = 0.0  # actuator position feedback: what the vehicle applies now
+        self.throttle_applied = 0.0
         self.valid = 0
         self.plant_flags = 0
 

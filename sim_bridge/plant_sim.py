@@ -29,7 +29,7 @@ DIVERGENCE_LIMITS = {"alpha_rad": math.radians(30.0), "gamma_rad": math.radians(
 
 class PlantSim:
     def __init__(self, params: PlantParams, x0, dt_s: float, suite: str = "full",
-                 substeps: int = 1, sensor_model=None) -> None:
+                 substeps: int = 1, sensor_model=None, u0=None) -> None:
         if suite not in SUITES:
             raise ValueError(f"unknown sensor suite {suite!r}; known: {', '.join(SUITES)}")
         self.integ = PlantIntegrator(params, x0, substeps)
@@ -39,8 +39,8 @@ class PlantSim:
         self.step_index = 0
         self.h0_ft = float(x0[IX_H])
         self.V0_fps = float(x0[IX_V])
-        self.beta_c = float(x0[5])
-        self.elevator_rad = 0.0
+        self.beta_c = float(x0[5]) if u0 is None else float(u0[0])       # actuators at start [-], [rad]
+        self.elevator_rad = 0.0 if u0 is None else float(u0[1])
         self.flags = 0
 
     @property
@@ -54,6 +54,8 @@ class PlantSim:
         out.t_us = self.t_us
         out.valid = self.valid_mask
         out.plant_flags = self.flags
+        out.elevator_applied_rad = self.elevator_rad  # actuator position feedback
+        out.throttle_applied = self.beta_c
         if self.sensor_model is None:
             out.V_fps = x[IX_V]
             out.h_ft = x[IX_H]

@@ -54,6 +54,10 @@ class Scenario:
     def uses_observer(self) -> bool:
         return self.fcs.estimator != "truth"
 
+    def initial_inputs(self) -> np.ndarray:
+        """Actuators at the start: the nominal trim throttle and elevator (beta_c, deltaE)."""
+        return trim(PlantParams(), V_TRIM_FPS, H_TRIM_FT).inputs()
+
     def initial_state(self) -> np.ndarray:
         """Nominal trim (V = 15060 ft/s, h = 110000 ft) plus the scenario's offsets."""
         x0 = trim(PlantParams(), V_TRIM_FPS, H_TRIM_FT).state()

@@ -105,7 +105,7 @@ def test_accepts_a_frame_signed_by_pymavlink():
     mav = D.MAVLink(None, srcSystem=PLANT_SYSTEM_ID, srcComponent=PLANT_COMPONENT_ID)
     mav.signing.secret_key, mav.signing.sign_outgoing = KEY, True
     mav.signing.timestamp = SigningClock().wall_10us()
-    msg = D.MAVLink_hsv_sensor_message(42, 43, 5, 4590.0, 33528.1, 0.0, 0.0, 0.03, 0.03, 0x3F, 1)
+    msg = D.MAVLink_hsv_sensor_message(42, 43, 5, 4590.0, 33528.1, 0.0, 0.0, 0.03, 0.03, -0.007, 0.18, 0x3F, 1)
     frame = msg.pack(mav)
     rx, out = SensorReceiver(KEY), SensorSample()
     assert rx.decode(frame, len(frame), out) == R.ACCEPTED
@@ -121,7 +121,7 @@ def _cases():
     """(id, prefix datagrams that must be ACCEPTED, the crafted datagram, expected reason)."""
     d1 = D.MAVLink(None, srcSystem=PLANT_SYSTEM_ID, srcComponent=PLANT_COMPONENT_ID)
     mav1 = D.MAVLink_heartbeat_message(1, 0, 0, 0, 4, 3).pack(d1, force_mavlink1=True)
-    unsigned_v2 = D.MAVLink_hsv_sensor_message(1, 2, 10, 4590.0, 33528.0, 0, 0, 0.03, 0.03, 63, 0).pack(d1)
+    unsigned_v2 = D.MAVLink_hsv_sensor_message(1, 2, 10, 4590.0, 33528.0, 0, 0, 0.03, 0.03, -0.007, 0.18, 63, 0).pack(d1)
     enc = plant_enc()
     v = bytes(enc.encode_sensor(sample(10)))
     fresh = SigningClock()
@@ -173,11 +173,13 @@ def _cases():
     ]
 
 
-CASES = _cases()
+CASES = _cases()  # for the ids and the coverage check; each test rebuilds its datagrams (signing
+                  # timestamps are relative to the wall clock, which moves on during a long suite)
 
 
-@pytest.mark.parametrize("case_id,prefix,datagram,expected", CASES, ids=[c[0] for c in CASES])
-def test_each_decode_reason_from_a_crafted_datagram(case_id, prefix, datagram, expected):
+@pytest.mark.parametrize("case_id", [c[0] for c in CASES])
+def test_each_decode_reason_from_a_crafted_datagram(case_id):
+    _, prefix, datagram, expected = next(c for c in _cases() if c[0] == case_id)
     rx, out = SensorReceiver(KEY), SensorSample()
     for p in prefix:
         assert rx.decode(p, len(p), out) == R.ACCEPTED

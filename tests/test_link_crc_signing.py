@@ -51,7 +51,7 @@ def test_signed_frames_are_byte_identical_to_pymavlink(link_id):
                       clock=SigningClock(fixed_wall(t0)))
     for i in range(3):
         msg = d.MAVLink_hsv_sensor_message(1000 * i, 17 + i, i, 4590.25, 33528.0, 0.001, -0.002,
-                                           0.0312, 0.0292, 0x3F, 0)
+                                           0.0312, 0.0292, -0.007, 0.18, 0x3F, 0)
         ours = bytes(enc.encode_message(msg))
         mav.seq = i  # pymavlink advances seq in send(), not in pack()
         theirs = msg.pack(mav)  # pymavlink increments its timestamp by one per frame, as we do

@@ -43,7 +43,7 @@ def test_message_ids_and_names_collide_with_nothing_in_pymavlink_all_xml():
 def test_every_field_description_states_an_si_unit():
     root = ET.parse(DL.DIALECT_XML).getroot()
     fields = root.findall("./messages/message/field")
-    assert len(fields) == 11 + 7 + 6
+    assert len(fields) == 13 + 7 + 6
     for f in fields:
         text = (f.text or "").rstrip(". ")
         last = text.rsplit(",", 1)[-1].strip().split()

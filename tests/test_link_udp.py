@@ -101,7 +101,7 @@ def test_unsigned_frames_are_refused_through_a_real_socket(pair):
         mav = D.MAVLink(None, srcSystem=PLANT_SYSTEM_ID, srcComponent=PLANT_COMPONENT_ID)
         good = bytes(plant_enc.encode_sensor(SensorSample()))
         unsigned = [
-            D.MAVLink_hsv_sensor_message(1, 2, 50, 4590.0, 33528.0, 0, 0, 0.03, 0.03, 63, 0).pack(mav),
+            D.MAVLink_hsv_sensor_message(1, 2, 50, 4590.0, 33528.0, 0, 0, 0.03, 0.03, -0.007, 0.18, 63, 0).pack(mav),
             strip_signature(good, D.MAVLink_hsv_sensor_message.crc_extra),
             D.MAVLink_heartbeat_message(1, 0, 0, 0, 4, 3).pack(mav, force_mavlink1=True),
         ]

@@ -1,4 +1,6 @@
-"""Real child processes: SIGKILL leaves a readable .rrd; two processes' files merge into one run."""
+"""Real child processes: SIGKILL leaves a complete .rrd and no shared memory; two processes'
+files merge into one run."""
+import glob
 import os
 import signal
 import subprocess
@@ -9,6 +11,7 @@ import pytest
 
 from fcs.telemetry.merge import MergeError, merge_rrd
 from fcs.telemetry.readback import read_rrd
+from fcs.telemetry.shm_segment import segment_prefix
 from fcs.telemetry.synthetic import example_fcs_schema, example_plant_schema
 
 APP = "hsv-hil-test"
@@ -26,12 +29,23 @@ def start_synthetic(rrd, role, duration_s, recording_id, progress=None, realtime
 
 
 def read_progress(path):
-    t_sim, t_wall = path.read_text().split()
-    return int(t_sim), int(t_wall)
+    """(t_sim_ns, t_wall_ns, drain_pid, shm_name) of the child's last progress line."""
+    t_sim, t_wall, drain_pid, shm_name = path.read_text().split()
+    return int(t_sim), int(t_wall), int(drain_pid), shm_name
+
+
+def process_exited(pid):
+    """True once pid is gone or a zombie (an orphan's reaper may be slow or absent)."""
+    try:
+        with open(f"/proc/{pid}/stat") as fh:
+            state = fh.read().rsplit(")", 1)[1].split()[0]
+    except (FileNotFoundError, ProcessLookupError):
+        return True
+    return state in ("Z", "X")
 
 
 @pytest.mark.realtime
-def test_sigkill_leaves_a_readable_rrd_up_to_the_kill(tmp_path):
+def test_sigkill_leaves_a_complete_rrd_up_to_the_last_push_and_no_shared_memory(tmp_path):
     rrd, progress = tmp_path / "killed.rrd", tmp_path / "progress.txt"
     proc = start_synthetic(rrd, "fcs", 60.0, "rid-kill", progress)
     try:
@@ -52,20 +66,32 @@ def test_sigkill_leaves_a_readable_rrd_up_to_the_kill(tmp_path):
             proc.kill()
             proc.wait()
     assert proc.returncode == -signal.SIGKILL
-    last_sim_ns, last_wall_ns = read_progress(progress)  # at most 50 ms before the kill
+    last_sim_ns, _, drain_pid, shm_name = read_progress(progress)  # <= 50 ms before the kill
+    assert drain_pid != proc.pid and shm_name.startswith(segment_prefix(proc.pid))
 
-    data = read_rrd(rrd)  # no footer: the process never closed the file
-    assert not data.has_footer
+    # The orphaned drain process notices, finishes the recording and removes the block.
+    deadline = time.monotonic() + 20.0
+    while not process_exited(drain_pid):
+        assert time.monotonic() < deadline, "drain process still running 20 s after the kill"
+        time.sleep(0.05)
+    assert not os.path.exists(f"/dev/shm/{shm_name}")
+    assert not glob.glob(f"/dev/shm/{segment_prefix(proc.pid)}*")
+
+    data = read_rrd(rrd)
+    assert data.has_footer  # closed cleanly although its producer was SIGKILLed
     assert data.recordings == [(APP, "rid-kill")]
     assert data.has_blueprint
+    last_kept_ns = last_sim_ns - last_sim_ns % 10_000_000  # the 100 Hz row at or before it
     for path in example_fcs_schema().paths:
         entity = data.entities[path]
         assert entity.n_rows >= 200, path
-        # Rows reach to within 0.5 s of the kill, on both timelines ...
-        assert entity.wall_time_ns[-1] >= t_kill_wall - 500_000_000, path
-        assert entity.sim_time_ns[-1] >= last_sim_ns - 500_000_000, path
-        # ... and nothing before that was silently lost: a contiguous 100 Hz grid from t = 0.
+        # Every row pushed before the last progress note is there, and rows reach to within
+        # 0.1 s of the kill on the wall clock ...
+        assert entity.sim_time_ns[-1] >= last_kept_ns, path
+        assert entity.wall_time_ns[-1] >= t_kill_wall - 100_000_000, path
+        # ... and nothing before that was lost: a contiguous 100 Hz grid from t = 0.
         assert list(entity.sim_time_ns) == [10_000_000 * k for k in range(entity.n_rows)], path
+    assert data.entities["/telemetry/dropped_rows"].values[-1] == 0.0
 
 
 def test_two_processes_merge_into_one_recording(tmp_path):

@@ -164,3 +164,106 @@ def test_decimator_full_rate_backwards_reset_and_idempotent_due():
 def test_decimator_rejects_bad_rates(bad):
     with pytest.raises(ValueError):
         Decimator(bad)
+
+
+# ---- shared-memory storage and the per-row stamp guard ---------------------------------------
+
+def _segments(n_channels=2, cap=8, ecap=4):
+    from fcs.telemetry.shm_segment import SegmentLayout, TelemetrySegment
+
+    layout = SegmentLayout(n_channels, cap, ecap, 1)
+    made = TelemetrySegment.create(layout)
+    return made, TelemetrySegment.attach(made.name, layout)
+
+
+def _release(made, attached, *rings):
+    from fcs.telemetry.events import EventRing
+    from fcs.telemetry.ring_storage import private_event_storage, private_row_storage
+
+    for ring in rings:
+        if isinstance(ring, EventRing):
+            ring.bind(private_event_storage(ring.capacity), copy=False)
+        else:
+            ring.bind(private_row_storage(ring.n_channels, ring.capacity), copy=False)
+    assert attached.close() and made.close()
+    assert made.unlink() and not made.unlink()  # second unlink: already gone, no error
+
+
+def test_rows_pushed_into_shared_memory_are_drained_by_another_mapping():
+    made, attached = _segments()
+    producer = TelemetryRing(2, 8, storage=made.rows)
+    consumer = TelemetryRing(2, 8, storage=attached.rows)
+    for i in range(11):
+        producer.push(i, 100 + i, np.array([i, -i]))
+    assert producer.dropped == 3 and consumer.counts() == (8, 3, 0)
+    vals, ts, tw = _out(consumer)
+    assert consumer.drain(vals, ts, tw) == 8
+    assert list(ts) == list(range(8)) and list(tw) == [100 + i for i in range(8)]
+    assert list(vals[:, 2]) == [-float(i) for i in range(8)]
+    assert producer.pending() == 0 and producer.push(11, 0, np.zeros(2))  # slots were freed
+    _release(made, attached, producer, consumer)
+
+
+def test_a_row_with_a_wrong_stamp_waits_one_drain_then_is_skipped_and_counted():
+    made, attached = _segments()
+    producer = TelemetryRing(2, 8, storage=made.rows)
+    consumer = TelemetryRing(2, 8, storage=attached.rows)
+    for i in range(4):
+        producer.push(i, i, np.array([i, i]))
+    vals, ts, tw = _out(consumer)
+    seq = made.rows.seq
+    seq[1] = 0                                   # row 1 "not visible yet"
+    assert consumer.drain(vals, ts, tw) == 1 and ts[0] == 0
+    seq[1] = 2                                   # it became visible: delivered, nothing lost
+    assert consumer.drain(vals, ts, tw) == 3 and list(ts[:3]) == [1, 2, 3]
+    assert consumer.torn == 0
+    producer.push(4, 4, np.array([4, 4]))
+    producer.push(5, 5, np.array([5, 5]))
+    seq[4] = 99                                  # row 4 stays wrong
+    assert consumer.drain(vals, ts, tw) == 0     # first sighting: wait
+    assert consumer.drain(vals, ts, tw) == 0 and consumer.torn == 1   # second: skip, count
+    assert consumer.drain(vals, ts, tw) == 1 and ts[0] == 5           # the rest flows
+    _release(made, attached, producer, consumer)
+
+
+def test_event_stamp_guard_and_shared_event_ring():
+    from fcs.telemetry.events import EventRing
+
+    made, attached = _segments(ecap=4)
+    producer = EventRing(4, made.events[0])
+    consumer = EventRing(4, attached.events[0])
+    out = [np.zeros(4, np.int32), np.zeros(4), np.zeros(4, np.int64), np.zeros(4, np.int64)]
+    for i in range(3):
+        assert producer.push(7 + i, 0.5 * i, i, i)
+    made.events[0].seq[0] = 0
+    assert consumer.drain(*out) == 0 and consumer.drain(*out) == 0 and consumer.torn == 1
+    assert consumer.drain(*out) == 2 and list(out[0][:2]) == [8, 9]
+    _release(made, attached, producer, consumer)
+
+
+def test_push_into_shared_memory_allocates_nothing_lasting():
+    from fcs.telemetry.shm_segment import SegmentLayout, TelemetrySegment
+
+    layout = SegmentLayout(64, 1 << 15, 4, 1)
+    seg = TelemetrySegment.create(layout)
+    ring = TelemetryRing(64, 1 << 15, storage=seg.rows)
+    row = np.ones(64)
+    for i in range(200):
+        ring.push(i, i, row)
+    tracemalloc.start()
+    try:
+        for i in range(200, 400):
+            ring.push(i, i, row)
+        tracemalloc.reset_peak()
+        base, _ = tracemalloc.get_traced_memory()
+        for i in range(400, 20400):
+            ring.push(i, i, row)
+        current, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert ring.pushed == 20400 and ring.counts()[0] == 20400
+    assert peak - base < 400 and current - base < 200, (peak - base, current - base)
+    from fcs.telemetry.ring_storage import private_row_storage
+
+    ring.bind(private_row_storage(64, 1 << 15), copy=False)
+    assert seg.close() and seg.unlink()

@@ -34,20 +34,24 @@ class SensorBounds:
     flight_path_angle_rad: Interval = (-math.pi / 2, math.pi / 2)
     angle_of_attack_rad: Interval = (-math.pi, math.pi)
     pitch_rad: Interval = (-math.pi, math.pi)
+    elevator_applied_rad: Interval = (-math.pi / 2, math.pi / 2)
+    throttle_applied: Interval = (0.0, 10.0)
     valid_mask: int = VALID_FULL_STATE  # a set bit outside this mask is OUT_OF_RANGE
 
     def __post_init__(self) -> None:
         for name in ("airspeed_mps", "altitude_m", "pitch_rate_radps", "flight_path_angle_rad",
-                     "angle_of_attack_rad", "pitch_rad"):
+                     "angle_of_attack_rad", "pitch_rad", "elevator_applied_rad", "throttle_applied"):
             _check_interval(name, getattr(self, name))
         if not isinstance(self.valid_mask, int) or not 0 <= self.valid_mask <= 0xFFFF:
             raise ValueError(f"valid_mask must be a uint16 bitmask, got {self.valid_mask!r}")
 
     def flat(self) -> tuple[float, ...]:
-        """(lo, hi) x 6 in wire field order: airspeed, altitude, pitch_rate, gamma, alpha, pitch."""
+        """(lo, hi) x 8 in wire field order: airspeed, altitude, pitch_rate, gamma, alpha, pitch,
+        applied elevator, applied throttle."""
         out: list[float] = []
         for iv in (self.airspeed_mps, self.altitude_m, self.pitch_rate_radps,
-                   self.flight_path_angle_rad, self.angle_of_attack_rad, self.pitch_rad):
+                   self.flight_path_angle_rad, self.angle_of_attack_rad, self.pitch_rad,
+                   self.elevator_applied_rad, self.throttle_applied):
             out += [float(iv[0]), float(iv[1])]
         return tuple(out)
 

@@ -41,7 +41,8 @@ LINK_STATUS_SLOTS = 24     # length of HSV_LINK_STATUS.decode_counts
 
 # wire order of the payload fields (mavgen sorts by type size; checked against the dialect)
 _SENSOR_ORDER = ("time_usec", "stamp_ns", "altitude", "step", "airspeed", "pitch_rate",
-                 "flight_path_angle", "angle_of_attack", "pitch", "valid", "plant_flags")
+                 "flight_path_angle", "angle_of_attack", "pitch", "elevator_applied", "throttle_applied",
+                 "valid", "plant_flags")
 _ACTUATOR_ORDER = ("time_usec", "stamp_ns", "step", "elevator", "throttle", "mode", "flags")
 _isfinite = math.isfinite
 
@@ -78,9 +79,9 @@ class LinkEncoder:
         """HSV_SENSOR frame of s (paper units converted to SI float32 by wire_units)."""
         msgid, crc_extra, size, st = self._sensor
         try:
-            V, h, q, g, a, th = sensor_to_wire(s)
+            V, h, q, g, a, th, e, t = sensor_to_wire(s)
             st.pack_into(self.frame.buf, PAYLOAD_OFFSET, s.t_us, s.stamp_ns, h, s.step, V, q, g,
-                         a, th, s.valid, s.plant_flags)
+                         a, th, e, t, s.valid, s.plant_flags)
         except (struct.error, OverflowError, TypeError) as exc:
             raise LinkEncodeError(f"HSV_SENSOR step {s.step!r} cannot be encoded: {exc}") from None
         return self.frame.finish(msgid, crc_extra, size)
@@ -216,13 +217,14 @@ class SensorReceiver(_Receiver):
         if v.payload_len > self._full:
             return R.BAD_LENGTH
         src, off = self._payload(buf, self._full, self._zeros)
-        t_us, stamp_ns, h, step, V, q, g, a, th, valid, flags = self._st.unpack_from(src, off)
+        t_us, stamp_ns, h, step, V, q, g, a, th, ea, ta, valid, flags = self._st.unpack_from(src, off)
         if not (_isfinite(V) and _isfinite(h) and _isfinite(q) and _isfinite(g)
-                and _isfinite(a) and _isfinite(th)):
+                and _isfinite(a) and _isfinite(th) and _isfinite(ea) and _isfinite(ta)):
             return R.NON_FINITE
         b = self._b
         if not (b[0] <= V <= b[1] and b[2] <= h <= b[3] and b[4] <= q <= b[5]
-                and b[6] <= g <= b[7] and b[8] <= a <= b[9] and b[10] <= th <= b[11]):
+                and b[6] <= g <= b[7] and b[8] <= a <= b[9] and b[10] <= th <= b[11]
+                and b[12] <= ea <= b[13] and b[14] <= ta <= b[15]):
             return R.OUT_OF_RANGE
         if valid & self._valid_reject:
             return R.OUT_OF_RANGE
@@ -234,7 +236,7 @@ class SensorReceiver(_Receiver):
         out.stamp_ns = stamp_ns
         out.valid = valid
         out.plant_flags = flags
-        sensor_from_wire(V, h, q, g, a, th, out)
+        sensor_from_wire(V, h, q, g, a, th, ea, ta, out)
         return R.ACCEPTED
 
 

@@ -26,13 +26,16 @@ def f32(x: float) -> float:
     return _F32.unpack(_F32.pack(x))[0]
 
 
-def sensor_to_wire(s: SensorSample) -> tuple[float, float, float, float, float, float]:
-    """SensorSample (paper units) -> SI wire values (V m/s, h m, q, gamma, alpha, theta rad)."""
-    return (s.V_fps * FT_TO_M, s.h_ft * FT_TO_M, s.q_radps, s.gamma_rad, s.alpha_rad, s.theta_rad)
+def sensor_to_wire(s: SensorSample) -> tuple:
+    """SensorSample (paper units) -> SI wire values (V m/s, h m, q, gamma, alpha, theta, applied
+    elevator rad, applied throttle)."""
+    return (s.V_fps * FT_TO_M, s.h_ft * FT_TO_M, s.q_radps, s.gamma_rad, s.alpha_rad, s.theta_rad,
+            s.elevator_applied_rad, s.throttle_applied)
 
 
 def sensor_from_wire(V_mps: float, h_m: float, q_radps: float, gamma_rad: float,
-                     alpha_rad: float, theta_rad: float, out: SensorSample) -> None:
+                     alpha_rad: float, theta_rad: float, elevator_rad: float, throttle: float,
+                     out: SensorSample) -> None:
     """SI wire values (float32-rounded by the unpacker; altitude float64) -> paper units, into `out`."""
     out.V_fps = V_mps / FT_TO_M
     out.h_ft = h_m / FT_TO_M
@@ -40,17 +43,19 @@ def sensor_from_wire(V_mps: float, h_m: float, q_radps: float, gamma_rad: float,
     out.gamma_rad = gamma_rad
     out.alpha_rad = alpha_rad
     out.theta_rad = theta_rad
+    out.elevator_applied_rad = elevator_rad
+    out.throttle_applied = throttle
 
 
 def quantise_sensor(s: SensorSample, out: SensorSample) -> None:
     """What the receiver sees after `s` crossed the wire: SI, float32, back to paper units."""
-    V, h, q, g, a, th = sensor_to_wire(s)
+    V, h, q, g, a, th, e, t = sensor_to_wire(s)
     out.step = s.step
     out.t_us = s.t_us
     out.stamp_ns = s.stamp_ns
     out.valid = s.valid
     out.plant_flags = s.plant_flags
-    sensor_from_wire(f32(V), h, f32(q), f32(g), f32(a), f32(th), out)  # altitude stays float64
+    sensor_from_wire(f32(V), h, f32(q), f32(g), f32(a), f32(th), f32(e), f32(t), out)  # altitude float64
 
 
 def quantise_command(c: ActuatorCommand, out: ActuatorCommand) -> None:

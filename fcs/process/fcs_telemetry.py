@@ -118,6 +118,7 @@ class FcsTelemetry:
             blueprint = build_blueprint(self.schema, panels=RUN_PANELS)
         self.rec = TelemetryRecorder("hsv-hil", recording_id, self.schema, sinks, telemetry_rate_hz=rate_hz,
                                      event_table=fcs_event_table(), blueprint=blueprint,
+                                     drain_period_s=0.2,  # 2 % of a core instead of 9 %; live view 0.2 s behind
                                      recording_name=f"{app.m.name} ({app.opts.mode})")
         self.row = self.schema.new_row()
         self._observer = getattr(app.fc.estimator, "obs", None)  # an SMO's h^, q^

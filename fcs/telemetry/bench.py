@@ -1,8 +1,11 @@
 """Micro-benchmark of the telemetry hot path, for `hsv bench`.
 
 `run_telemetry_benchmark()` runs a dummy 1 kHz control loop (sleep-until-deadline pacing, a
-few dozen small numpy operations per step, like a controller) in segments with the recorder
-off and on (recording to a temporary .rrd with the drain thread running), and reports:
+few dozen small numpy operations per step, like a controller) in short segments alternating
+telemetry off and on. One recorder (recording to a temporary .rrd, its drain process running)
+lives through all segments; "off" segments call a no-op at the push site, so its drain process
+has nothing to do then (it sleeps in select()). Alternating short segments cancels the slow
+load drift of a shared machine. Reported:
 
   push_median_ns / push_p99_ns / push_max_ns - cost of one TelemetryRecorder.push() call
       inside the paced loop (decimator + ring copy), timed one by one with perf_counter_ns;
@@ -10,20 +13,24 @@ off and on (recording to a temporary .rrd with the drain thread running), and re
       "off" segments: the floor set by this machine (cold caches after every sleep);
       push_hot_median_ns / _p99_ns - back-to-back pushes of kept rows, warm caches;
       timer_overhead_ns - cost of the timing itself (included in all of the above);
-  compute_off_us_* / compute_on_us_* - compute time per loop step (median, p99), telemetry
-      push included when on;
-  telemetry_overhead_pct - 100 * (mean compute on - mean compute off) / mean compute off
-      (includes the rare steps stretched by drain-thread GIL contention);
-  telemetry_overhead_median_pct - the same with medians (the typical step);
-  lateness_off_us_p99 / lateness_on_us_p99 - how late the loop woke up after its deadline
-      (where drain-thread GIL contention would show);
-  rows_sent, rows_dropped, rrd_bytes of the "on" segments.
+  compute_off_us_* / compute_on_us_* - step time (compute per loop step: median, p99),
+      telemetry push included when on;
+  telemetry_overhead_pct - 100 * (median step on - median step off) / median step off (the
+      typical step; = telemetry_overhead_median_pct); telemetry_overhead_p99_pct and
+      telemetry_overhead_mean_pct - the same from p99s and means (rare stretched steps);
+  lateness_off_us_p99 / lateness_on_us_p99 - how late the loop woke up after its deadline;
+  drain_cpu_s - CPU time of the drain process (start-up imports included);
+  control_process_other_threads_cpu_s - CPU time of every thread of THIS process but the main
+      one during the segments (Linux; where an in-process drain thread would show);
+  rows_sent, rows_dropped, rrd_bytes, problems of the recorder.
 
 Figures are wall-clock measurements on a shared machine: compare on vs off from one run.
 """
 from __future__ import annotations
 
+import os
 import tempfile
+import threading
 import time
 from pathlib import Path
 
@@ -112,7 +119,7 @@ def _run_segment(n_steps: int, period_ns: int, recorder: TelemetryRecorder | Non
 def _hot_push_ns(schema: TelemetrySchema, n: int = 20000) -> tuple[float, float]:
     """(median, p99) ns of back-to-back pushes of kept rows (warm caches, no pacing)."""
     rec = TelemetryRecorder("hsv-bench", "hot", schema, telemetry_rate_hz=1e9)
-    rec._enabled = True  # no sinks and no drain thread: the ring is drained by hand below
+    rec._enabled = True  # no sinks and no drain process: the ring is drained by hand below
     ring = rec._ring
     out_v = np.zeros((ring.capacity, 1 + len(schema)))
     out_s = np.zeros(ring.capacity, np.int64)
@@ -129,47 +136,72 @@ def _hot_push_ns(schema: TelemetrySchema, n: int = 20000) -> tuple[float, float]
     return float(np.median(samples)), float(np.percentile(samples, 99))
 
 
+def _other_threads_cpu_s() -> float | None:
+    """CPU time [s] of every thread of this process except the main one (Linux /proc)."""
+    main = threading.main_thread().native_id
+    total = 0
+    try:
+        for tid in os.listdir("/proc/self/task"):
+            if int(tid) == main:
+                continue
+            try:
+                with open(f"/proc/self/task/{tid}/stat") as fh:
+                    fields = fh.read().rsplit(")", 1)[1].split()
+            except FileNotFoundError:
+                continue  # the thread ended meanwhile
+            total += int(fields[11]) + int(fields[12])  # utime, stime [clock ticks]
+    except (OSError, ValueError, IndexError):
+        return None
+    return total / os.sysconf("SC_CLK_TCK")
+
+
+def _pct(on: float, off: float) -> float:
+    return float(100.0 * (on - off) / off) if off > 0 else float("nan")
+
+
 def run_telemetry_benchmark(duration_s: float = 4.0, loop_rate_hz: float = 1000.0,
                             telemetry_rate_hz: float = 100.0, n_channels: int = 48,
-                            segments: int = 4, workdir: str | Path | None = None) -> dict:
-    """Run the on/off benchmark (see module docstring) and return its figures."""
+                            segments: int = 20, workdir: str | Path | None = None) -> dict:
+    """Run the on/off benchmark (see module docstring) and return its figures.
+
+    duration_s of loop time in total, split into `segments` alternating off/on segments.
+    telemetry_rate_hz = loop_rate_hz gives a busy drain (every step sent).
+    """
     if duration_s <= 0 or loop_rate_hz <= 0 or segments < 2:
         raise ValueError("need duration_s > 0, loop_rate_hz > 0 and segments >= 2")
     period_ns = round(1e9 / loop_rate_hz)
     steps = max(10, int(duration_s * loop_rate_hz / segments))
     schema = bench_schema(n_channels)
     off_compute, off_late, on_compute, on_late, pushes, noops = [], [], [], [], [], []
-    rows_sent = rows_dropped = rrd_bytes = 0
     with tempfile.TemporaryDirectory(dir=workdir) as tmp:
-        for seg in range(segments):
-            compute = np.zeros(steps, np.int64)
-            late = np.zeros(steps, np.int64)
-            push = np.zeros(steps, np.int64)
-            if seg % 2 == 0:
-                _run_segment(steps, period_ns, None, compute, late, push, 0, n_channels)
-                off_compute.append(compute)
-                off_late.append(late)
-                noops.append(push)
-                continue
-            rrd = Path(tmp) / f"bench{seg}.rrd"
-            rec = TelemetryRecorder("hsv-bench", f"bench-{seg}", schema, SinkConfig(rrd_path=rrd),
-                                    telemetry_rate_hz=telemetry_rate_hz).start()
-            try:
-                _run_segment(steps, period_ns, rec, compute, late, push, seg * steps * period_ns,
-                             n_channels)
-            finally:
-                summary = rec.close()
-            rows_sent += summary["rows_sent"]
-            rows_dropped += summary["rows_dropped"]
-            rrd_bytes += rrd.stat().st_size
-            on_compute.append(compute)
-            on_late.append(late)
-            pushes.append(push)
+        rrd = Path(tmp) / "bench.rrd"
+        rec = TelemetryRecorder("hsv-bench", "bench", schema, SinkConfig(rrd_path=rrd),
+                                telemetry_rate_hz=telemetry_rate_hz).start()
+        try:
+            threads_cpu0 = _other_threads_cpu_s()
+            for seg in range(segments):
+                compute = np.zeros(steps, np.int64)
+                late = np.zeros(steps, np.int64)
+                push = np.zeros(steps, np.int64)
+                on = seg % 2 == 1
+                _run_segment(steps, period_ns, rec if on else None, compute, late, push,
+                             seg * steps * period_ns, n_channels)
+                (on_compute if on else off_compute).append(compute)
+                (on_late if on else off_late).append(late)
+                (pushes if on else noops).append(push)
+            threads_cpu1 = _other_threads_cpu_s()
+        finally:
+            summary = rec.close()
+        rrd_bytes = rrd.stat().st_size if rrd.exists() else 0
     off_c = np.concatenate(off_compute) / 1e3
     on_c = np.concatenate(on_compute) / 1e3
     push_all = np.concatenate(pushes)
     noop_all = np.concatenate(noops)
     hot = _hot_push_ns(schema)
+    off_med, on_med = float(np.median(off_c)), float(np.median(on_c))
+    off_p99, on_p99 = float(np.percentile(off_c, 99)), float(np.percentile(on_c, 99))
+    other_cpu = (None if threads_cpu0 is None or threads_cpu1 is None
+                 else threads_cpu1 - threads_cpu0)
     return {
         "loop_rate_hz": loop_rate_hz,
         "telemetry_rate_hz": telemetry_rate_hz,
@@ -183,22 +215,35 @@ def run_telemetry_benchmark(duration_s: float = 4.0, loop_rate_hz: float = 1000.
         "push_hot_median_ns": hot[0],
         "push_hot_p99_ns": hot[1],
         "timer_overhead_ns": _timer_overhead_ns(),
-        "compute_off_us_median": float(np.median(off_c)),
-        "compute_off_us_p99": float(np.percentile(off_c, 99)),
-        "compute_on_us_median": float(np.median(on_c)),
-        "compute_on_us_p99": float(np.percentile(on_c, 99)),
-        "telemetry_overhead_pct": float(100.0 * (on_c.mean() - off_c.mean()) / off_c.mean()),
-        "telemetry_overhead_median_pct": float(
-            100.0 * (np.median(on_c) - np.median(off_c)) / np.median(off_c)),
+        "compute_off_us_median": off_med,
+        "compute_off_us_p99": off_p99,
+        "compute_on_us_median": on_med,
+        "compute_on_us_p99": on_p99,
+        "telemetry_overhead_pct": _pct(on_med, off_med),
+        "telemetry_overhead_median_pct": _pct(on_med, off_med),
+        "telemetry_overhead_p99_pct": _pct(on_p99, off_p99),
+        "telemetry_overhead_mean_pct": _pct(float(on_c.mean()), float(off_c.mean())),
         "lateness_off_us_p99": float(np.percentile(np.concatenate(off_late), 99) / 1e3),
         "lateness_on_us_p99": float(np.percentile(np.concatenate(on_late), 99) / 1e3),
-        "rows_sent": rows_sent,
-        "rows_dropped": rows_dropped,
+        "rows_sent": summary["rows_sent"],
+        "rows_dropped": summary["rows_dropped"],
         "rrd_bytes": rrd_bytes,
+        "drain_cpu_s": summary["drain_cpu_s"],
+        "control_process_other_threads_cpu_s": other_cpu,
+        "problems": summary["problems"],
     }
 
 
 if __name__ == "__main__":
+    import argparse
     import json
 
-    print(json.dumps(run_telemetry_benchmark(), indent=2))
+    ap = argparse.ArgumentParser(description="telemetry hot-path benchmark (on vs off)")
+    ap.add_argument("--duration-s", type=float, default=4.0)
+    ap.add_argument("--telemetry-rate-hz", type=float, default=100.0)
+    ap.add_argument("--channels", type=int, default=48)
+    ap.add_argument("--segments", type=int, default=20)
+    a = ap.parse_args()
+    print(json.dumps(run_telemetry_benchmark(a.duration_s, telemetry_rate_hz=a.telemetry_rate_hz,
+                                             n_channels=a.channels, segments=a.segments),
+                     indent=2))

@@ -1,7 +1,7 @@
-"""Cheap column objects for `RecordingStream.send_columns` (drain thread only).
+"""Cheap column objects for `RecordingStream.send_columns` (drain process only).
 
 `rr.Scalars.columns(...)` and `rr.TimeColumn(...)` re-validate and re-describe their input on
-every call (~80 us per entity on this machine). The drain thread sends one block per entity
+every call (~80 us per entity on this machine). The drain process sends one block per entity
 every ~50 ms, so it builds the Arrow arrays itself and hands them over through these two tiny
 adapters, which satisfy rerun's `TimeColumnLike` / component-column protocols
 (`timeline_name()`/`as_arrow_array()` and `component_descriptor()`/`as_arrow_array()`).

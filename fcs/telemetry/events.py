@@ -1,10 +1,14 @@
-"""Event log: the hot path pushes (code, value) pairs; the drain thread turns them into text.
+"""Event log: the hot path pushes (code, value) pairs; the drain process turns them into text.
 
 Events become rerun `TextLog` rows at `/events` with a level. The hot path never formats a
 string: `EventRing.push(code, value, t_sim_ns, t_wall_ns)` stores four numbers into
-preallocated arrays (same single-producer/single-consumer ordering argument as
-`fcs.telemetry.ring`; full ring -> dropped and counted). Throttling (e.g. of overruns) is the
-caller's job.
+preallocated arrays, process-local or in shared memory (same single-producer/single-consumer
+ordering argument and per-entry stamp as `fcs.telemetry.ring`; full ring -> dropped and
+counted). Throttling (e.g. of overruns) is the caller's job.
+
+The table is sent to the drain process when the recorder starts (pickled): formats must be
+str templates or module-level functions (not lambdas, not functions of `__main__`), and codes
+registered after start() are not seen by the drain.
 
 `EventTable` maps a code to (level, format). The format is a `str.format` template that may use
 `{value}` (the float) and `{ivalue}` (the value rounded to int), or a callable value -> str.
@@ -16,6 +20,10 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+
+from fcs.telemetry.ring_storage import (C_DROPPED, C_HEAD, C_REJECTED, C_TAIL, EventStorage,
+                                        copy_storage, int64_words, private_event_storage,
+                                        round_up_pow2)
 
 # Levels understood by the rerun viewer's TextLog view.
 LEVELS = ("TRACE", "DEBUG", "INFO", "WARN", "ERROR", "CRITICAL")
@@ -78,7 +86,7 @@ class EventTable:
                 ivalue = int(round(value)) if value == value and abs(value) < 2**62 else 0
                 return spec.fmt.format(value=value, ivalue=ivalue), spec.level
             return str(spec.fmt(value)), spec.level
-        except Exception as exc:  # a format bug must not kill the drain thread
+        except Exception as exc:  # a format bug must not kill the drain
             self.format_errors += 1
             return f"event {code} (value={value:g}) [format error: {exc!r}]", spec.level
 
@@ -99,31 +107,52 @@ def default_event_table() -> EventTable:
 
 
 class EventRing:
-    """SPSC ring of (code, value, t_sim_ns, t_wall_ns); push never blocks or allocates."""
+    """SPSC ring of (code, value, t_sim_ns, t_wall_ns); push never blocks or allocates.
 
-    def __init__(self, capacity: int = 1024) -> None:
+    Same storage rules as `fcs.telemetry.ring.TelemetryRing` (control words, per-event stamp,
+    process-local or shared-memory storage, `bind` to move it).
+    """
+
+    def __init__(self, capacity: int = 1024, storage: EventStorage | None = None) -> None:
         if int(capacity) < 2:
             raise ValueError(f"event capacity must be >= 2, got {capacity}")
-        cap = 1
-        while cap < int(capacity):
-            cap <<= 1
-        self.capacity = cap
-        self._mask = cap - 1
-        self.code = np.zeros(cap, dtype=np.int32)
-        self.value = np.zeros(cap, dtype=np.float64)
-        self.t_sim_ns = np.zeros(cap, dtype=np.int64)
-        self.t_wall_ns = np.zeros(cap, dtype=np.int64)
-        self._head = 0     # producer-owned
-        self._tail = 0     # consumer-owned
-        self.dropped = 0   # producer-owned: refused because full
-        self.rejected = 0  # producer-owned: refused because malformed (e.g. code not an int)
+        self.capacity = round_up_pow2(int(capacity))
+        self._mask = self.capacity - 1
+        self._storage: EventStorage | None = None
+        self._suspect = -1   # consumer: event whose stamp was wrong at the previous drain
+        self.torn = 0        # consumer: events skipped because their stamp stayed wrong
+        self.bind(storage if storage is not None else private_event_storage(self.capacity),
+                  copy=False)
+
+    def bind(self, storage: EventStorage, copy: bool = True) -> None:
+        """Move the ring onto `storage` (copying slots and counters if copy); not hot path."""
+        if storage.capacity != self.capacity:
+            raise ValueError(f"event storage of {storage.capacity} does not fit {self.capacity}")
+        if copy and self._storage is not None:
+            copy_storage(self._storage, storage)
+        ctl = storage.ctl
+        self.code = storage.code
+        self.value = storage.value
+        self.t_sim_ns = storage.t_sim_ns
+        self.t_wall_ns = storage.t_wall_ns
+        self._seq = storage.seq
+        self._seq_words = int64_words(storage.seq)   # stamp stores via memoryview: cheaper
+        self._ctl = ctl
+        self._head = ctl[C_HEAD]          # producer shadow
+        self._tail_seen = ctl[C_TAIL]
+        self.dropped = ctl[C_DROPPED]     # producer-owned: refused because full
+        self.rejected = ctl[C_REJECTED]   # producer-owned: refused because malformed
+        self._storage = storage
 
     def push(self, code: int, value: float, t_sim_ns: int, t_wall_ns: int) -> bool:
         """Record one event; False (and counted) when full or malformed."""
         head = self._head
-        if head - self._tail >= self.capacity:
-            self.dropped += 1
-            return False
+        if head - self._tail_seen >= self.capacity:
+            self._tail_seen = self._ctl[C_TAIL]
+            if head - self._tail_seen >= self.capacity:
+                self.dropped += 1
+                self._ctl[C_DROPPED] = self.dropped
+                return False
         slot = head & self._mask
         try:
             self.code[slot] = code
@@ -132,24 +161,45 @@ class EventRing:
             self.t_wall_ns[slot] = t_wall_ns
         except (ValueError, TypeError, OverflowError):
             self.rejected += 1
+            self._ctl[C_REJECTED] = self.rejected
             return False
-        self._head = head + 1  # publish last
+        head += 1
+        self._seq_words[slot] = head
+        self._head = head
+        self._ctl[C_HEAD] = head  # publish last
         return True
 
     def pending(self) -> int:
-        return self._head - self._tail
+        return self._ctl[C_HEAD] - self._ctl[C_TAIL]
+
+    def counts(self) -> tuple[int, int, int]:
+        """(published, dropped, rejected) as the shared words say (for the consumer side)."""
+        ctl = self._ctl
+        return ctl[C_HEAD], ctl[C_DROPPED], ctl[C_REJECTED]
 
     def drain(self, out_code: np.ndarray, out_value: np.ndarray, out_t_sim_ns: np.ndarray,
               out_t_wall_ns: np.ndarray) -> int:
         """Move up to len(out_code) events into preallocated arrays; return the count."""
-        head = self._head
-        tail = self._tail
+        ctl = self._ctl
+        head = ctl[C_HEAD]  # acquire: index before data
+        tail = ctl[C_TAIL]
         n = min(head - tail, out_code.shape[0])
+        consumed = n
         for k in range(n):  # events are rare: a plain loop is cheap and handles wrap-around
             slot = (tail + k) & self._mask
             out_code[k] = self.code[slot]
             out_value[k] = self.value[slot]
             out_t_sim_ns[k] = self.t_sim_ns[slot]
             out_t_wall_ns[k] = self.t_wall_ns[slot]
-        self._tail = tail + n
+            if int(self._seq[slot]) != tail + k + 1:  # stamp guard (see fcs.telemetry.ring)
+                n = consumed = k
+                if tail + k == self._suspect:
+                    self.torn += 1
+                    consumed += 1
+                    self._suspect = -1
+                else:
+                    self._suspect = tail + k
+                break
+        if consumed > 0:
+            ctl[C_TAIL] = tail + consumed  # release only after copying out
         return n

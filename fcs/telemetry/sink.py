@@ -1,7 +1,7 @@
 """Where a recording goes: .rrd file, a running viewer, a local gRPC server, a spawned viewer.
 
-Everything here runs once at start-up (never on the hot path). What rerun 0.41 does on its
-own, measured on this machine, and what this module does about it:
+Everything here runs once at start-up, in the drain process (never on the hot path). What
+rerun 0.41 does on its own, measured on this machine, and what this module does about it:
 
 * `GrpcSink` to a URL nobody listens on makes `set_sinks` block ~5 s, then later `disconnect`
   block another ~5 s, and spams stderr on every flush. So `--connect` first probes the TCP port
@@ -26,7 +26,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from urllib.parse import urlparse
 
-import rerun as rr
 
 DEFAULT_VIEWER_PORT = 9876          # rerun's default viewer port
 PROBE_TIMEOUT_S = 0.25              # TCP probe of a --connect URL
@@ -161,17 +160,30 @@ def _spawn_viewer(port: int, memory_limit: str) -> tuple[int | None, str | None]
     return proc.pid, f"viewer did not listen on port {port} within {VIEWER_START_TIMEOUT_S:.0f} s"
 
 
+def check_rrd_target(config: SinkConfig) -> Path | None:
+    """The .rrd path of `config` (None if none); TelemetrySinkError if its folder is missing.
+
+    The recorder calls it before starting the drain process, so the error comes at once.
+    """
+    if not config.rrd_path:
+        return None
+    path = Path(config.rrd_path)
+    if not path.parent.is_dir():
+        raise TelemetrySinkError(f"cannot write {path}: directory {path.parent} does not exist")
+    return path
+
+
 def open_sinks(config: SinkConfig) -> OpenedSinks:
     """Build the rerun sink objects for `config` (pass `.sinks` to RecordingStream.set_sinks).
 
     Raises TelemetrySinkError only for a .rrd file that cannot be created; every live-view
     problem is returned in `.problems` and that sink is skipped.
     """
+    import rerun as rr   # here, not at import: a pushing process never needs rerun
+
     out = OpenedSinks()
     if config.rrd_path:
-        path = Path(config.rrd_path)
-        if not path.parent.is_dir():
-            raise TelemetrySinkError(f"cannot write {path}: directory {path.parent} does not exist")
+        path = check_rrd_target(config)
         try:
             out.sinks.append(rr.FileSink(str(path)))
         except Exception as exc:  # rerun raises its own error types
@@ -203,6 +215,8 @@ def open_sinks(config: SinkConfig) -> OpenedSinks:
 
 
 def _add_viewer(config: SinkConfig, out: OpenedSinks) -> None:
+    import rerun as rr
+
     url = f"rerun+http://127.0.0.1:{config.viewer_port}/proxy"
     if url == config.connect_url:
         return  # already streaming there

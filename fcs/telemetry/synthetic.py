@@ -87,8 +87,9 @@ def run_synthetic(rrd_path: str, role: str, duration_s: float, *, app_id: str,
                   progress_path: str | None = None) -> dict:
     """Record `duration_s` of simulated time; returns the recorder summary.
 
-    progress_path: every 50 ms the last pushed (t_sim_ns, t_wall_ns) are written there, so a
-    parent that kills this process knows what had been pushed.
+    progress_path: every 50 ms "t_sim_ns t_wall_ns drain_pid shm_name" of the last push is
+    written there, so a parent that kills this process knows what had been pushed and which
+    drain process and shared-memory block to watch.
     """
     schema = example_fcs_schema() if role == "fcs" else example_plant_schema()
     # One dashboard for the whole run: both processes send the blueprint of both schemas.
@@ -122,7 +123,7 @@ def run_synthetic(rrd_path: str, role: str, duration_s: float, *, app_id: str,
         if progress_path and t_wall_ns >= next_progress:
             tmp = progress_path + ".tmp"
             with open(tmp, "w") as fh:
-                fh.write(f"{t_sim_ns} {t_wall_ns}\n")
+                fh.write(f"{t_sim_ns} {t_wall_ns} {rec.drain_pid} {rec.shm_name}\n")
             os.replace(tmp, progress_path)
             next_progress = t_wall_ns + 50_000_000
     return rec.close()

@@ -77,6 +77,7 @@ class PlantTelemetry:
         blueprint = build_blueprint(self.schema, fcs_schema(nn), observer_error_schema(), panels=RUN_PANELS)
         self.rec = TelemetryRecorder("hsv-hil", recording_id, self.schema, sinks, telemetry_rate_hz=rate_hz,
                                      event_table=plant_event_table(), blueprint=blueprint,
+                                     drain_period_s=0.2,  # 2 % of a core instead of 9 %; live view 0.2 s behind
                                      recording_name=f"{app.sc.name} ({app.opts.mode})")
         self.row = self.schema.new_row()
         self._codes = tuple(R.REASON_NAMES.index(n) for n in REJECT_CHANNELS)

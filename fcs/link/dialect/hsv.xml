@@ -17,6 +17,8 @@
       <field type="float" name="flight_path_angle" units="rad">Flight-path angle gamma, rad.</field>
       <field type="float" name="angle_of_attack" units="rad">Angle of attack alpha, rad.</field>
       <field type="float" name="pitch" units="rad">Pitch angle theta, rad.</field>
+      <field type="float" name="elevator_applied" units="rad">Elevator deflection the actuator holds (position feedback, after any failsafe), rad.</field>
+      <field type="float" name="throttle_applied">Throttle command the engine is given (after any failsafe), fraction, dimensionless.</field>
       <field type="uint16_t" name="valid" display="bitmask">Bitmask of measured channels (fcs/io_types.py VALID_*): bit0 V, bit1 h, bit2 gamma, bit3 alpha, bit4 q, bit5 theta; dimensionless.</field>
       <field type="uint8_t" name="plant_flags" display="bitmask">Plant status flags (sim_bridge-defined), dimensionless.</field>
     </message>

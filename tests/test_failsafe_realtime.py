@@ -124,7 +124,8 @@ def test_realtime_fig2_through_a_lossy_link(tmp_path, spec, settle_s):
     if settle_s is not None:
         assert m["altitude_settling_time_s"] is not None and m["altitude_settling_time_s"] <= settle_s
     else:  # degraded, and the degradation is reported
-        assert m["missing_at_deadline"] > 0.1 * 60000 and m["fault_proxy"]["up"]["dropped_loss"] > 0.15 * 60000
+        up = m["fault_proxy"]["up"]
+        assert m["missing_at_deadline"] > 0.1 * 60000 and up["dropped_loss"] > 0.15 * up["received"]
 
 
 def test_sigint_to_hsv_run_stops_cleanly_and_keeps_every_log(tmp_path):

@@ -15,6 +15,7 @@ from fcs.link.codec import (PLANT_COMPONENT_ID, PLANT_SYSTEM_ID, CommandReceiver
 from fcs.link.dialect_loader import load_dialect
 from fcs.link.endpoint import UdpEndpoint
 from fcs.link.frame_faults import strip_signature
+from fcs.link.signing import SigningClock
 
 KEY = bytes(range(7, 39))
 D = load_dialect()
@@ -29,7 +30,20 @@ def trim(step: int) -> SensorSample:
     return s
 
 
-ENC = LinkEncoder(KEY, PLANT_SYSTEM_ID, PLANT_COMPONENT_ID)
+# The frames below are signed once, at import; the wall clock of this module's encoder and receivers
+# is frozen at that moment, so a long suite running before these tests cannot age them into replays.
+T0_NS = time.time_ns()
+
+
+def frozen_clock() -> SigningClock:
+    return SigningClock(lambda: T0_NS)
+
+
+def receiver() -> SensorReceiver:
+    return SensorReceiver(KEY, clock=frozen_clock())
+
+
+ENC = LinkEncoder(KEY, PLANT_SYSTEM_ID, PLANT_COMPONENT_ID, clock=frozen_clock())
 VALID_FRAMES = [bytes(ENC.encode_sensor(trim(k))) for k in range(1, 9)]
 
 
@@ -65,7 +79,7 @@ def test_mutated_valid_frames_never_raise_count_once_and_are_never_accepted(inde
             frame.insert(pos, m[2])
         elif m[0] == "set" and frame:
             frame[pos] = m[2]
-    rx, out = SensorReceiver(KEY), SensorSample()
+    rx, out = receiver(), SensorSample()
     r = rx.decode(frame, len(frame), out)
     assert rx.total() == 1 and rx.counts[r] == 1 and r != R.DECODER_FAULT
     if bytes(frame) != VALID_FRAMES[index]:
@@ -123,7 +137,7 @@ def test_bounded_fuzz_through_a_real_socket_then_a_valid_sample_is_accepted():
     total, batch = 100_000, 250
     rng = random.Random(20240611)
     expected = [0] * R.N_REASONS
-    rx, out = SensorReceiver(KEY), SensorSample()
+    rx, out = receiver(), SensorSample()
     with UdpEndpoint(0) as fcs_ep, UdpEndpoint(0) as attacker:
         attacker.set_peer(fcs_ep.address)
         first = VALID_FRAMES[0]  # delivered first, so later copies of it are replays

@@ -27,7 +27,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scenario", required=True,
                    help="scenario TOML path (e.g. sim_bridge/scenarios/fig6.toml): the flight computer reads "
                         "its commands, gains and estimator from it")
-    add_common_arguments(p, peer="plant", rrd_name="fcs.rrd")
+    add_common_arguments(p, peer="plant", rrd_name="fcs.rrd", spin_margin_us=1000.0,
+                         spin_note=": the whole period, the flight computer owns a core as on a HIL rig; "
+                                   "a smaller margin shares the CPU but wakes on cold caches")
     p.add_argument("--config", help="TOML of gain overrides (same keys as the scenario's [fcs] table), applied last")
     p.add_argument("--plant-port", type=int, default=14600, help="the plant's UDP port on 127.0.0.1 (default 14600)")
     p.add_argument("--port", type=int, default=0, help="own UDP port on 127.0.0.1 (default 0: any free port)")

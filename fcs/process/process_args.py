@@ -10,7 +10,8 @@ class StartupError(ValueError):
     """Bad command-line input found before the loop starts (the process exits 2)."""
 
 
-def add_common_arguments(p: argparse.ArgumentParser, peer: str, rrd_name: str) -> None:
+def add_common_arguments(p: argparse.ArgumentParser, peer: str, rrd_name: str,
+                         spin_margin_us: float = 300.0, spin_note: str = "") -> None:
     """Options both processes have: mode, key, run folder, real-time settings, telemetry."""
     p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep",
                    help="lockstep: one step per exchanged sample/command, simulated time, deterministic; "
@@ -21,8 +22,9 @@ def add_common_arguments(p: argparse.ArgumentParser, peer: str, rrd_name: str) -
     p.add_argument("--run-dir", default=".", help="folder for this process's outputs (default: .)")
     p.add_argument("--ready-file", help="write {'port': N, 'pid': P} here (atomically) once ready")
     p.add_argument("--duration", type=float, help="override the scenario's duration [s]")
-    p.add_argument("--spin-margin-us", type=float, default=300.0,
-                   help="realtime: sleep until this long before each tick, then spin on the clock (default 300)")
+    p.add_argument("--spin-margin-us", type=float, default=spin_margin_us,
+                   help="realtime: sleep until this long before each tick, then spin on the clock "
+                        f"(default {spin_margin_us:g}{spin_note})")
     p.add_argument("--spin-wait-us", type=float, default=2000.0,
                    help="lockstep: poll the socket without sleeping for this long before blocking (default 2000)")
     p.add_argument("--pin-cpu", type=int, default=-1, help="pin the process to this CPU (default: no pinning)")

@@ -27,14 +27,18 @@ def add_arguments(p) -> None:
     p.add_argument("--duration", type=float, help="override the scenario's duration [s]")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     add_telemetry_arguments(p)
-    p.add_argument("--plant-arg", action="append", default=[], dest="plant_args", metavar="ARG",
-                   help="pass one more option to the sim-bridge process (repeatable), e.g. --plant-arg=--resend-ms=2")
-    p.add_argument("--fcs-arg", action="append", default=[], dest="fcs_args", metavar="ARG",
-                   help="pass one more option to the fcs process (repeatable), e.g. --fcs-arg=--rt-priority")
+    add_passthrough_arguments(p)
     p.add_argument("--faults", metavar="SPEC",
                    help="lockstep/realtime: put the seeded UDP fault proxy between the processes, e.g. "
                         "loss=0.05,dup=0.02,reorder=0.01,corrupt=0.01,delay_ms=2,outage=20:0.5,seed=1 "
                         "(up./down. prefixes for one direction)")
+
+
+def add_passthrough_arguments(p) -> None:
+    p.add_argument("--plant-arg", action="append", default=[], dest="plant_args", metavar="ARG",
+                   help="pass one more option to the sim-bridge process (repeatable), e.g. --plant-arg=--resend-ms=2")
+    p.add_argument("--fcs-arg", action="append", default=[], dest="fcs_args", metavar="ARG",
+                   help="pass one more option to the fcs process (repeatable), e.g. --fcs-arg=--spin-margin-us=600")
 
 
 def overrides(args) -> dict:

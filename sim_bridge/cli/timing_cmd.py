@@ -24,6 +24,8 @@ def add_arguments(p) -> None:
     p.add_argument("--pin", action="store_true", help="pin the plant to CPU 0 and the fcs to CPU 1")
     p.add_argument("--out", help="run folder (default: a new folder under logs/)")
     add_telemetry_arguments(p)
+    from sim_bridge.cli.run_cmd import add_passthrough_arguments
+    add_passthrough_arguments(p)
 
 
 def main(args) -> int:
@@ -48,7 +50,7 @@ def main(args) -> int:
     extra = []
     if args.rt_priority:
         extra.append("--rt-priority")
-    args.fcs_args = extra + (["--pin-cpu", "1"] if args.pin else [])
-    args.plant_args = extra + (["--pin-cpu", "0"] if args.pin else [])
+    args.fcs_args = extra + (["--pin-cpu", "1"] if args.pin else []) + args.fcs_args
+    args.plant_args = extra + (["--pin-cpu", "0"] if args.pin else []) + args.plant_args
     print(f"running {sc.name} in real time for {args.duration:g} s at {args.rate} Hz ...")
     return run_two_process(sc, args, run_dir)

@@ -246,14 +246,16 @@ class PlantApp:
                     self.missing_at_deadline += 1
                 self._step_plant(k, elev, thr)
                 k += 1
-                if k < self.n:
+                if k < tick and k < self.n:  # a state between two ticks (after a slip)
                     self._record_truth(k)
                     self._periodic(k)
             if self.diverged:
                 self._on_diverged(k * self.sc.dt_s)
                 break
             if k < self.n:
-                self._send_sample()
+                self._send_sample()  # first: the flight computer is waiting for it
+                self._record_truth(k)
+                self._periodic(k)
         self.t_end_ns = monotonic_ns()
         self.slips, self.ticks_skipped = ticker.slips, ticker.ticks_skipped
         self._finish_run()

@@ -20,6 +20,11 @@ VALID_THETA = 1 << 5
 VALID_FULL_STATE = VALID_V | VALID_H | VALID_GAMMA | VALID_ALPHA | VALID_Q | VALID_THETA
 VALID_SMO = VALID_V | VALID_H | VALID_Q  # the observer's measurements (section VI)
 
+# Bits of SensorSample.plant_flags: the vehicle's own status (set by the plant, read by the fcs).
+PLANT_FAILSAFE_HOLD = 1 << 0  # no valid command for the timeout: holding the last one
+PLANT_FAILSAFE_TRIM = 1 << 1  # ... and then commanding trim throttle and elevator
+PLANT_END_OF_RUN = 1 << 7     # the run is over (the last samples of a run)
+
 # Bits of ActuatorCommand.mode
 MODE_NORMAL = 0
 MODE_SAFE = 1  # sensor loss: holding last valid commands, adaptation frozen

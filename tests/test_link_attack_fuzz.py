@@ -10,7 +10,7 @@ import time
 import numpy as np
 
 from fcs.flight_computer import FlightComputer
-from fcs.io_types import SensorSample
+from fcs.io_types import PLANT_END_OF_RUN, SensorSample
 from fcs.link import reasons as R
 from fcs.link.key_file import generate_key_file, load_key_file
 from fcs.link.tlog_writer import TS_LEN
@@ -188,7 +188,7 @@ def test_fuzzing_the_fcs_endpoint_with_100k_datagrams_then_the_link_still_works(
         for k in range(100, 1000):  # the link works normally afterwards
             exchange(k)
         end = trim_sample(1000)
-        end.plant_flags = 1 << 7
+        end.plant_flags = PLANT_END_OF_RUN
         plant.ep.send(plant.enc.encode_sensor(end))
         assert fcs.proc.wait(60) == 0
     finally:

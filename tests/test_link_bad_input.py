@@ -7,7 +7,7 @@ import time
 import numpy as np
 
 from fcs.flight_computer import FlightComputer
-from fcs.io_types import ActuatorCommand, SensorSample
+from fcs.io_types import PLANT_END_OF_RUN, ActuatorCommand, SensorSample
 from fcs.link import reasons as R
 from fcs.link.codec import plant_codec
 from fcs.link.endpoint import UdpEndpoint
@@ -112,7 +112,7 @@ def test_fcs_socket_rejects_hostile_datagrams_and_the_controller_never_sees_them
                 want = ref.step(seen, k)
                 assert (got.elevator_rad, got.throttle) == (np.float32(want.elevator_rad), np.float32(want.throttle)), k
             end = trim_sample(200)
-            end.plant_flags = 1 << 7
+            end.plant_flags = PLANT_END_OF_RUN
             plant.ep.send(plant.enc.encode_sensor(end))
         assert fcs.proc.wait(30) == 0
     finally:

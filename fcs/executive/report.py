@@ -91,9 +91,13 @@ def _row(label, d):
 def format_timing_table(report: dict) -> str:
     """One screen of text: headline counts, the {p50, p99, max} rows, per-task compute."""
     r = report
+    achieved = r["cycles_run"] / r["duration_s"] if r.get("duration_s") else None
+    plant_rate = r.get("plant_achieved_rate_hz")
     lines = [
         f"timing: {r['rate_hz']} Hz for {r['duration_s']:.3f} s  cycles {r['cycles']} "
-        f"(run {r['cycles_run']} + skipped {r['ticks_skipped']})",
+        f"(run {r['cycles_run']} + skipped {r['ticks_skipped']})  achieved "
+        f"{'-' if achieved is None else f'{achieved:.1f}'} Hz"
+        + (f" (plant {plant_rate} Hz)" if plant_rate is not None else ""),
         f"  overruns {r['overruns']}  cycle overruns {r['cycle_overruns']}  slips {r['slips']}  "
         f"late commands {r['late_commands']}  late samples {r['late_samples']}  "
         f"rejected ticks {r['rejected_ticks']}  faults {r['task_faults']}",

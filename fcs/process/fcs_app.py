@@ -20,11 +20,12 @@ from fcs.executive.clock import MonotonicClock, monotonic_ns
 from fcs.executive.events import EV_SLIP as EXEC_SLIP
 from fcs.executive.events import EV_TASK_OVERRUN as EXEC_TASK_OVERRUN
 from fcs.executive.executive import Executive
+from fcs.executive.histogram import LatencyHistogram
 from fcs.executive.realtime import collect_since_freeze
 from fcs.executive.schedule import TaskSpec
 from fcs.executive.ticker import Ticker
 from fcs.flight_computer import FlightComputer
-from fcs.io_types import SensorSample
+from fcs.io_types import PLANT_END_OF_RUN, SensorSample
 from fcs.link import reasons as R
 from fcs.link.codec import fcs_codec
 from fcs.link.endpoint import UdpEndpoint
@@ -32,7 +33,6 @@ from fcs.link.standard import TimesyncStats, heartbeat, timesync_reply, timesync
 from fcs.process.fcs_telemetry import EV_SAFE_MODE_OFF, EV_SAFE_MODE_ON, EV_SLIP, EV_TASK_OVERRUN
 from fcs.recorder import FcsRecorder
 
-FLAG_END_OF_RUN = 1 << 7  # plant_flags bit: the plant has finished the run
 
 
 class PlantSilent(RuntimeError):
@@ -49,7 +49,10 @@ class FcsApp:
         self.rec = FcsRecorder(mission.n_steps)
         self.enc, self.rx = fcs_codec(key)
         self.d = self.rx.dialect
-        self.ep = UdpEndpoint(opts.port, peer=("127.0.0.1", opts.plant_port), lock_peer=True)
+        self.ep = UdpEndpoint(opts.port, peer=("127.0.0.1", opts.plant_port), lock_peer=True,
+                              rx_timestamps=opts.mode == "realtime")
+        # real time: when each sample arrives relative to the plant's grid [ns] (kernel stamps)
+        self.arrival = LatencyHistogram(n_bins=3000, bin_ns=1000)
         self.sample = SensorSample()
         self.rate_hz = int(round(1.0 / mission.dt_s))
         self.period_ns = int(round(mission.dt_s * 1e9))
@@ -190,7 +193,9 @@ class FcsApp:
         if r == R.ACCEPTED:
             self.have_new = True
             self.last_sample_ns = monotonic_ns()
-            if self.sample.plant_flags & FLAG_END_OF_RUN:
+            if self.grid_ns:
+                self.arrival.record(self.ep.rx_mono_ns - self.grid_ns - self.sample.step * self.period_ns)
+            if self.sample.plant_flags & PLANT_END_OF_RUN:
                 self.end_seen = True
                 self.have_new = False
         elif r == R.DUPLICATE and self.opts.mode == "lockstep":
@@ -292,6 +297,8 @@ class FcsApp:
             "safe_mode_entry_after_ms": self.safe_enter_delays_ms,
             "timesync": self.timesync.summary(),
             "phase_relocks": self.phase_relocks,
+            "phase_us": self.phase_ns / 1000,
+            "sample_arrival_after_grid_us": self.arrival.summary_us(),
             "achieved_rate_hz": round(ex["cycles_run"] / ex["span_s"], 2) if ex["span_s"] else None,
             "executive": ex,
             "telemetry": self.tlm.rec.summary() if self.tlm is not None else None,

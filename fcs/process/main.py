@@ -42,7 +42,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--idle-timeout-s", type=float, default=10.0,
                    help="give up when the plant has been silent this long (default 10)")
     p.add_argument("--phase-us", type=float, default=250.0,
-                   help="realtime: run each cycle this long after the plant's sample stamp (default 250)")
+                   help="realtime: run each cycle this long after the plant's sample grid (default 250); "
+                        "fcs_summary.json's sample_arrival_after_grid_us shows how late samples arrive, and "
+                        "a sample later than this waits for the next cycle (counted as a late sample)")
     p.add_argument("--resume", nargs="?", const="", metavar="CHECKPOINT",
                    help="warm restart: restore the adaptive state from CHECKPOINT (default RUN_DIR/fcs_checkpoint.npz) "
                         "and take over control from the live plant")

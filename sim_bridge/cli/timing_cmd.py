@@ -22,6 +22,9 @@ def add_arguments(p) -> None:
     p.add_argument("--rt-priority", action="store_true",
                    help="ask for SCHED_FIFO in both processes (needs privileges; the logs say whether it worked)")
     p.add_argument("--pin", action="store_true", help="pin the plant to CPU 0 and the fcs to CPU 1")
+    p.add_argument("--spin-margin-us", type=float, default=1000.0,
+                   help="the flight computer's spin margin, also used for the floor's bare loop (default 1000: "
+                        "spin the whole period; e.g. 300 sleeps most of it)")
     p.add_argument("--out", help="run folder (default: a new folder under logs/)")
     add_telemetry_arguments(p)
     from sim_bridge.cli.run_cmd import add_passthrough_arguments
@@ -46,11 +49,12 @@ def main(args) -> int:
     write_resolved_scenario(args.scenario, run_dir / "scenario.toml", duration_s=args.duration,
                             dt_s=1.0 / args.rate)
     print(f"measuring the machine's floor: a bare spin loop at {args.rate} Hz for {args.floor_seconds:g} s ...")
-    args.floor = measure_spin_floor(args.rate, args.floor_seconds)
+    args.floor = measure_spin_floor(args.rate, args.floor_seconds, spin_margin_us=int(args.spin_margin_us))
     extra = []
     if args.rt_priority:
         extra.append("--rt-priority")
-    args.fcs_args = extra + (["--pin-cpu", "1"] if args.pin else []) + args.fcs_args
+    args.fcs_args = (extra + (["--pin-cpu", "1"] if args.pin else []) + [f"--spin-margin-us={args.spin_margin_us:g}"]
+                     + args.fcs_args)
     args.plant_args = extra + (["--pin-cpu", "0"] if args.pin else []) + args.plant_args
     print(f"running {sc.name} in real time for {args.duration:g} s at {args.rate} Hz ...")
     return run_two_process(sc, args, run_dir)

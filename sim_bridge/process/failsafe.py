@@ -7,11 +7,11 @@ state machine never reads a clock. Each transition is counted and timestamped fo
 """
 from __future__ import annotations
 
+from fcs.io_types import PLANT_FAILSAFE_HOLD as FLAG_HOLD  # plant_flags bits of the ICD
+from fcs.io_types import PLANT_FAILSAFE_TRIM as FLAG_TRIM
+
 NORMAL, HOLD, TRIM = 0, 1, 2
 STATE_NAMES = ("normal", "hold", "trim")
-FLAG_HOLD = 1 << 0   # plant_flags bits in HSV_SENSOR
-FLAG_TRIM = 1 << 1
-FLAG_END_OF_RUN = 1 << 7
 
 
 class CommandFailsafe:

@@ -25,7 +25,8 @@ from fcs.link.standard import heartbeat, timesync_reply
 from fcs.link.tlog_writer import TlogWriter
 from sim_bridge.history import History
 from sim_bridge.params import PlantParams
-from sim_bridge.process.failsafe import FLAG_END_OF_RUN, TRIM, CommandFailsafe
+from fcs.io_types import PLANT_END_OF_RUN as FLAG_END_OF_RUN
+from sim_bridge.process.failsafe import TRIM, CommandFailsafe
 from sim_bridge.process.gcs_messages import GcsMessages
 from sim_bridge.runner import make_plant
 from sim_bridge.trim import trim

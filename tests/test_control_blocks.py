@@ -99,3 +99,28 @@ def test_rbf_min_norm_output_reproduces_the_target():
     net.basis()
     net.set_min_norm_output(0.006946)
     assert net.output() == pytest.approx(0.006946, rel=1e-12)
+
+
+def test_the_bank_computes_each_network_exactly_like_the_reference():
+    from fcs.config import SMOConfig
+    from fcs.control.rbf_bank import RBFBank
+    cfgs = [DSCConfig().gf1, DSCConfig().g1, DSCConfig().gf3, DSCConfig().g3, SMOConfig().qc]
+    bank = RBFBank(cfgs, 0.001)
+    refs = [RBFNetwork(c) for c in cfgs]
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        bank.x[:] = rng.normal(0.0, 0.3, bank.x.shape)
+        for ref, net in zip(refs, bank.nets):
+            ref.x[:] = net.x
+            ref.basis()
+        bank.basis()
+        out = bank.outputs()
+        scales = rng.normal(0.0, 0.01, len(cfgs))
+        bank.s[:] = scales
+        for b, (ref, net) in enumerate(zip(refs, bank.nets)):
+            assert np.allclose(net.xi, ref.xi, rtol=1e-12, atol=1e-15)
+            assert out[b] == pytest.approx(ref.output(), rel=1e-12, abs=1e-15)
+            ref.adapt(float(scales[b]), 0.001)
+        bank.adapt()
+        for ref, net in zip(refs, bank.nets):
+            assert np.allclose(net.theta, ref.theta, rtol=1e-12, atol=1e-15)

@@ -12,7 +12,8 @@ from hsv_harness import hsv
 
 @pytest.mark.realtime
 def test_five_seconds_real_time_at_1_khz_every_cycle_accounted_for(tmp_path):
-    r = hsv("timing", "--duration", "5", "--floor-seconds", "1", "--out", str(tmp_path), timeout=180)
+    r = hsv("timing", "--duration", "5", "--floor-seconds", "1", "--telemetry", "off", "--out", str(tmp_path),
+            timeout=180)
     print(r.stdout)
     t = json.loads((tmp_path / "timing.json").read_text())
     plant = json.loads((tmp_path / "plant_summary.json").read_text())

@@ -2,8 +2,8 @@
 
 Inputs per sample: gamma, theta_p = alpha + gamma, q [rad, rad/s], V [ft/s], the reference
 y_r = gamma_d and its derivative [rad, rad/s]. Output: elevator deltaE [rad]. Four RBF networks
-approximate g1^-1 f1 (33), g1^-1 (34), g3^-1 f3 (46) and g3^-1 (47); velocity enters them
-normalised by V_norm_fps. The first-order filters (38), (42) are discretised exactly
+approximate g1^-1 f1 (33), g1^-1 (34), g3^-1 f3 (46) and g3^-1 (47), evaluated and adapted
+together as one bank (fcs.control.rbf_bank); velocity enters them normalised by V_norm_fps. The first-order filters (38), (42) are discretised exactly
 (z += (1 - exp(-dt/tau)) (xbar - z)); the weights by explicit Euler.
 
 `frozen` stops all adaptation (safe mode); the filters keep running so the transfer back is bumpless.
@@ -15,7 +15,7 @@ import math
 import numpy as np
 
 from fcs.config import DSCConfig
-from fcs.control.rbf import RBFNetwork
+from fcs.control.rbf_bank import RBFBank
 
 
 class DSCController:
@@ -23,10 +23,8 @@ class DSCController:
         self.cfg = cfg
         self.elevator_trim_rad = elevator_trim_rad
         self.dt_s = dt_s
-        self.gf1 = RBFNetwork(cfg.gf1)
-        self.g1 = RBFNetwork(cfg.g1)
-        self.gf3 = RBFNetwork(cfg.gf3)
-        self.g3 = RBFNetwork(cfg.g3)
+        self.bank = RBFBank([cfg.gf1, cfg.g1, cfg.gf3, cfg.g3], dt_s)
+        self.gf1, self.g1, self.gf3, self.g3 = self.bank.nets
         self._k2 = 1.0 - math.exp(-dt_s / cfg.tau2_s)
         self._k3 = 1.0 - math.exp(-dt_s / cfg.tau3_s)
         self.frozen = False
@@ -38,33 +36,33 @@ class DSCController:
         self.z2_dot = self.z3_dot = 0.0
 
     def _set_inputs(self, gamma: float, theta: float, q: float, V: float) -> None:
+        """The bank's input vector: gf1 (gamma, theta, V), g1 (V), gf3 (gamma, theta, q, V), g3 (V)."""
         vn = V / self.cfg.V_norm_fps
-        x = self.gf1.x
+        x = self.bank.x
         x[0] = gamma
         x[1] = theta
         x[2] = vn
-        x = self.gf3.x
-        x[0] = gamma
-        x[1] = theta
-        x[2] = q
         x[3] = vn
-        self.g1.x[0] = vn
-        self.g3.x[0] = vn
+        x[4] = gamma
+        x[5] = theta
+        x[6] = q
+        x[7] = vn
+        x[8] = vn
 
     def step(self, gamma: float, theta: float, q: float, V: float, y_r: float, y_r_dot: float) -> float:
         """Elevator command for this sample; then advances filters and weights by dt."""
         c = self.cfg
         self._set_inputs(gamma, theta, q, V)
-        self.gf1.basis()
-        self.g1.basis()
-        self.gf3.basis()
-        self.g3.basis()
+        bank = self.bank
+        bank.basis()
         if not self.started and c.weight_init == "trim" and not self.weights_loaded:
             # Warm start: weights that hold the present pitch and the trim elevator (ERRATA E10).
             self.gf1.set_min_norm_output(-theta)
             self.gf3.set_min_norm_output(-self.elevator_trim_rad)
+        out = bank.outputs()
+        gf1, g1, gf3, g3 = float(out[0]), float(out[1]), float(out[2]), float(out[3])
         S1 = gamma - y_r                                                        # (30)
-        xbar2 = -self.gf1.output() + self.g1.output() * y_r_dot - c.alpha1 * S1  # (35)
+        xbar2 = -gf1 + g1 * y_r_dot - c.alpha1 * S1                             # (35)
         if not self.started:
             self.z2 = xbar2                                                     # (38) z2(0)
         z2_dot = (xbar2 - self.z2) / c.tau2_s                                   # (53)
@@ -75,13 +73,14 @@ class DSCController:
             self.started = True
         z3_dot = (xbar3 - self.z3) / c.tau3_s
         S3 = q - self.z3                                                        # (43)
-        dE = -self.gf3.output() + self.g3.output() * z3_dot - c.alpha3 * S3     # (48)
+        dE = -gf3 + g3 * z3_dot - c.alpha3 * S3                                 # (48)
         if not self.frozen:
-            dt = self.dt_s
-            self.gf1.adapt(S1, dt)                                              # (36)
-            self.g1.adapt(-S1 * y_r_dot, dt)                                    # (37)
-            self.gf3.adapt(S3, dt)                                              # (49)
-            self.g3.adapt(-S3 * z3_dot, dt)                                     # (50)
+            sc = bank.s
+            sc[0] = S1                                                          # (36)
+            sc[1] = -S1 * y_r_dot                                               # (37)
+            sc[2] = S3                                                          # (49)
+            sc[3] = -S3 * z3_dot                                                # (50)
+            bank.adapt()
         self.z2 += self._k2 * (xbar2 - self.z2)                                 # (38)
         self.z3 += self._k3 * (xbar3 - self.z3)                                 # (42)
         self.S1, self.S2, self.S3 = S1, S2, S3
@@ -105,5 +104,5 @@ class DSCController:
         self.started = not restart_filters and bool(d["started"])
         self.weights_loaded = True
 
-    def networks(self) -> dict[str, RBFNetwork]:
+    def networks(self) -> dict:
         return {"gf1": self.gf1, "g1": self.g1, "gf3": self.gf3, "g3": self.g3}

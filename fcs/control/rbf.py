@@ -1,4 +1,7 @@
-"""Gaussian RBF network theta^T xi(x) of eq (27), preallocated for the 1 kHz hot path.
+"""Gaussian RBF network theta^T xi(x) of eq (27): one network, the reference implementation.
+
+The controllers evaluate their networks together in an `fcs.control.rbf_bank.RBFBank` (fewer numpy
+calls); the tests check the bank against this class, which follows (27) and the update laws directly.
 
 psi_j(x) = exp(-||x - zeta_j||^2 / (2 sigma^2)) / (sqrt(2 pi) sigma), centres zeta_j on an even
 grid of `centres_per_dim` points per dimension over [lo, hi]^n. Evaluation expands

@@ -110,7 +110,7 @@ def make_estimator(cfg: FcsConfig, gamma0_rad: float = 0.0, alpha0_rad: float = 
     if cfg.estimator == "smo-model":
         return SMOEstimator(ModelSMO(cfg.smo), gamma0_rad, alpha0_rad)
     if cfg.estimator == "smo-nn":
-        return SMOEstimator(NNSMO(cfg.smo), gamma0_rad, alpha0_rad)
+        return SMOEstimator(NNSMO(cfg.smo, cfg.dt_s), gamma0_rad, alpha0_rad)
     if cfg.estimator == "ukf":
         from fcs.estimation.ukf import UKFEstimator
         return UKFEstimator(cfg, auto_correct=False)  # its correction is a task of its own

@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 
 from fcs.config import SMOConfig
-from fcs.control.rbf import RBFNetwork
+from fcs.control.rbf_bank import RBFBank
 from fcs.estimation import onboard_model as om
 
 
@@ -97,33 +97,39 @@ class ModelSMO(_SMOBase):
 
 
 class NNSMO(_SMOBase):
-    """Eqs (96)-(99) with h~/q~ injections (ERRATA E15) and RBF networks f^_qc, f^_gammac."""
+    """Eqs (96)-(99) with h~/q~ injections (ERRATA E15) and RBF networks f^_qc, f^_gammac (one bank)."""
 
     name = "smo-nn"
 
-    def __init__(self, cfg: SMOConfig) -> None:
+    def __init__(self, cfg: SMOConfig, dt_s: float = 0.001) -> None:
         super().__init__(cfg)
-        self.qc = RBFNetwork(cfg.qc)
-        self.gammac = RBFNetwork(cfg.gammac)
+        self.bank = RBFBank([cfg.qc, cfg.gammac], dt_s)
+        self.qc, self.gammac = self.bank.nets
+        self._dt_s = dt_s
 
     def _models(self, V, h, q, dE, beta_c):
         vn = V / self.cfg.V_norm_fps
-        theta_hat = self.gamma_hat + self.alpha_hat
-        x = self.qc.x
-        x[0] = self.gamma_hat
-        x[1] = theta_hat
+        g, th = self.gamma_hat, self.gamma_hat + self.alpha_hat
+        x = self.bank.x  # qc (gamma^, theta^, q, dE, V), gammac (gamma^, theta^, V)
+        x[0] = g
+        x[1] = th
         x[2] = q
         x[3] = dE
         x[4] = vn
-        x = self.gammac.x
-        x[0] = self.gamma_hat
-        x[1] = theta_hat
-        x[2] = vn
-        return self.gammac.evaluate(), self.qc.evaluate()
+        x[5] = g
+        x[6] = th
+        x[7] = vn
+        self.bank.basis()
+        out = self.bank.outputs()
+        return float(out[1]), float(out[0])
 
     def _adapt(self, V: float, q_err: float, sh: float, dt: float) -> None:
-        self.qc.adapt(q_err, dt)                        # theta_qc' after (111)
-        self.gammac.adapt(self.cfg.k_h / V * sh, dt)    # theta_gammac' after (121)
+        if dt != self._dt_s:
+            raise ValueError(f"NNSMO was built for dt = {self._dt_s} s, stepped with {dt} s")
+        s = self.bank.s
+        s[0] = q_err                        # theta_qc' after (111)
+        s[1] = self.cfg.k_h / V * sh        # theta_gammac' after (121)
+        self.bank.adapt()
 
     def networks(self) -> dict:
         return {"qc": self.qc, "gammac": self.gammac}

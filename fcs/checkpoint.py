@@ -4,7 +4,7 @@ What is saved (fcs.flight_computer.FlightComputer.state): the command filters, t
 the DSC's four networks and its filter states, the estimator's state (observer estimates and
 networks, or the UKF's mean and covariance), the last commands, plus the step and the mission it
 belongs to. The 1 Hz task captures it (a few kB, off the 1 kHz path) and hands it to a writer
-thread, which writes `fcs_checkpoint.npz` through a temp file and an atomic rename: a killed
+thread, which writes `fcs_checkpoint.bin` through a temp file and an atomic rename: a killed
 process leaves the previous or the new checkpoint, never half of one.
 
 `fcs --resume` loads it, restores the flight computer and takes over from the live plant: the DSC
@@ -12,6 +12,7 @@ filters re-initialise from the first sample (no kick), the observer is re-seeded
 """
 from __future__ import annotations
 
+import json
 import os
 import threading
 from pathlib import Path
@@ -25,13 +26,16 @@ class CheckpointError(ValueError):
     """A checkpoint that cannot be used (missing, corrupt, or of another mission)."""
 
 
+MAGIC = b"HSVCKPT1"
+
+
 def _flatten(d: dict, prefix: str, out: dict) -> None:
     for k, v in d.items():
         key = f"{prefix}{k}"
         if isinstance(v, dict):
             _flatten(v, key + "/", out)
         else:
-            out[key] = np.asarray(v, dtype=float)
+            out[key] = np.asarray(v, dtype=np.float64)
 
 
 def _unflatten(flat: dict) -> dict:
@@ -45,34 +49,66 @@ def _unflatten(flat: dict) -> dict:
     return root
 
 
-def write_checkpoint(path: str | os.PathLike, state: dict, meta: dict) -> None:
-    """state: nested dict of floats and arrays; meta: mission, estimator, step (strings/ints)."""
+def encode_checkpoint(state: dict, meta: dict) -> bytes:
+    """MAGIC, a JSON header (meta, names, shapes), then the float64 values: a few us to build,
+    so the writer thread holds the GIL only briefly (a zip/npz writer held it for milliseconds
+    and made the 1 kHz loop slip once per second)."""
     flat: dict = {}
-    _flatten(state, "state/", flat)
-    for k, v in meta.items():
-        flat[f"meta/{k}"] = np.asarray(v)
-    flat["meta/format_version"] = np.asarray(FORMAT_VERSION)
+    _flatten(state, "", flat)
+    header = {"format_version": FORMAT_VERSION, "meta": meta,
+              "arrays": [[k, list(v.shape)] for k, v in flat.items()]}
+    hb = json.dumps(header).encode()
+    data = b"".join(v.tobytes() for v in flat.values())
+    return MAGIC + len(hb).to_bytes(4, "little") + hb + data
+
+
+def decode_checkpoint(blob: bytes) -> tuple[dict, dict]:
+    if blob[:8] != MAGIC:
+        raise CheckpointError("not a checkpoint file (bad magic)")
+    n = int.from_bytes(blob[8:12], "little")
+    header = json.loads(blob[12:12 + n])
+    if header.get("format_version") != FORMAT_VERSION:
+        raise CheckpointError(f"unknown checkpoint format {header.get('format_version')!r}")
+    flat, off = {}, 12 + n
+    for name, shape in header["arrays"]:
+        count = int(np.prod(shape)) if shape else 1
+        end = off + 8 * count
+        if end > len(blob):
+            raise CheckpointError("checkpoint file is truncated")
+        flat[name] = np.frombuffer(blob[off:end], dtype=np.float64).reshape(shape).copy()
+        off = end
+    meta = dict(header["meta"])
+    meta["format_version"] = header["format_version"]
+    return _unflatten(flat), meta
+
+
+def write_checkpoint(path: str | os.PathLike, state: dict, meta: dict) -> None:
+    """state: nested dict of floats and arrays; meta: mission, estimator, step (JSON values).
+    Temp file, fsync, atomic rename: a reader sees the old or the new checkpoint, never half."""
     path = Path(path)
-    tmp = path.with_name(path.name + ".tmp.npz")
-    with open(tmp, "wb") as fh:
-        np.savez(fh, **flat)
-        fh.flush()
-        os.fsync(fh.fileno())
+    tmp = path.with_name(path.name + ".tmp")
+    blob = encode_checkpoint(state, meta)
+    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+    try:
+        view = memoryview(blob)
+        while view:
+            view = view[os.write(fd, view):]
+        os.fsync(fd)
+    finally:
+        os.close(fd)
     os.replace(tmp, path)
 
 
 def read_checkpoint(path: str | os.PathLike) -> tuple[dict, dict]:
     """(state, meta) of a checkpoint file; CheckpointError if it cannot be read."""
     try:
-        with np.load(path, allow_pickle=False) as z:
-            flat = {k: z[k] for k in z.files}
-    except (OSError, ValueError, EOFError) as exc:
-        raise CheckpointError(f"cannot read checkpoint {path}: {exc}") from exc
-    meta = {k[5:]: (v.item() if v.ndim == 0 else v) for k, v in flat.items() if k.startswith("meta/")}
-    if meta.get("format_version") != FORMAT_VERSION:
-        raise CheckpointError(f"checkpoint {path}: unknown format {meta.get('format_version')!r}")
-    state = _unflatten({k[6:]: v for k, v in flat.items() if k.startswith("state/")})
-    return state, meta
+        blob = Path(path).read_bytes()
+    except OSError as exc:
+        raise CheckpointError(f"cannot read checkpoint {path}: {exc.strerror}") from exc
+    try:
+        return decode_checkpoint(blob)
+    except (ValueError, KeyError, TypeError) as exc:
+        raise CheckpointError(f"checkpoint {path} is corrupt: {exc}") from exc
 
 
 class CheckpointWriter:

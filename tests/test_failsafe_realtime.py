@@ -109,7 +109,7 @@ def test_sigkilled_fcs_resumes_from_its_checkpoint_without_an_elevator_kick(tmp_
     assert n > 20000
     for rrd in ("fcs.rrd", "fcs-resumed.rrd", "plant.rrd", "run.rrd"):
         assert read_rrd(tmp_path / rrd).entities, rrd
-    read_checkpoint(tmp_path / "fcs_checkpoint.npz")
+    read_checkpoint(tmp_path / "fcs_checkpoint.bin")
     json.loads((tmp_path / "metrics.json").read_text())
 
 

@@ -84,8 +84,8 @@ def test_state_round_trips_through_a_checkpoint_file(tmp_path):
     f = fc()
     for k in range(300):
         f.step(sample(k, h_ft=110000.0 + 0.01 * k), k)
-    write_checkpoint(tmp_path / "c.npz", f.state(), {"mission": "m", "estimator": "smo-nn", "step": 299})
-    state, meta = read_checkpoint(tmp_path / "c.npz")
+    write_checkpoint(tmp_path / "c.bin", f.state(), {"mission": "m", "estimator": "smo-nn", "step": 299})
+    state, meta = read_checkpoint(tmp_path / "c.bin")
     g = fc()
     g.set_state(state)
     assert meta["step"] == 299
@@ -96,3 +96,16 @@ def test_state_round_trips_through_a_checkpoint_file(tmp_path):
     # the resumed computer re-initialises its DSC filters and fades in from the applied elevator
     first = g.step(sample(300, h_ft=110003.0), 300)
     assert abs(first.elevator_rad - (-0.006946)) < 1e-3
+
+
+def test_a_corrupt_or_truncated_checkpoint_is_refused_clearly(tmp_path):
+    from fcs.checkpoint import CheckpointError
+    f = fc()
+    f.step(sample(0), 0)
+    write_checkpoint(tmp_path / "c.bin", f.state(), {"mission": "m", "estimator": "smo-nn", "step": 0})
+    blob = (tmp_path / "c.bin").read_bytes()
+    (tmp_path / "t.bin").write_bytes(blob[:-100])
+    (tmp_path / "x.bin").write_bytes(b"junk" + blob)
+    for name in ("t.bin", "x.bin", "missing.bin"):
+        with pytest.raises(CheckpointError):
+            read_checkpoint(tmp_path / name)

@@ -46,10 +46,10 @@ def build_parser() -> argparse.ArgumentParser:
                         "fcs_summary.json's sample_arrival_after_grid_us shows how late samples arrive, and "
                         "a sample later than this waits for the next cycle (counted as a late sample)")
     p.add_argument("--resume", nargs="?", const="", metavar="CHECKPOINT",
-                   help="warm restart: restore the adaptive state from CHECKPOINT (default RUN_DIR/fcs_checkpoint.npz) "
+                   help="warm restart: restore the adaptive state from CHECKPOINT (default RUN_DIR/fcs_checkpoint.bin) "
                         "and take over control from the live plant")
     p.add_argument("--no-checkpoint", action="store_true",
-                   help="do not write RUN_DIR/fcs_checkpoint.npz (default: written atomically at 1 Hz)")
+                   help="do not write RUN_DIR/fcs_checkpoint.bin (default: written atomically at 1 Hz)")
     p.add_argument("--no-blueprint", action="store_true",
                    help="do not send the fcs-only dashboard (the plant sends the whole run's one)")
     return p
@@ -81,7 +81,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"fcs: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     from fcs.checkpoint import CheckpointError, read_checkpoint
-    ckpt_default = Path(args.run_dir) / "fcs_checkpoint.npz"
+    ckpt_default = Path(args.run_dir) / "fcs_checkpoint.bin"
     checkpoint = None
     if args.resume is not None:
         try:

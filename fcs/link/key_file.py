@@ -43,7 +43,7 @@ def load_key_file(path: str | os.PathLike) -> bytes:
         fd = os.open(p, os.O_RDONLY)
     except FileNotFoundError:
         raise KeyFileError(f"signing key file {p} does not exist (create one with "
-                           f"generate_key_file)") from None
+                           f"`hsv keygen {p}`)") from None
     except OSError as exc:
         raise KeyFileError(f"cannot open signing key file {p}: {exc.strerror}") from None
     try:

@@ -19,6 +19,7 @@ def main(args) -> int:
         print(f"hsv: error: {args.path} exists; refusing to overwrite a key (use --force)", file=sys.stderr)
         return 2
     try:
+        os.makedirs(os.path.dirname(os.path.abspath(args.path)), exist_ok=True)
         path = generate_key_file(args.path, overwrite=args.force)
     except (KeyFileError, OSError) as exc:
         print(f"hsv: error: {exc}", file=sys.stderr)

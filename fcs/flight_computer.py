@@ -21,7 +21,7 @@ from fcs.control.dsc import DSCController
 from fcs.control.flight_path import flight_path_demand
 from fcs.control.pi_speed import PISpeedController
 from fcs.estimation.estimator import Estimate, make_estimator
-from fcs.estimation.sample_check import INPUT_REJECT_REASONS, check_sample  # noqa: F401 (re-exported)
+from fcs.estimation.sample_check import check_sample
 from fcs.io_types import MODE_NORMAL, MODE_SAFE, ActuatorCommand, SensorSample
 
 

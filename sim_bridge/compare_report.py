@@ -15,6 +15,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from sim_bridge.plots import finish_figure  # noqa: E402
+
 COLUMNS = (
     ("scenario", "scenario", None),
     ("plant_preset", "plant", None),
@@ -94,15 +96,4 @@ def plot_comparison(group: list[dict], title: str, path: str | Path) -> Path:
     ax[1].set_yscale("symlog", linthresh=1e-4)
     ax[2].set_ylabel("altitude [ft]")
     ax[3].set_ylabel("airspeed [ft/s]")
-    for a in ax:
-        a.grid(True, alpha=0.3)
-        if a.get_legend_handles_labels()[0]:
-            a.legend(fontsize=7, loc="best")
-    for a in axes[-1]:
-        a.set_xlabel("time [s]")
-    fig.suptitle(title)
-    fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=80)
-    plt.close(fig)
-    return path
+    return finish_figure(fig, axes, title, path, dpi=80)

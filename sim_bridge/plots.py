@@ -56,7 +56,12 @@ def plot_run(hist: dict[str, np.ndarray], title: str, path: str | Path, observer
         ax[7].plot(t, hist["S2"], label="S2 [rad]")
         ax[7].plot(t, hist["S3"], label="S3 [rad/s]")
         ax[7].set_ylabel("DSC surface errors")
-    for a in ax:
+    return finish_figure(fig, axes, title, path, dpi=90)
+
+
+def finish_figure(fig, axes, title: str, path: str | Path, dpi: int = 90) -> Path:
+    """Grid and legends on every panel, time labels on the bottom row, title, save, close."""
+    for a in axes.ravel():
         a.grid(True, alpha=0.3)
         if a.get_legend_handles_labels()[0]:
             a.legend(fontsize=7, loc="best")
@@ -65,6 +70,6 @@ def plot_run(hist: dict[str, np.ndarray], title: str, path: str | Path, observer
     fig.suptitle(title)
     fig.tight_layout()
     path = Path(path)
-    fig.savefig(path, dpi=90)
+    fig.savefig(path, dpi=dpi)
     plt.close(fig)
     return path

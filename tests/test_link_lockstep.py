@@ -5,7 +5,6 @@ import os
 import signal
 import time
 
-import numpy as np
 import pytest
 
 from hsv_harness import assert_same_history, hsv, hsv_background, load, wait_for_file

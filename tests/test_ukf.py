@@ -10,14 +10,14 @@ import pytest
 from fcs.config import ConfigError, load_config
 from fcs.estimation import onboard_model as om
 from fcs.estimation.estimator import Estimate, make_estimator
-from fcs.estimation.ukf import REJECT_MISSING_CHANNEL, REJECT_NON_FINITE, REJECT_OUT_OF_RANGE, UKFEstimator
+from fcs.estimation.sample_check import REJECT_MISSING_CHANNEL, REJECT_NON_FINITE, REJECT_OUT_OF_RANGE
+from fcs.estimation.ukf import UKFEstimator
 from fcs.estimation.ukf_model import IX_ALPHA, IX_H, IX_KA, IX_Q, IX_V, N_X, derivative
 from fcs.flight_computer import FlightComputer
-from fcs.io_types import VALID_H, VALID_SMO, ActuatorCommand, SensorSample
-from fcs.link.wire_units import quantise_command, quantise_sensor
+from fcs.io_types import VALID_H, VALID_SMO, SensorSample
 from sim_bridge.metrics import compute_metrics
 from sim_bridge.plant_sim import PlantSim
-from sim_bridge.runner import make_plant, run_inprocess  # noqa: F401
+from sim_bridge.runner import run_inprocess
 from sim_bridge.scenario import load_scenario, scenario_from_dict
 from sim_bridge.params import PlantParams
 from sim_bridge.trim import trim

@@ -35,8 +35,7 @@ from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
 
 from fcs.config import FcsConfig, ukf_correction_period_steps
 from fcs.estimation import onboard_model as om
-from fcs.estimation.sample_check import (INPUT_REJECT_REASONS, REJECT_MISSING_CHANNEL,  # noqa: F401
-                                         REJECT_NON_FINITE, REJECT_OUT_OF_RANGE, check_sample)
+from fcs.estimation.sample_check import check_sample
 from fcs.estimation.ukf_model import (IX_ALPHA, IX_BGYRO, IX_BTH, IX_GAMMA, IX_H, IX_Q, IX_V, N_X,
                                       NominalEngine, derivative, measurement, process_noise_diag,
                                       propagate_heun)

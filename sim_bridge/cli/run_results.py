@@ -80,9 +80,11 @@ def collect_results(sc, args, run_dir: Path, plant_rc, fcs_rc, stop_signal, wall
         extra["fault_proxy"] = proxy_stats
     lines = []
     lat = plant.get("latency_us") or {}
+    speed = (f"rates plant {plant.get('achieved_rate_hz')} Hz, fcs {fcs.get('achieved_rate_hz')} Hz"
+             if args.mode == "realtime" else f"speed {plant.get('x_realtime')}x real time")
     lines.append(f"  link                     resends {plant.get('resends')}   late commands "
-                 f"{plant.get('late_commands')}   latency p50/p99 {lat.get('p50')}/{lat.get('p99')} us   "
-                 f"rates plant {plant.get('achieved_rate_hz')} Hz, fcs {fcs.get('achieved_rate_hz')} Hz")
+                 f"{plant.get('late_commands')}   step round trip / latency p50/p99 {lat.get('p50')}/"
+                 f"{lat.get('p99')} us   {speed}")
     lines.append(f"  rejects                  plant {plant.get('rejects') or {}}   fcs {fcs.get('link_rejects') or {}}")
     if tlm.get("run_rrd"):
         lines.append(f"  telemetry                {tlm['run_rrd']}  (rows plant {tlm['plant_rows_sent']}, fcs "

@@ -44,6 +44,9 @@ class FlightComputer:
         # A slow estimator task (the UKF's filterpy correction), scheduled by the caller at this rate.
         rate = getattr(self.estimator, "correct_rate_hz", None)
         self.estimator_task_divisor = int(round(1.0 / (rate * cfg.dt_s))) if rate else 0
+        # ... on ticks that carry no other heavy task (the telemetry rows are on tick % 10 == 0, the
+        # checkpoint on tick % 1000 == 500), so the table's budgets fit the period.
+        self.estimator_task_offset = 5 % self.estimator_task_divisor if rate else 0
         self.est = Estimate()
         self.cmd = ActuatorCommand()
         self.cmd.elevator_rad = cfg.trim.elevator_rad
@@ -97,7 +100,8 @@ class FlightComputer:
         self._fade_w = 0.0
 
     def estimator_task(self, tick: int, now_ns: int = 0) -> None:
-        """The estimator's slow task (every estimator_task_divisor ticks, after the control step)."""
+        """The estimator's slow task (on ticks with tick % estimator_task_divisor == estimator_task_offset,
+        after the control step)."""
         est = self.estimator
         if est.correction_due:
             est.correct(tick)

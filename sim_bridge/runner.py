@@ -53,7 +53,7 @@ def run_inprocess(sc: Scenario, quantise_wire: bool = True, wrap_estimator=None,
     fc = FlightComputer(sc.fcs, sc.schedule)
     if wrap_estimator is not None:
         fc.estimator = wrap_estimator(fc.estimator)
-    div = fc.estimator_task_divisor
+    div, off = fc.estimator_task_divisor, fc.estimator_task_offset
     n = sc.n_steps
     hist = History(n)
     fcs_rec = FcsRecorder(n)
@@ -69,7 +69,7 @@ def run_inprocess(sc: Scenario, quantise_wire: bool = True, wrap_estimator=None,
         else:
             seen.copy_from(truth)
         cmd = fc.step(seen, k)
-        if div and k % div == 0:
+        if div and k % div == off:
             fc.estimator_task(k)
         if quantise_wire:
             quantise_command(cmd, cmd_seen)

@@ -109,3 +109,50 @@ def test_a_corrupt_or_truncated_checkpoint_is_refused_clearly(tmp_path):
     for name in ("t.bin", "x.bin", "missing.bin"):
         with pytest.raises(CheckpointError):
             read_checkpoint(tmp_path / name)
+
+
+def test_a_ukf_covariance_reset_raises_a_telemetry_event_in_the_fcs_process(tmp_path):
+    """The fcs process's own path: a bad covariance is reset by the UKF; the link task turns it into
+    an ERROR event in the recording and a count in the summary."""
+    import threading
+
+    from fcs.link.codec import plant_codec
+    from fcs.link.endpoint import UdpEndpoint
+    from fcs.mission import load_mission
+    from fcs.process.fcs_app import FcsApp
+    from fcs.process.fcs_telemetry import FcsTelemetry
+    from fcs.telemetry.readback import read_rrd
+    from fcs.telemetry.sink import SinkConfig
+    from sim_bridge.bench_link import _opts
+    from sim_bridge.scenario import scenario_path
+
+    key = bytes(range(32))
+    plant = UdpEndpoint(0)
+    enc, _ = plant_codec(key)
+    mission = load_mission(scenario_path("fig6"), duration_s=2.0)
+    mission = type(mission)(mission.name, mission.duration_s, mission.dt_s, mission.schedule,
+                            load_config({"estimator": "ukf"}))
+    sinks = SinkConfig(rrd_path=str(tmp_path / "fcs.rrd"))
+    app = FcsApp(mission, _opts(plant.port), key, lambda _m: None, threading.Event(),
+                 lambda a: FcsTelemetry(a, sinks, "reset-test", 100, False))
+    plant.set_peer(app.ep.address)
+    app.tlm.start()
+    try:
+        for k in range(600):
+            if k == 300:
+                app.fc.estimator.ukf.P[0, 0] = math.nan
+            plant.send(enc.encode_sensor(sample(k)))
+            app._handle(app.ep.recv_wait(1.0))
+            app.exec.run_cycle(app.sample.step)
+            while plant.recv_nowait() >= 0:
+                pass
+    finally:
+        app.tlm.close()
+        app.ep.close()
+        plant.close()
+    assert app.fc.estimator.covariance_resets == 1 and app.estimator_resets == 1
+    assert app.summary()["estimator_resets"] == 1
+    events = read_rrd(tmp_path / "fcs.rrd").entities["/events"]
+    hits = [(t, lvl) for t, lvl in zip(events.texts, events.levels) if "covariance" in t]
+    assert len(hits) == 1 and hits[0][1] == "ERROR"
+    assert math.isfinite(app.fc.est.alpha_rad)

@@ -21,7 +21,7 @@ def _opts(plant_port: int) -> argparse.Namespace:
     return argparse.Namespace(mode="lockstep", port=0, plant_port=plant_port, control_budget_us=300.0,
                               sensor_timeout_ms=20.0, idle_timeout_s=10.0, phase_us=250.0,
                               spin_margin_us=300.0, spin_wait_us=0.0, telemetry_rate=100,
-                              estimator_budget_us=900.0)
+                              estimator_budget_us=650.0)
 
 
 def test_ten_thousand_real_cycles_do_not_grow_memory():

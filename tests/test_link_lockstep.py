@@ -111,3 +111,18 @@ def test_each_process_documents_every_option():
                 continue
         assert "--key-file" in r.stdout and "--mode" in r.stdout and "--scenario" in r.stdout
     json.dumps({})
+
+
+def test_lockstep_with_the_ukf_and_its_slow_task_is_bit_identical_to_the_inprocess_loop(tmp_path):
+    """The UKF's 50 Hz correction is its own task in the fcs executive; the in-process runner runs it
+    on the same ticks, so the two agree bit for bit."""
+    scen = tmp_path / "ukf.toml"
+    scen.write_text('name = "ukf-corner"\nduration_s = 3.0\n[plant]\npreset = "paper-corner"\n[initial]\n'
+                    'alpha_deg = 1.5\n[commands]\naltitude_steps = [[0.0, 2000.0]]\n[fcs]\nestimator = "ukf"\n')
+    hsv("run", "--scenario", str(scen), "--mode", "lockstep", "--out", str(tmp_path / "ls"), "--no-plots",
+        "--telemetry", "off")
+    _, hist = load(tmp_path / "ls")
+    ref = run_inprocess(load_scenario(str(scen))).history
+    assert_same_history(hist, ref, sorted(ref))
+    fcs = json.loads((tmp_path / "ls" / "fcs_summary.json").read_text())
+    assert fcs["executive"]["tasks"]["estimator"]["runs"] == 150

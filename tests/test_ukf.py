@@ -151,7 +151,7 @@ def test_a_nan_ins_pitch_is_refused_before_it_reaches_the_filter():
         if k == 30:
             s.theta_rad = math.nan
         fc.step(s, k)
-        if fc.estimator_task_divisor and k % fc.estimator_task_divisor == 0:
+        if fc.estimator_task_divisor and k % fc.estimator_task_divisor == fc.estimator_task_offset:
             fc.estimator_task(k)
     assert fc.input_rejects == [1, 0, 0]  # non_finite
     assert math.isfinite(fc.est.alpha_rad) and math.isfinite(fc.est.gamma_rad)

@@ -30,7 +30,8 @@ from fcs.link import reasons as R
 from fcs.link.codec import fcs_codec
 from fcs.link.endpoint import UdpEndpoint
 from fcs.link.standard import TimesyncStats, heartbeat, timesync_reply, timesync_request
-from fcs.process.fcs_telemetry import EV_SAFE_MODE_OFF, EV_SAFE_MODE_ON, EV_SLIP, EV_TASK_OVERRUN
+from fcs.process.fcs_telemetry import (EV_ESTIMATOR_RESET, EV_SAFE_MODE_OFF, EV_SAFE_MODE_ON, EV_SLIP,
+                                       EV_TASK_OVERRUN)
 from fcs.recorder import FcsRecorder
 
 
@@ -70,8 +71,8 @@ class FcsApp:
                      "checkpoint": self._checkpoint}
         self.ckpt = CheckpointWriter(opts.checkpoint_path) if getattr(opts, "checkpoint_path", None) else None
         if self.fc.estimator_task_divisor:
-            self.tasks.append(TaskSpec("estimator", self.rate_hz // self.fc.estimator_task_divisor, 0,
-                                       opts.estimator_budget_us))
+            self.tasks.append(TaskSpec("estimator", self.rate_hz // self.fc.estimator_task_divisor,
+                                       self.fc.estimator_task_offset, opts.estimator_budget_us))
             callbacks["estimator"] = self.fc.estimator_task
         if self.tlm is not None:
             rate = int(opts.telemetry_rate)
@@ -90,6 +91,7 @@ class FcsApp:
         self._rx_prev = self._tx_prev = 0
         self.rx_rate_hz = self.tx_rate_hz = 0.0
         self.resumed_from_step = None
+        self.estimator_resets = 0
         self.last_period_error_ns = 0
         self.last_compute_ns = 0
 
@@ -162,6 +164,11 @@ class FcsApp:
         self._rx_prev, self._tx_prev = self.ep.datagrams_in, self.ep.datagrams_out
         if self.tlm is not None:
             self.tlm.report_rejects()
+        take = getattr(self.fc.estimator, "take_reset_event", None)
+        if take is not None and take():  # the UKF re-initialised itself from the measurements
+            self.estimator_resets += 1
+            if self.tlm is not None:
+                self.tlm.event(EV_ESTIMATOR_RESET, self.estimator_resets)
 
     def _housekeeping(self, tick: int, now_ns: int) -> None:
         self._send_msg(heartbeat(self.d, critical=self.fc.safe_mode))
@@ -294,6 +301,7 @@ class FcsApp:
                              **({"foreign_source": self.ep.foreign_in} if self.ep.foreign_in else {})},
             "steps_skipped": self.rx.steps_skipped,
             "safe_mode_entries": self.safe_entries,
+            "estimator_resets": self.estimator_resets,
             "safe_mode_entry_after_ms": self.safe_enter_delays_ms,
             "timesync": self.timesync.summary(),
             "phase_relocks": self.phase_relocks,

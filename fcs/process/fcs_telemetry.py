@@ -26,6 +26,7 @@ EV_TASK_OVERRUN = 12      # value: compute [us] (already throttled by the execut
 EV_SLIP = 13              # value: ticks skipped
 EV_ALT_STEP = 14          # value: altitude command step [ft]
 EV_SPEED_STEP = 15        # value: speed command step [ft/s]
+EV_ESTIMATOR_RESET = 16   # value: resets so far (the UKF's covariance went bad; re-initialised)
 EV_FCS_REJECT_BASE = 40   # + reason code; value: new rejects of that reason since the last report
 
 REJECT_CHANNELS = ("bad_crc", "unsigned", "bad_signature", "replay", "wrong_system", "non_finite",
@@ -67,6 +68,8 @@ def fcs_event_table() -> EventTable:
     t.register(EV_SLIP, "WARN", "fcs: cycle slip, {ivalue} ticks skipped")
     t.register(EV_ALT_STEP, "INFO", "scenario: altitude command step {value:+.0f} ft")
     t.register(EV_SPEED_STEP, "INFO", "scenario: speed command step {value:+.0f} ft/s")
+    t.register(EV_ESTIMATOR_RESET, "ERROR", "fcs: estimator covariance non-finite or not positive definite: "
+                                            "re-initialised from the measurements (reset {ivalue})")
     register_reject_events(t, EV_FCS_REJECT_BASE, "fcs")
     return t
 

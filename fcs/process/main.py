@@ -35,8 +35,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--port", type=int, default=0, help="own UDP port on 127.0.0.1 (default 0: any free port)")
     p.add_argument("--control-budget-us", type=float, default=300.0,
                    help="time budget of the 1 kHz control task; runs over it are counted as overruns (default 300)")
-    p.add_argument("--estimator-budget-us", type=float, default=900.0,
-                   help="time budget of the slow estimator task (the UKF's 50 Hz correction; default 900)")
+    p.add_argument("--estimator-budget-us", type=float, default=650.0,
+                   help="time budget of the slow estimator task (the UKF's 50 Hz correction, about 450 us; "
+                        "default 650, with the control task's it must fit one period)")
     p.add_argument("--sensor-timeout-ms", type=float, default=20.0,
                    help="realtime: safe mode after this long without a valid sensor sample (default 20)")
     p.add_argument("--idle-timeout-s", type=float, default=10.0,

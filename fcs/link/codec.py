@@ -167,6 +167,31 @@ class _Receiver:
         self._other_len = n
         return R.OTHER
 
+    def decode(self, buf: bytes | bytearray, n: int, out) -> int:
+        """Reason code for datagram buf[:n]; on ACCEPTED `out` (the receiver's record type) holds it."""
+        try:
+            r = self._decode(buf, n, out)
+        except Exception:  # a decoder bug must not stop the 1 kHz loop; counted, must stay 0
+            r = R.DECODER_FAULT
+        self.counts[r] += 1
+        return r
+
+    def _decode(self, buf, n: int, out) -> int:
+        """Framing, CRC, signature, sender, freshness (FrameVerifier), then the message's content."""
+        v = self.verifier
+        r = v.verify(buf, n)
+        if r != R.ACCEPTED:
+            return r
+        if v.msgid != self._msgid:
+            return self._keep_other(buf, n)
+        if v.payload_len > self._full:
+            return R.BAD_LENGTH
+        src, off = self._payload(buf, self._full, self._zeros)
+        return self._content(src, off, out)
+
+    def _content(self, src, off: int, out) -> int:
+        raise NotImplementedError
+
     def other_message(self):
         """The pymavlink message object of the last OTHER datagram (allocates; off the hot path),
         or None if there was none."""
@@ -198,25 +223,7 @@ class SensorReceiver(_Receiver):
         self._b = self.bounds.flat()
         self._valid_reject = ~self.bounds.valid_mask & 0xFFFF
 
-    def decode(self, buf: bytes | bytearray, n: int, out: SensorSample) -> int:
-        """Reason code for datagram buf[:n]; on ACCEPTED `out` holds the sample (paper units)."""
-        try:
-            r = self._decode(buf, n, out)
-        except Exception:  # a decoder bug must not stop the 1 kHz loop; counted, must stay 0
-            r = R.DECODER_FAULT
-        self.counts[r] += 1
-        return r
-
-    def _decode(self, buf, n: int, out: SensorSample) -> int:
-        v = self.verifier
-        r = v.verify(buf, n)
-        if r != R.ACCEPTED:
-            return r
-        if v.msgid != self._msgid:
-            return self._keep_other(buf, n)
-        if v.payload_len > self._full:
-            return R.BAD_LENGTH
-        src, off = self._payload(buf, self._full, self._zeros)
+    def _content(self, src, off: int, out: SensorSample) -> int:
         t_us, stamp_ns, h, step, V, q, g, a, th, ea, ta, valid, flags = self._st.unpack_from(src, off)
         if not (_isfinite(V) and _isfinite(h) and _isfinite(q) and _isfinite(g)
                 and _isfinite(a) and _isfinite(th) and _isfinite(ea) and _isfinite(ta)):
@@ -257,25 +264,7 @@ class CommandReceiver(_Receiver):
         self._b = (float(e[0]), float(e[1]), float(t[0]), float(t[1]))
         self._mode_mask = self.bounds.mode_mask()
 
-    def decode(self, buf: bytes | bytearray, n: int, out: ActuatorCommand) -> int:
-        """Reason code for datagram buf[:n]; on ACCEPTED `out` holds the command."""
-        try:
-            r = self._decode(buf, n, out)
-        except Exception:  # a decoder bug must not stop the 1 kHz loop; counted, must stay 0
-            r = R.DECODER_FAULT
-        self.counts[r] += 1
-        return r
-
-    def _decode(self, buf, n: int, out: ActuatorCommand) -> int:
-        v = self.verifier
-        r = v.verify(buf, n)
-        if r != R.ACCEPTED:
-            return r
-        if v.msgid != self._msgid:
-            return self._keep_other(buf, n)
-        if v.payload_len > self._full:
-            return R.BAD_LENGTH
-        src, off = self._payload(buf, self._full, self._zeros)
+    def _content(self, src, off: int, out: ActuatorCommand) -> int:
         t_us, stamp_ns, step, elevator, throttle, mode, flags = self._st.unpack_from(src, off)
         if not (_isfinite(elevator) and _isfinite(throttle)):
             return R.NON_FINITE

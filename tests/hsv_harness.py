@@ -50,3 +50,30 @@ def assert_same_history(a: dict, b: dict, keys=None) -> None:
     for k in keys:
         assert a[k].shape == b[k].shape, (k, a[k].shape, b[k].shape)
         assert np.array_equal(a[k], b[k], equal_nan=True), (k, np.nanmax(np.abs(a[k] - b[k])))
+
+
+def attacked_lockstep_run(tmp_path: Path, duration_s: float, attack, extra: tuple = ()) -> tuple[dict, dict, dict]:
+    """A clean lockstep fig2 run, then the same run while attack(run_dir, key, send) sends datagrams
+    to the plant's port (send(datagram)). Returns (metrics of the attacked run, its history, the
+    clean history); the attacked run must end normally."""
+    import socket
+
+    from fcs.link.key_file import load_key_file
+    args = ("run", "--scenario", "fig2", "--mode", "lockstep", "--duration", str(duration_s), "--no-plots",
+            "--telemetry", "off", *extra)
+    hsv(*args, "--out", str(tmp_path / "clean"))
+    run = tmp_path / "attacked"
+    p = hsv_background(*args, "--out", str(run))
+    try:
+        pids = wait_for_file(run / "pids.json")
+        key = load_key_file(run / "link.key")
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+            attack(run, key, lambda d: sock.sendto(d, ("127.0.0.1", pids["plant_port"])))
+        out, err = p.communicate(timeout=300)
+    finally:
+        if p.poll() is None:
+            p.kill()
+    assert p.returncode == 0, err
+    m, attacked = load(run)
+    _, clean = load(tmp_path / "clean")
+    return m, attacked, clean

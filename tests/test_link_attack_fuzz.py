@@ -3,7 +3,6 @@ import json
 import math
 import os
 import random
-import socket
 import sys
 import time
 
@@ -17,7 +16,7 @@ from fcs.link.tlog_writer import TS_LEN
 from fcs.link.wire_units import quantise_sensor
 from fcs.mission import load_mission
 from hostile import Hostile, trim_sample
-from hsv_harness import assert_same_history, hsv, hsv_background, load, wait_for_file
+from hsv_harness import assert_same_history, attacked_lockstep_run, hsv, load, wait_for_file
 from sim_bridge.cli.process_pair import ChildProcess
 from sim_bridge.scenario import scenario_path
 from test_link_bad_input import FakePlant
@@ -50,15 +49,9 @@ def _udp_rcvbuf_errors() -> int:
 
 
 def test_forged_commands_are_all_rejected_and_the_history_is_unchanged(tmp_path):
-    hsv("run", "--scenario", "fig2", "--mode", "lockstep", "--duration", "30", "--out", str(tmp_path / "clean"),
-        "--no-plots", "--telemetry", "off")
-    run = tmp_path / "attacked"
-    p = hsv_background("run", "--scenario", "fig2", "--mode", "lockstep", "--duration", "30", "--out", str(run),
-                       "--no-plots", "--telemetry", "off")
     sent = {"unsigned": 0, "bad_signature": 0, "replay": 0}
-    try:
-        pids = wait_for_file(run / "pids.json")
-        key = load_key_file(run / "link.key")
+
+    def attack(run, key, send):
         h = Hostile(key, to_plant=True)
         deadline = time.monotonic() + 30
         captured = []
@@ -67,19 +60,12 @@ def test_forged_commands_are_all_rejected_and_the_history_is_unchanged(tmp_path)
             if (run / "traffic.tlog").exists():
                 captured = _frames_in_tlog(run / "traffic.tlog", ACTUATOR_ID)
         assert len(captured) >= 400, "could not capture signed commands from the link"
-        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
-            for i in range(1000):
-                kind = ("unsigned", "bad_signature", "replay")[i % 3]
-                frame = captured[i % len(captured)] if kind == "replay" else h.make(kind, step=10**6 + i)
-                sock.sendto(frame, ("127.0.0.1", pids["plant_port"]))
-                sent[kind] += 1
-        out, err = p.communicate(timeout=300)
-    finally:
-        if p.poll() is None:
-            p.kill()
-    assert p.returncode == 0, err
-    m, attacked = load(run)
-    _, clean = load(tmp_path / "clean")
+        for i in range(1000):
+            kind = ("unsigned", "bad_signature", "replay")[i % 3]
+            send(captured[i % len(captured)] if kind == "replay" else h.make(kind, step=10**6 + i))
+            sent[kind] += 1
+
+    m, attacked, clean = attacked_lockstep_run(tmp_path, 30, attack)
     assert_same_history(clean, attacked)
     print("forged:", sent, "plant rejects:", m["plant_rejects"])
     for kind, n in sent.items():
@@ -109,40 +95,28 @@ def _mutations(valid: list[bytes], insider: Hostile, rng: random.Random, n: int)
 
 
 def test_fuzzing_the_plant_endpoint_with_100k_datagrams(tmp_path):
-    hsv("run", "--scenario", "fig2", "--mode", "lockstep", "--duration", "12", "--out", str(tmp_path / "clean"),
-        "--no-plots", "--telemetry", "off")
-    run = tmp_path / "fuzzed"
-    p = hsv_background("run", "--scenario", "fig2", "--mode", "lockstep", "--duration", "12", "--out", str(run),
-                       "--no-plots", "--telemetry", "off", "--plant-arg=--lockstep-timeout-s=30")
-    n_sent = 0
+    counted = {"sent": 0, "seconds": 0.0}
     errors_before = _udp_rcvbuf_errors()
-    t0 = time.monotonic()
-    try:
-        pids = wait_for_file(run / "pids.json")
-        key = load_key_file(run / "link.key")
+
+    def attack(run, key, send):
+        t0 = time.monotonic()
         insider = Hostile(key, to_plant=True, seed=11)
         valid, guard = insider.spent_frames(20)
-        rng = random.Random(5)
-        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
-            sock.sendto(guard, ("127.0.0.1", pids["plant_port"]))
-            n_sent += 1
-            for k, d in enumerate(_mutations(valid, insider, rng, 100_000)):
-                sock.sendto(d, ("127.0.0.1", pids["plant_port"]))
-                n_sent += 1
-                if k % 500 == 499:
-                    time.sleep(0.004)  # keep under the socket buffer: the kernel must not drop any
-        out, err = p.communicate(timeout=300)
-    finally:
-        if p.poll() is None:
-            p.kill()
-    fuzz_s = time.monotonic() - t0
-    assert p.returncode == 0, err
+        send(guard)
+        counted["sent"] += 1
+        for k, d in enumerate(_mutations(valid, insider, random.Random(5), 100_000)):
+            send(d)
+            counted["sent"] += 1
+            if k % 500 == 499:
+                time.sleep(0.004)  # keep under the socket buffer: the kernel must not drop any
+        counted["seconds"] = time.monotonic() - t0
+
+    m, fuzzed, clean = attacked_lockstep_run(tmp_path, 12, attack, ("--plant-arg=--lockstep-timeout-s=30",))
     drops = _udp_rcvbuf_errors() - errors_before
-    m, fuzzed = load(run)
-    _, clean = load(tmp_path / "clean")
     assert_same_history(clean, fuzzed)
     rejects = {k: v for k, v in m["plant_rejects"].items() if k not in ("accepted", "other")}
-    print(f"{n_sent} datagrams in {fuzz_s:.1f} s; plant rejects {rejects}; kernel drops {drops}")
+    n_sent = counted["sent"]
+    print(f"{n_sent} datagrams in {counted['seconds']:.1f} s; plant rejects {rejects}; kernel drops {drops}")
     assert rejects.get("decoder_fault", 0) == 0
     assert sum(rejects.values()) == n_sent - drops and drops == 0
 

@@ -15,40 +15,28 @@ from fcs.link.key_file import generate_key_file, load_key_file
 from fcs.link.wire_units import quantise_sensor
 from fcs.mission import load_mission
 from hostile import CONTENT_KINDS, PLANT_KINDS, Hostile, trim_sample
-from hsv_harness import assert_same_history, hsv, hsv_background, load, wait_for_file
+from hsv_harness import assert_same_history, attacked_lockstep_run, wait_for_file
 from sim_bridge.cli.process_pair import ChildProcess
 from sim_bridge.scenario import scenario_path
 
 
 def test_plant_socket_rejects_hostile_datagrams_by_reason_and_the_run_is_unchanged(tmp_path):
-    hsv("run", "--scenario", "fig2", "--mode", "lockstep", "--duration", "20", "--out", str(tmp_path / "clean"),
-        "--no-plots")
-    run = tmp_path / "attacked"
-    p = hsv_background("run", "--scenario", "fig2", "--mode", "lockstep", "--duration", "20", "--out", str(run),
-                       "--no-plots")
     sent = {}
-    try:
-        pids = wait_for_file(run / "pids.json")
-        key = load_key_file(run / "link.key")
+
+    def attack(run, key, send):
         h = Hostile(key, to_plant=True)
-        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
-            for kind in PLANT_KINDS + CONTENT_KINDS:
-                for _ in range(50):
-                    sock.sendto(h.make(kind), ("127.0.0.1", pids["plant_port"]))
-                sent[kind] = 50
-        out, err = p.communicate(timeout=180)
-    finally:
-        if p.poll() is None:
-            p.kill()
-    assert p.returncode == 0, err
-    m, attacked = load(run)
-    _, clean = load(tmp_path / "clean")
+        for kind in PLANT_KINDS + CONTENT_KINDS:
+            for _ in range(50):
+                send(h.make(kind))
+            sent[kind] = 50
+
+    m, attacked, clean = attacked_lockstep_run(tmp_path, 20, attack)
     assert_same_history(clean, attacked)
     rejects = m["plant_rejects"]
     print("plant rejects:", rejects)
     for kind, n in sent.items():
         assert rejects.get(kind, 0) == n, (kind, rejects)
-    summary = json.loads((run / "plant_summary.json").read_text())
+    summary = json.loads((tmp_path / "attacked" / "plant_summary.json").read_text())
     assert summary["exit_reason"] == "done"
 
 

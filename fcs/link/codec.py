@@ -139,6 +139,14 @@ class _Receiver:
         self._other_len = 0
         self._mav = d.MAVLink(None)
 
+    def _bind_message(self, name: str, order: tuple[str, ...]) -> None:
+        """The message kind this receiver accepts: id, payload size, unpacker, zero padding."""
+        cls = _message_class(self.dialect, name, order)
+        self._msgid = cls.id
+        self._full = cls.unpacker.size
+        self._st = cls.unpacker
+        self._zeros = bytes(self._full)
+
     def reset_steps(self) -> None:
         """Accept any step next (e.g. the peer started a new run); keeps the counters."""
         self.last_step = -1
@@ -214,11 +222,7 @@ class SensorReceiver(_Receiver):
                  peer_component_id: int = PLANT_COMPONENT_ID, bounds: SensorBounds | None = None,
                  clock: SigningClock | None = None, dialect: ModuleType | None = None) -> None:
         super().__init__(dialect, secret_key, peer_system_id, peer_component_id, clock)
-        cls = _message_class(self.dialect, "hsv_sensor", _SENSOR_ORDER)
-        self._msgid = cls.id
-        self._full = cls.unpacker.size
-        self._st = cls.unpacker
-        self._zeros = bytes(self._full)
+        self._bind_message("hsv_sensor", _SENSOR_ORDER)
         self.bounds = bounds if bounds is not None else SensorBounds()
         self._b = self.bounds.flat()
         self._valid_reject = ~self.bounds.valid_mask & 0xFFFF
@@ -254,11 +258,7 @@ class CommandReceiver(_Receiver):
                  peer_component_id: int = FCS_COMPONENT_ID, bounds: CommandBounds | None = None,
                  clock: SigningClock | None = None, dialect: ModuleType | None = None) -> None:
         super().__init__(dialect, secret_key, peer_system_id, peer_component_id, clock)
-        cls = _message_class(self.dialect, "hsv_actuator", _ACTUATOR_ORDER)
-        self._msgid = cls.id
-        self._full = cls.unpacker.size
-        self._st = cls.unpacker
-        self._zeros = bytes(self._full)
+        self._bind_message("hsv_actuator", _ACTUATOR_ORDER)
         self.bounds = bounds if bounds is not None else CommandBounds()
         e, t = self.bounds.elevator_rad, self.bounds.throttle
         self._b = (float(e[0]), float(e[1]), float(t[0]), float(t[1]))

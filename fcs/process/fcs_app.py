@@ -29,7 +29,8 @@ from fcs.io_types import PLANT_END_OF_RUN, SensorSample
 from fcs.link import reasons as R
 from fcs.link.codec import fcs_codec
 from fcs.link.endpoint import UdpEndpoint
-from fcs.link.standard import TimesyncStats, heartbeat, timesync_reply, timesync_request
+from fcs.link.standard import (CUSTOM_MODE_NORMAL, CUSTOM_MODE_SAFE, TimesyncStats, heartbeat, timesync_reply,
+                               timesync_request)
 from fcs.process.fcs_telemetry import (EV_ESTIMATOR_RESET, EV_SAFE_MODE_OFF, EV_SAFE_MODE_ON, EV_SLIP,
                                        EV_TASK_OVERRUN)
 from fcs.recorder import FcsRecorder
@@ -171,7 +172,8 @@ class FcsApp:
                 self.tlm.event(EV_ESTIMATOR_RESET, self.estimator_resets)
 
     def _housekeeping(self, tick: int, now_ns: int) -> None:
-        self._send_msg(heartbeat(self.d, critical=self.fc.safe_mode))
+        self._send_msg(heartbeat(self.d, critical=self.fc.safe_mode,
+                                 custom_mode=CUSTOM_MODE_SAFE if self.fc.safe_mode else CUSTOM_MODE_NORMAL))
         self._send_msg(timesync_request(self.d, monotonic_ns()))
         self.ep.send(self.enc.encode_link_status(now_ns // 1000, self.ep.datagrams_in, self.ep.datagrams_out,
                                                  self.rx.steps_skipped, 0, self.rx.counts))

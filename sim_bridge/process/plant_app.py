@@ -66,16 +66,13 @@ class PlantApp:
         self.fcs_connected = False
         self.t_start_ns = 0
         self.t_end_ns = 0
-        self.last_cmd_step = -1
-        self.frames_out = 0
         self.last_latency_ns = 0
         self._fs_state = 0
         self.tlm = telemetry_factory(self) if telemetry_factory is not None else None
 
     # -- I/O helpers (the loop's only I/O: datagrams and the tlog ring) -------------------------
     def _send(self, frame) -> None:
-        if self.ep.send(frame):
-            self.frames_out += 1
+        self.ep.send(frame)
         if self.tlog is not None:
             self.tlog.append(frame)
 

@@ -17,8 +17,8 @@ if ROOT not in sys.path:
 
 @functools.lru_cache(maxsize=None)
 def _paper_run(name: str, estimator: str | None = None):
-    from sim_bridge.runner import run_inprocess
-    from sim_bridge.scenario import load_scenario
+    from sim_bridge.tools.closed_loop import run_inprocess
+    from sim_bridge.tools.scenario import load_scenario
     over = {"fcs": {"estimator": estimator}} if estimator else {}
     sc = load_scenario(name, **over)
     return sc, run_inprocess(sc)

@@ -10,10 +10,10 @@ from __future__ import annotations
 import os
 import random
 
-from fcs.io_types import VALID_FULL_STATE, ActuatorCommand, SensorSample
-from fcs.link.codec import FCS_COMPONENT_ID, FCS_SYSTEM_ID, PLANT_COMPONENT_ID, PLANT_SYSTEM_ID, LinkEncoder
-from fcs.link.dialect_loader import load_dialect
-from fcs.link.frame_faults import flip_bit, set_header_byte, strip_signature
+from fcs.law.records import VALID_FULL_STATE, ActuatorCommand, SensorSample
+from fcs.icd.codec import FCS_COMPONENT_ID, FCS_SYSTEM_ID, PLANT_COMPONENT_ID, PLANT_SYSTEM_ID, LinkEncoder
+from fcs.icd.dialect_loader import load_dialect
+from tests.support.frame_faults import flip_bit, set_header_byte, strip_signature
 
 D = load_dialect()
 CX_SENSOR = D.MAVLink_hsv_sensor_message.crc_extra

@@ -11,7 +11,7 @@ import numpy as np
 
 
 def hsv(*args: str, timeout: float = 300.0, check: bool = True) -> subprocess.CompletedProcess:
-    r = subprocess.run([sys.executable, "-m", "sim_bridge.cli.main", *args], capture_output=True,
+    r = subprocess.run([sys.executable, "-m", "sim_bridge.tools.cli.main", *args], capture_output=True,
                        text=True, timeout=timeout)
     print(r.stdout[-3000:])
     print(r.stderr[-2000:], file=sys.stderr)
@@ -21,7 +21,7 @@ def hsv(*args: str, timeout: float = 300.0, check: bool = True) -> subprocess.Co
 
 
 def hsv_background(*args: str) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "sim_bridge.cli.main", *args],
+    return subprocess.Popen([sys.executable, "-m", "sim_bridge.tools.cli.main", *args],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
@@ -58,7 +58,7 @@ def attacked_lockstep_run(tmp_path: Path, duration_s: float, attack, extra: tupl
     clean history); the attacked run must end normally."""
     import socket
 
-    from fcs.link.key_file import load_key_file
+    from fcs.icd.key_file import load_key_file
     args = ("run", "--scenario", "fig2", "--mode", "lockstep", "--duration", str(duration_s), "--no-plots",
             "--telemetry", "off", *extra)
     hsv(*args, "--out", str(tmp_path / "clean"))

@@ -32,7 +32,7 @@ def test_a_diverging_run_says_so_exits_3_and_keeps_what_it_had(tmp_path):
     scen.write_text('name = "model-form-corner"\nduration_s = 40.0\n[plant]\npreset = "paper-corner"\n'
                     '[initial]\nalpha_deg = 1.5\n[commands]\naltitude_steps = [[0.0, 2000.0]]\n'
                     '[fcs]\nestimator = "smo-model"\n')
-    r = subprocess.run([sys.executable, "-m", "sim_bridge.cli.main", "run", "--scenario", str(scen), "--out",
+    r = subprocess.run([sys.executable, "-m", "sim_bridge.tools.cli.main", "run", "--scenario", str(scen), "--out",
                         str(tmp_path / "run")], capture_output=True, text=True, timeout=300)
     assert r.returncode == 3, r.stderr
     assert "diverged" in r.stderr
@@ -43,9 +43,9 @@ def test_a_diverging_run_says_so_exits_3_and_keeps_what_it_had(tmp_path):
 
 
 def test_every_option_of_both_processes_and_of_hsv_is_documented():
-    from fcs.process.main import build_parser as fcs_parser
-    from sim_bridge.cli.main import build_parser as hsv_parser
-    from sim_bridge.process.main import build_parser as plant_parser
+    from fcs.app.main import build_parser as fcs_parser
+    from sim_bridge.tools.cli.main import build_parser as hsv_parser
+    from sim_bridge.app.main import build_parser as plant_parser
     parsers = [fcs_parser(), plant_parser()]
     top = hsv_parser()
     sub = next(a for a in top._actions if a.__class__.__name__ == "_SubParsersAction")

@@ -1,14 +1,14 @@
-"""`hsv compare-observers` (sim_bridge.compare): a short full matrix through the CLI, its files and
+"""`hsv compare-observers` (sim_bridge.tools.compare.campaign): a short full matrix through the CLI, its files and
 table, the UKF tuning taken from the sensor datasheet, and refused input."""
 import json
 import math
 
 import pytest
 
-from sim_bridge.cli.main import main as hsv_main
-from sim_bridge.compare import PLANTS, SCENARIOS, jobs
-from sim_bridge.compare_run import ROWS, build_scenario, ukf_overrides_for_sensors
-from sim_bridge.sensors import REALISTIC
+from sim_bridge.tools.cli.main import main as hsv_main
+from sim_bridge.tools.compare.campaign import PLANTS, SCENARIOS, jobs
+from sim_bridge.tools.compare.run import ROWS, build_scenario, ukf_overrides_for_sensors
+from sim_bridge.plant.sensors import REALISTIC
 
 DURATION_S = 6.0   # > 5 s, so the estimate errors (t >= 5 s) exist
 

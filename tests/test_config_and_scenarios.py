@@ -4,8 +4,8 @@ import sys
 
 import pytest
 
-from fcs.config import ConfigError, FcsConfig, load_config, smo_euler_dt_limit_s
-from sim_bridge.scenario import ScenarioError, builtin_names, load_scenario
+from fcs.law.config import ConfigError, FcsConfig, load_config, smo_euler_dt_limit_s
+from sim_bridge.tools.scenario import ScenarioError, builtin_names, load_scenario
 
 
 def test_paper_gains_are_the_defaults():
@@ -77,7 +77,7 @@ def test_cli_refuses_bad_input_before_running(tmp_path):
     p = tmp_path / "bad.toml"
     p.write_text('name = "bad"\n[fcs.smo]\nk_h = -1000.0\n')
     out = tmp_path / "run"
-    r = subprocess.run([sys.executable, "-m", "sim_bridge.cli.main", "run", "--scenario", str(p),
+    r = subprocess.run([sys.executable, "-m", "sim_bridge.tools.cli.main", "run", "--scenario", str(p),
                         "--out", str(out)], capture_output=True, text=True, timeout=60)
     assert r.returncode == 2
     assert "smo.k_h" in r.stderr

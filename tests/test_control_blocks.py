@@ -5,11 +5,11 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from fcs.config import DSCConfig, PIConfig, RBFConfig
-from fcs.control.command_filter import ThirdOrderFilter
-from fcs.control.flight_path import flight_path_demand
-from fcs.control.pi_speed import PISpeedController
-from fcs.control.rbf import RBFNetwork, grid_centres
+from fcs.law.config import DSCConfig, PIConfig, RBFConfig
+from fcs.law.control.command_filter import ThirdOrderFilter
+from fcs.law.control.flight_path import flight_path_demand
+from fcs.law.control.pi_speed import PISpeedController
+from fcs.law.control.rbf import RBFNetwork, grid_centres
 
 
 def test_command_filter_matches_the_continuous_step_response_exactly_at_the_samples():
@@ -102,8 +102,8 @@ def test_rbf_min_norm_output_reproduces_the_target():
 
 
 def test_the_bank_computes_each_network_exactly_like_the_reference():
-    from fcs.config import SMOConfig
-    from fcs.control.rbf_bank import RBFBank
+    from fcs.law.config import SMOConfig
+    from fcs.law.control.rbf_bank import RBFBank
     cfgs = [DSCConfig().gf1, DSCConfig().g1, DSCConfig().gf3, DSCConfig().g3, SMOConfig().qc]
     bank = RBFBank(cfgs, 0.001)
     refs = [RBFNetwork(c) for c in cfgs]

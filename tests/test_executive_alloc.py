@@ -4,10 +4,10 @@ import tracemalloc
 
 import numpy as np
 
-from fcs.executive.clock import FakeClock, MonotonicClock
-from fcs.executive.executive import Executive
-from fcs.executive.schedule import TaskSpec
-from fcs.executive.ticker import Ticker
+from fcs.runtime.executive.clock import FakeClock, MonotonicClock
+from fcs.runtime.executive.executive import Executive
+from fcs.runtime.executive.schedule import TaskSpec
+from fcs.runtime.executive.ticker import Ticker
 
 P = 1_000_000
 

@@ -3,7 +3,7 @@ import time
 
 import pytest
 
-from fcs.executive.clock import (FakeClock, LockstepClock, MonotonicClock, monotonic_ns,
+from fcs.runtime.executive.clock import (FakeClock, LockstepClock, MonotonicClock, monotonic_ns,
                                  sleep_then_spin_until_ns)
 
 

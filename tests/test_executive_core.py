@@ -4,12 +4,12 @@ import threading
 import numpy as np
 import pytest
 
-from fcs.executive.clock import FakeClock
-from fcs.executive.events import (EV_CYCLE_OVERRUN, EV_SLIP, EV_TASK_FAULT, EV_TASK_OVERRUN,
+from fcs.runtime.executive.clock import FakeClock
+from fcs.runtime.executive.events import (EV_CYCLE_OVERRUN, EV_SLIP, EV_TASK_FAULT, EV_TASK_OVERRUN,
                                   EV_TICK_REJECTED)
-from fcs.executive.executive import Executive
-from fcs.executive.schedule import ScheduleError, TaskSpec
-from fcs.executive.ticker import Ticker
+from fcs.runtime.executive.executive import Executive
+from fcs.runtime.executive.schedule import ScheduleError, TaskSpec
+from fcs.runtime.executive.ticker import Ticker
 
 P = 1_000_000
 

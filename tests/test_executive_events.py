@@ -1,5 +1,5 @@
 """Event ring (bounded, counted drops, FIFO) and the warning throttle."""
-from fcs.executive.events import EV_SLIP, EV_TASK_OVERRUN, EventRing, WarnThrottle
+from fcs.runtime.executive.events import EV_SLIP, EV_TASK_OVERRUN, EventRing, WarnThrottle
 
 
 def test_ring_fifo_drain_and_drop_count():

@@ -4,7 +4,7 @@ import json
 import numpy as np
 from hypothesis import given, settings, strategies as st
 
-from fcs.executive.histogram import LatencyHistogram
+from fcs.runtime.executive.histogram import LatencyHistogram
 
 
 def test_exact_stats_and_percentiles():

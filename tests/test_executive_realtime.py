@@ -5,15 +5,15 @@ import threading
 
 import pytest
 
-from fcs.executive.bench import make_dummy_task
-from fcs.executive.clock import FakeClock, MonotonicClock
-from fcs.executive.executive import Executive
-from fcs.executive.floor import measure_spin_floor
-from fcs.executive.perf import C_FIRST_START_NS, C_FIRST_TICK, C_LAST_START_NS, C_LAST_TICK
-from fcs.executive.realtime import (LoopGc, collect_since_freeze, pin_cpu, raise_priority,
+from sim_bridge.tools.bench.executive import make_dummy_task
+from fcs.runtime.executive.clock import FakeClock, MonotonicClock
+from fcs.runtime.executive.executive import Executive
+from fcs.runtime.executive.floor import measure_spin_floor
+from fcs.runtime.executive.perf import C_FIRST_START_NS, C_FIRST_TICK, C_LAST_START_NS, C_LAST_TICK
+from fcs.runtime.executive.realtime import (LoopGc, collect_since_freeze, pin_cpu, raise_priority,
                                     restore_priority, unpin_cpu)
-from fcs.executive.schedule import TaskSpec
-from fcs.executive.ticker import Ticker
+from fcs.runtime.executive.schedule import TaskSpec
+from fcs.runtime.executive.ticker import Ticker
 
 
 @pytest.mark.realtime

@@ -1,14 +1,14 @@
 """timing.json dict, text table and PNG from a fake-clock run with a stall and latencies."""
 import json
 
-from fcs.executive.clock import FakeClock
-from fcs.executive.executive import Executive
-from fcs.executive.floor import measure_spin_floor
-from fcs.executive.histogram import LatencyHistogram
-from fcs.executive.report import (format_timing_table, timing_report, write_timing_json,
+from fcs.runtime.executive.clock import FakeClock
+from fcs.runtime.executive.executive import Executive
+from fcs.runtime.executive.floor import measure_spin_floor
+from fcs.runtime.executive.histogram import LatencyHistogram
+from fcs.runtime.executive.report import (format_timing_table, timing_report, write_timing_json,
                                   write_timing_png)
-from fcs.executive.schedule import TaskSpec
-from fcs.executive.ticker import Ticker
+from fcs.runtime.executive.schedule import TaskSpec
+from fcs.runtime.executive.ticker import Ticker
 
 P = 1_000_000
 REQUIRED = ["rate_hz", "duration_s", "cycles", "period_error_us", "compute_us", "latency_us",

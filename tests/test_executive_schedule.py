@@ -3,7 +3,7 @@ import dataclasses
 
 import pytest
 
-from fcs.executive.schedule import ScheduleError, TaskSpec, period_ns_for_rate, validate_schedule
+from fcs.runtime.executive.schedule import ScheduleError, TaskSpec, period_ns_for_rate, validate_schedule
 
 
 def good_table():

@@ -1,8 +1,8 @@
 """Ticker on the fake clock: absolute deadlines, late wakes, slips with skipped ticks, epoch."""
 import pytest
 
-from fcs.executive.clock import FakeClock
-from fcs.executive.ticker import Ticker
+from fcs.runtime.executive.clock import FakeClock
+from fcs.runtime.executive.ticker import Ticker
 
 P = 1_000_000  # 1 kHz
 

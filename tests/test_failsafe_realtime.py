@@ -9,12 +9,12 @@ import time
 import numpy as np
 import pytest
 
-from fcs.checkpoint import read_checkpoint
-from fcs.telemetry.readback import read_rrd
+from fcs.app.checkpoint import read_checkpoint
+from fcs.runtime.telemetry.readback import read_rrd
 from hsv_harness import hsv, load, wait_for_file
-from sim_bridge.metrics import compute_metrics
-from sim_bridge.runner import run_inprocess
-from sim_bridge.scenario import load_scenario
+from sim_bridge.tools.metrics import compute_metrics
+from sim_bridge.tools.closed_loop import run_inprocess
+from sim_bridge.tools.scenario import load_scenario
 
 pytestmark = pytest.mark.realtime
 
@@ -58,7 +58,7 @@ def test_outage_of_half_a_second_trips_both_failsafes_and_control_resumes(tmp_pa
 
 
 def test_sigkilled_fcs_resumes_from_its_checkpoint_without_an_elevator_kick(tmp_path):
-    p = subprocess.Popen([sys.executable, "-m", "sim_bridge.cli.main", "run", "--scenario", "fig2", "--mode",
+    p = subprocess.Popen([sys.executable, "-m", "sim_bridge.tools.cli.main", "run", "--scenario", "fig2", "--mode",
                           "realtime", "--duration", "30", "--out", str(tmp_path)],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     resumed = None
@@ -100,7 +100,7 @@ def test_sigkilled_fcs_resumes_from_its_checkpoint_without_an_elevator_kick(tmp_
     # every log of the run stays readable
     from pymavlink import mavutil
 
-    from fcs.link.dialect_loader import register_with_mavutil
+    from fcs.icd.dialect_loader import register_with_mavutil
     register_with_mavutil()
     tlog = mavutil.mavlink_connection(str(tmp_path / "traffic.tlog"), dialect="hsv")
     n = 0
@@ -129,7 +129,7 @@ def test_realtime_fig2_through_a_lossy_link(tmp_path, spec, settle_s):
 
 
 def test_sigint_to_hsv_run_stops_cleanly_and_keeps_every_log(tmp_path):
-    p = subprocess.Popen([sys.executable, "-m", "sim_bridge.cli.main", "run", "--scenario", "fig6", "--mode",
+    p = subprocess.Popen([sys.executable, "-m", "sim_bridge.tools.cli.main", "run", "--scenario", "fig6", "--mode",
                           "realtime", "--duration", "30", "--out", str(tmp_path)],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
@@ -151,7 +151,7 @@ def test_sigint_to_hsv_run_stops_cleanly_and_keeps_every_log(tmp_path):
 
 
 def test_sigterm_to_the_plant_alone_is_a_requested_stop(tmp_path):
-    p = subprocess.Popen([sys.executable, "-m", "sim_bridge.cli.main", "run", "--scenario", "fig2", "--mode",
+    p = subprocess.Popen([sys.executable, "-m", "sim_bridge.tools.cli.main", "run", "--scenario", "fig2", "--mode",
                           "lockstep", "--duration", "60", "--out", str(tmp_path), "--telemetry", "off"],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:

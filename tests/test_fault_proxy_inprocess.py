@@ -6,9 +6,9 @@ import threading
 
 import pytest
 
-from sim_bridge.faults.proxy import FaultProxy
-from sim_bridge.faults.spec import parse_fault_spec
-from sim_bridge.faults.traffic_probe import ProbeEndpoint, decode_probe
+from sim_bridge.tools.faults.proxy import FaultProxy
+from sim_bridge.tools.faults.spec import parse_fault_spec
+from sim_bridge.tools.faults.traffic_probe import ProbeEndpoint, decode_probe
 
 S = 1_000_000_000
 WAIT_S = 2.0  # upper bound for one poll to see a loopback datagram (returns as soon as it does)

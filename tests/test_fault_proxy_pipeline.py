@@ -9,8 +9,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from sim_bridge.faults.direction_pipeline import COUNTER_NAMES, DirectionPipeline, direction_rng
-from sim_bridge.faults.spec import LinkFaults
+from sim_bridge.tools.faults.direction_pipeline import COUNTER_NAMES, DirectionPipeline, direction_rng
+from sim_bridge.tools.faults.spec import LinkFaults
 
 MS = 1_000_000
 

@@ -1,4 +1,4 @@
-"""The fault proxy as a real process (python -m sim_bridge.faults) with real 127.0.0.1 sockets.
+"""The fault proxy as a real process (python -m sim_bridge.tools.faults) with real 127.0.0.1 sockets.
 
 The test plays both the fcs and the plant with ProbeEndpoints. Every network wait is bounded.
 """
@@ -15,9 +15,9 @@ from collections import Counter
 
 import pytest
 
-from sim_bridge.faults.__main__ import build_parser
-from sim_bridge.faults.process_launcher import FaultProxyProcess
-from sim_bridge.faults.traffic_probe import ProbeEndpoint, pump_probes
+from sim_bridge.tools.faults.__main__ import build_parser
+from sim_bridge.tools.faults.process_launcher import FaultProxyProcess
+from sim_bridge.tools.faults.traffic_probe import ProbeEndpoint, pump_probes
 
 pytestmark = pytest.mark.slow
 LOOPBACK = "127.0.0.1"
@@ -224,7 +224,7 @@ def test_proxy_does_not_spin_while_idle_or_holding_delayed_datagrams(tmp_path, f
 
 
 def _run_cli(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "sim_bridge.faults", *args], capture_output=True, text=True,
+    return subprocess.run([sys.executable, "-m", "sim_bridge.tools.faults", *args], capture_output=True, text=True,
                           timeout=PROC_TIMEOUT_S)
 
 

@@ -6,7 +6,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from sim_bridge.faults.spec import (
+from sim_bridge.tools.faults.spec import (
     DEFAULT_HOLD_MS,
     FaultSpec,
     FaultSpecError,

@@ -4,11 +4,11 @@ import math
 import numpy as np
 import pytest
 
-from fcs.checkpoint import read_checkpoint, write_checkpoint
-from fcs.config import load_config
-from fcs.control.commands import CommandSchedule
-from fcs.flight_computer import FlightComputer
-from fcs.io_types import VALID_SMO
+from fcs.app.checkpoint import read_checkpoint, write_checkpoint
+from fcs.law.config import load_config
+from fcs.law.control.commands import CommandSchedule
+from fcs.law.flight_computer import FlightComputer
+from fcs.law.records import VALID_SMO
 from hostile import trim_sample
 
 SCHED = CommandSchedule(altitude_steps=((0.0, 2000.0),))
@@ -99,7 +99,7 @@ def test_state_round_trips_through_a_checkpoint_file(tmp_path):
 
 
 def test_a_corrupt_or_truncated_checkpoint_is_refused_clearly(tmp_path):
-    from fcs.checkpoint import CheckpointError
+    from fcs.app.checkpoint import CheckpointError
     f = fc()
     f.step(sample(0), 0)
     write_checkpoint(tmp_path / "c.bin", f.state(), {"mission": "m", "estimator": "smo-nn", "step": 0})
@@ -116,15 +116,15 @@ def test_a_ukf_covariance_reset_raises_a_telemetry_event_in_the_fcs_process(tmp_
     an ERROR event in the recording and a count in the summary."""
     import threading
 
-    from fcs.link.codec import plant_codec
-    from fcs.link.endpoint import UdpEndpoint
-    from fcs.mission import load_mission
-    from fcs.process.fcs_app import FcsApp
-    from fcs.process.fcs_telemetry import FcsTelemetry
-    from fcs.telemetry.readback import read_rrd
-    from fcs.telemetry.sink import SinkConfig
-    from sim_bridge.bench_link import _opts
-    from sim_bridge.scenario import scenario_path
+    from fcs.icd.codec import plant_codec
+    from fcs.icd.endpoint import UdpEndpoint
+    from fcs.law.mission import load_mission
+    from fcs.app.fcs_app import FcsApp
+    from fcs.app.telemetry import FcsTelemetry
+    from fcs.runtime.telemetry.readback import read_rrd
+    from fcs.runtime.telemetry.sink import SinkConfig
+    from sim_bridge.tools.bench.link import _opts
+    from sim_bridge.tools.scenario import scenario_path
 
     key = bytes(range(32))
     plant = UdpEndpoint(0)

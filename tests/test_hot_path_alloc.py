@@ -8,13 +8,13 @@ import argparse
 import threading
 import tracemalloc
 
-from fcs.io_types import VALID_SMO
-from fcs.link.codec import plant_codec
-from fcs.link.endpoint import UdpEndpoint
-from fcs.mission import load_mission
-from fcs.process.fcs_app import FcsApp
+from fcs.law.records import VALID_SMO
+from fcs.icd.codec import plant_codec
+from fcs.icd.endpoint import UdpEndpoint
+from fcs.law.mission import load_mission
+from fcs.app.fcs_app import FcsApp
 from hostile import trim_sample
-from sim_bridge.scenario import scenario_path
+from sim_bridge.tools.scenario import scenario_path
 
 
 def _opts(plant_port: int) -> argparse.Namespace:

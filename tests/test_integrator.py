@@ -2,10 +2,10 @@
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from sim_bridge.integrator import PlantIntegrator
-from sim_bridge.model import coeffs, rhs
-from sim_bridge.params import PRESETS
-from sim_bridge.trim import trim
+from sim_bridge.plant.integrator import PlantIntegrator
+from sim_bridge.plant.model import coeffs, rhs
+from sim_bridge.plant.params import PRESETS
+from sim_bridge.plant.trim import trim
 
 
 def test_rk4_agrees_with_solve_ivp_open_loop():

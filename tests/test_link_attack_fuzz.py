@@ -8,17 +8,17 @@ import time
 
 import numpy as np
 
-from fcs.flight_computer import FlightComputer
-from fcs.io_types import PLANT_END_OF_RUN, SensorSample
-from fcs.link import reasons as R
-from fcs.link.key_file import generate_key_file, load_key_file
-from fcs.link.tlog_writer import TS_LEN
-from fcs.link.wire_units import quantise_sensor
-from fcs.mission import load_mission
+from fcs.law.flight_computer import FlightComputer
+from fcs.law.records import PLANT_END_OF_RUN, SensorSample
+from fcs.icd import reasons as R
+from fcs.icd.key_file import generate_key_file, load_key_file
+from fcs.icd.tlog_writer import TS_LEN
+from fcs.icd.wire_units import quantise_sensor
+from fcs.law.mission import load_mission
 from hostile import Hostile, trim_sample
 from hsv_harness import assert_same_history, attacked_lockstep_run, hsv, load, wait_for_file
-from sim_bridge.cli.process_pair import ChildProcess
-from sim_bridge.scenario import scenario_path
+from sim_bridge.tools.cli.process_pair import ChildProcess
+from sim_bridge.tools.scenario import scenario_path
 from test_link_bad_input import FakePlant
 
 ACTUATOR_ID = 51901
@@ -126,7 +126,7 @@ def test_fuzzing_the_fcs_endpoint_with_100k_datagrams_then_the_link_still_works(
     key = load_key_file(key_path)
     plant = FakePlant(key)
     path = str(scenario_path("fig2"))
-    fcs = ChildProcess("fcs", [sys.executable, "-m", "fcs.process.main", "--scenario", path, "--mode", "lockstep",
+    fcs = ChildProcess("fcs", [sys.executable, "-m", "fcs.app.main", "--scenario", path, "--mode", "lockstep",
                                "--key-file", str(key_path), "--plant-port", str(plant.ep.port), "--run-dir",
                                str(tmp_path), "--duration", "1", "--ready-file", str(tmp_path / "fcs.ready"),
                                "--idle-timeout-s", "60"], tmp_path / "fcs.log")

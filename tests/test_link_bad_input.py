@@ -6,18 +6,18 @@ import time
 
 import numpy as np
 
-from fcs.flight_computer import FlightComputer
-from fcs.io_types import PLANT_END_OF_RUN, ActuatorCommand, SensorSample
-from fcs.link import reasons as R
-from fcs.link.codec import plant_codec
-from fcs.link.endpoint import UdpEndpoint
-from fcs.link.key_file import generate_key_file, load_key_file
-from fcs.link.wire_units import quantise_sensor
-from fcs.mission import load_mission
+from fcs.law.flight_computer import FlightComputer
+from fcs.law.records import PLANT_END_OF_RUN, ActuatorCommand, SensorSample
+from fcs.icd import reasons as R
+from fcs.icd.codec import plant_codec
+from fcs.icd.endpoint import UdpEndpoint
+from fcs.icd.key_file import generate_key_file, load_key_file
+from fcs.icd.wire_units import quantise_sensor
+from fcs.law.mission import load_mission
 from hostile import CONTENT_KINDS, PLANT_KINDS, Hostile, trim_sample
 from hsv_harness import assert_same_history, attacked_lockstep_run, wait_for_file
-from sim_bridge.cli.process_pair import ChildProcess
-from sim_bridge.scenario import scenario_path
+from sim_bridge.tools.cli.process_pair import ChildProcess
+from sim_bridge.tools.scenario import scenario_path
 
 
 def test_plant_socket_rejects_hostile_datagrams_by_reason_and_the_run_is_unchanged(tmp_path):
@@ -74,7 +74,7 @@ def test_fcs_socket_rejects_hostile_datagrams_and_the_controller_never_sees_them
     key = load_key_file(key_path)
     plant = FakePlant(key)
     path = str(scenario_path("fig2"))
-    fcs = ChildProcess("fcs", [__import__("sys").executable, "-m", "fcs.process.main", "--scenario", path,
+    fcs = ChildProcess("fcs", [__import__("sys").executable, "-m", "fcs.app.main", "--scenario", path,
                                "--mode", "lockstep", "--key-file", str(key_path), "--plant-port", str(plant.ep.port),
                                "--run-dir", str(tmp_path), "--duration", "0.2", "--ready-file",
                                str(tmp_path / "fcs.ready")], tmp_path / "fcs.log")

@@ -9,16 +9,16 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from fcs.io_types import (MODE_NORMAL, MODE_SAFE, VALID_FULL_STATE, VALID_SMO, ActuatorCommand,
+from fcs.law.records import (MODE_NORMAL, MODE_SAFE, VALID_FULL_STATE, VALID_SMO, ActuatorCommand,
                           SensorSample)
-from fcs.link import reasons as R
-from fcs.link.codec import (FCS_COMPONENT_ID, FCS_SYSTEM_ID, PLANT_COMPONENT_ID, PLANT_SYSTEM_ID,
+from fcs.icd import reasons as R
+from fcs.icd.codec import (FCS_COMPONENT_ID, FCS_SYSTEM_ID, PLANT_COMPONENT_ID, PLANT_SYSTEM_ID,
                             CommandReceiver, LinkEncodeError, LinkEncoder, SensorReceiver,
                             fcs_codec, plant_codec)
-from fcs.link.dialect_loader import load_dialect
-from fcs.link.frame_faults import flip_bit, set_header_byte, strip_signature, tamper_payload
-from fcs.link.signing import MAVLINK_EPOCH_UNIX_NS, SigningClock
-from fcs.link.wire_units import quantise_command, quantise_sensor
+from fcs.icd.dialect_loader import load_dialect
+from tests.support.frame_faults import flip_bit, set_header_byte, strip_signature, tamper_payload
+from fcs.icd.signing import MAVLINK_EPOCH_UNIX_NS, SigningClock
+from fcs.icd.wire_units import quantise_command, quantise_sensor
 
 KEY = bytes(range(32))
 WRONG_KEY = bytes(32)

@@ -8,11 +8,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from fcs.link.codec import PLANT_COMPONENT_ID, PLANT_SYSTEM_ID, LinkEncoder
-from fcs.link.crc_x25 import x25_crc
-from fcs.link.dialect_loader import load_dialect
-from fcs.link.key_file import KeyFileError, generate_key_file, load_key_file
-from fcs.link.signing import MAVLINK_EPOCH_UNIX_NS, SigningClock
+from fcs.icd.codec import PLANT_COMPONENT_ID, PLANT_SYSTEM_ID, LinkEncoder
+from fcs.icd.crc_x25 import x25_crc
+from fcs.icd.dialect_loader import load_dialect
+from fcs.icd.key_file import KeyFileError, generate_key_file, load_key_file
+from fcs.icd.signing import MAVLINK_EPOCH_UNIX_NS, SigningClock
 
 KEY = bytes(range(32))
 

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from fcs.link import dialect_loader as DL
+from fcs.icd import dialect_loader as DL
 
 HSV_MESSAGES = {"HSV_SENSOR": 51900, "HSV_ACTUATOR": 51901, "HSV_LINK_STATUS": 51902}
 SI_UNIT_WORDS = ("us", "ns", "m/s", "m", "rad", "rad/s", "dimensionless", "fraction")
@@ -49,7 +49,7 @@ def test_every_field_description_states_an_si_unit():
         last = text.rsplit(",", 1)[-1].strip().split()
         assert last and any(w in SI_UNIT_WORDS for w in last), f"{f.get('name')}: {f.text!r}"
     physical = {f.get("name"): f.get("type") for f in fields if f.get("units") in ("m", "m/s", "rad", "rad/s")}
-    assert physical.pop("altitude") == "double"  # float64: see fcs/link/wire_units.py
+    assert physical.pop("altitude") == "double"  # float64: see fcs/icd/wire_units.py
     assert set(physical.values()) == {"float"}
 
 
@@ -82,7 +82,7 @@ def test_two_processes_generating_at_the_same_moment(tmp_path):
     code = (
         "import os, sys, time\n"
         "from pathlib import Path\n"
-        "from fcs.link import dialect_loader as DL\n"
+        "from fcs.icd import dialect_loader as DL\n"
         f"while not os.path.exists({str(go)!r}): time.sleep(0.001)\n"
         f"mod = DL.load_dialect(Path({str(xml)!r}), Path({str(out)!r}))\n"
         "print(mod.__file__, mod.MAVLINK_MSG_ID_HSV_SENSOR)\n"
@@ -125,9 +125,9 @@ def test_invalid_xml_is_a_clear_error_not_an_exit(tmp_path):
 
 def test_fresh_process_sets_mavlink20_before_pymavlink_loads():
     env = {k: v for k, v in os.environ.items() if k != "MAVLINK20"}
-    code = ("import fcs.link, os\n"
+    code = ("import fcs.icd, os\n"
             "from pymavlink import mavutil\n"
-            "from fcs.link.dialect_loader import load_dialect\n"
+            "from fcs.icd.dialect_loader import load_dialect\n"
             "d = load_dialect()\n"
             "print(os.environ['MAVLINK20'], mavutil.mavlink20(), mavutil.mavlink.WIRE_PROTOCOL_VERSION)\n")
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,

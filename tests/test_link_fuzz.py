@@ -8,14 +8,14 @@ import time
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from fcs.io_types import VALID_FULL_STATE, ActuatorCommand, SensorSample
-from fcs.link import reasons as R
-from fcs.link.codec import (PLANT_COMPONENT_ID, PLANT_SYSTEM_ID, CommandReceiver, LinkEncoder,
+from fcs.law.records import VALID_FULL_STATE, ActuatorCommand, SensorSample
+from fcs.icd import reasons as R
+from fcs.icd.codec import (PLANT_COMPONENT_ID, PLANT_SYSTEM_ID, CommandReceiver, LinkEncoder,
                             SensorReceiver)
-from fcs.link.dialect_loader import load_dialect
-from fcs.link.endpoint import UdpEndpoint
-from fcs.link.frame_faults import strip_signature
-from fcs.link.signing import SigningClock
+from fcs.icd.dialect_loader import load_dialect
+from fcs.icd.endpoint import UdpEndpoint
+from tests.support.frame_faults import strip_signature
+from fcs.icd.signing import SigningClock
 
 KEY = bytes(range(7, 39))
 D = load_dialect()

@@ -8,8 +8,8 @@ import time
 import pytest
 
 from hsv_harness import assert_same_history, hsv, hsv_background, load, wait_for_file
-from sim_bridge.runner import run_inprocess
-from sim_bridge.scenario import load_scenario
+from sim_bridge.tools.closed_loop import run_inprocess
+from sim_bridge.tools.scenario import load_scenario
 
 
 @pytest.mark.parametrize("name, seconds", [("fig2", 4.0), ("fig6", 4.0)])
@@ -73,7 +73,7 @@ def test_lockstep_with_loss_and_duplication_gives_the_clean_history(tmp_path):
 def test_tlog_holds_every_sensor_and_actuator_message(tmp_path):
     from pymavlink import mavutil
 
-    from fcs.link.dialect_loader import register_with_mavutil
+    from fcs.icd.dialect_loader import register_with_mavutil
     hsv("run", "--scenario", "fig2", "--mode", "lockstep", "--duration", "2", "--out", str(tmp_path), "--no-plots")
     register_with_mavutil()
     log = mavutil.mavlink_connection(str(tmp_path / "traffic.tlog"), dialect="hsv")
@@ -103,7 +103,7 @@ def test_fault_spec_errors_are_refused_before_anything_runs(tmp_path):
 def test_each_process_documents_every_option():
     import subprocess
     import sys
-    for module in ("sim_bridge.process.main", "fcs.process.main"):
+    for module in ("sim_bridge.app.main", "fcs.app.main"):
         r = subprocess.run([sys.executable, "-m", module, "--help"], capture_output=True, text=True, timeout=30)
         assert r.returncode == 0
         for line in r.stdout.splitlines():

@@ -11,10 +11,10 @@ from pathlib import Path
 
 import pytest
 
-from fcs.io_types import ActuatorCommand, SensorSample
-from fcs.link.codec import fcs_codec, plant_codec
-from fcs.link.dialect_loader import register_with_mavutil
-from fcs.link.tlog_writer import TlogWriter
+from fcs.law.records import ActuatorCommand, SensorSample
+from fcs.icd.codec import fcs_codec, plant_codec
+from fcs.icd.dialect_loader import register_with_mavutil
+from fcs.icd.tlog_writer import TlogWriter
 
 KEY = bytes(range(50, 82))
 T0_US = 1_750_000_000_000_000  # 2025-06-15, us since the Unix epoch
@@ -73,7 +73,7 @@ def test_sigkilled_writer_leaves_a_readable_file(tmp_path):
 import sys, time
 sys.path.insert(0, {str(Path(__file__).parent)!r})
 from test_link_tlog import traffic
-from fcs.link.tlog_writer import TlogWriter
+from fcs.icd.tlog_writer import TlogWriter
 frames = traffic(1000)
 w = TlogWriter({str(path)!r}, flush_period_s=0.1)
 for f in frames:

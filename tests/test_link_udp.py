@@ -10,13 +10,13 @@ import sys
 
 import pytest
 
-from fcs.io_types import MODE_SAFE, VALID_FULL_STATE, ActuatorCommand, SensorSample
-from fcs.link import reasons as R
-from fcs.link.codec import PLANT_COMPONENT_ID, PLANT_SYSTEM_ID, fcs_codec, plant_codec
-from fcs.link.dialect_loader import load_dialect
-from fcs.link.endpoint import UdpEndpoint
-from fcs.link.frame_faults import strip_signature
-from fcs.link.wire_units import quantise_command, quantise_sensor
+from fcs.law.records import MODE_SAFE, VALID_FULL_STATE, ActuatorCommand, SensorSample
+from fcs.icd import reasons as R
+from fcs.icd.codec import PLANT_COMPONENT_ID, PLANT_SYSTEM_ID, fcs_codec, plant_codec
+from fcs.icd.dialect_loader import load_dialect
+from fcs.icd.endpoint import UdpEndpoint
+from tests.support.frame_faults import strip_signature
+from fcs.icd.wire_units import quantise_command, quantise_sensor
 
 KEY = bytes(range(100, 132))
 D = load_dialect()
@@ -118,14 +118,14 @@ def test_unsigned_frames_are_refused_through_a_real_socket(pair):
 
 
 def test_mavutil_after_import_fcs_link_keeps_its_signing_key():
-    """With fcs.link imported first (MAVLINK20 set), a pymavlink mavutil receiver with signing
+    """With fcs.icd imported first (MAVLINK20 set), a pymavlink mavutil receiver with signing
     still refuses an unsigned frame after it has seen MAVLink 2 traffic."""
     code = f"""
-import fcs.link, socket
+import fcs.icd, socket
 from pymavlink import mavutil
-from fcs.link.codec import plant_codec
-from fcs.io_types import SensorSample
-from fcs.link.dialect_loader import register_with_mavutil
+from fcs.icd.codec import plant_codec
+from fcs.law.records import SensorSample
+from fcs.icd.dialect_loader import register_with_mavutil
 register_with_mavutil()
 key = bytes(range(100, 132))
 m = mavutil.mavlink_connection("udpin:127.0.0.1:0", dialect="hsv")

@@ -2,9 +2,9 @@
 import numpy as np
 import pytest
 
-from sim_bridge.model import dynamics
-from sim_bridge.params import PRESETS, plant_params
-from sim_bridge.trim import linearise, trim
+from sim_bridge.plant.model import dynamics
+from sim_bridge.plant.params import PRESETS, plant_params
+from sim_bridge.plant.trim import linearise, trim
 
 
 def sig4(x: float) -> str:

@@ -1,4 +1,4 @@
-"""Sensor model (sim_bridge.sensors): noise, bias, quantisation and delay statistics of long runs,
+"""Sensor model (sim_bridge.plant.sensors): noise, bias, quantisation and delay statistics of long runs,
 determinism by seed, input checking, presets and the plant's use of the model."""
 import gc
 import math
@@ -7,11 +7,11 @@ import tracemalloc
 import numpy as np
 import pytest
 
-from fcs.io_types import SensorSample
-from sim_bridge.plant_sim import PlantSim
-from sim_bridge.runner import make_plant
-from sim_bridge.scenario import load_scenario
-from sim_bridge.sensors import (CHANNELS, REALISTIC, ChannelSpec, SensorModel, SensorSpec,
+from fcs.law.records import SensorSample
+from sim_bridge.plant.plant_sim import PlantSim
+from sim_bridge.tools.closed_loop import make_plant
+from sim_bridge.tools.scenario import load_scenario
+from sim_bridge.plant.sensors import (CHANNELS, REALISTIC, ChannelSpec, SensorModel, SensorSpec,
                                 make_sensor_model)
 
 N = 40_000

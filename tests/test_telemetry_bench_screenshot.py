@@ -4,10 +4,10 @@ import struct
 import numpy as np
 import pytest
 
-from fcs.telemetry.bench import run_telemetry_benchmark
-from fcs.telemetry.readback import read_rrd
-from fcs.telemetry.screenshot import ScreenshotUnavailable, render_screenshot
-from fcs.telemetry.synthetic import run_synthetic
+from sim_bridge.tools.bench.telemetry import run_telemetry_benchmark
+from fcs.runtime.telemetry.readback import read_rrd
+from fcs.runtime.telemetry.screenshot import ScreenshotUnavailable, render_screenshot
+from tests.support.synthetic_telemetry import run_synthetic
 
 KEYS = ("push_median_ns", "push_p99_ns", "push_hot_median_ns", "noop_call_median_ns",
         "compute_off_us_median", "compute_on_us_median", "telemetry_overhead_pct",

@@ -2,12 +2,12 @@
 import pytest
 import rerun.blueprint as rrb
 
-from fcs.telemetry.blueprint import PanelSpec, build_blueprint, dashboard_panels
-from fcs.telemetry.readback import read_rrd
-from fcs.telemetry.recorder import TelemetryRecorder
-from fcs.telemetry.schema import DROPPED_EVENTS_PATH, DROPPED_ROWS_PATH, TelemetrySchema
-from fcs.telemetry.sink import SinkConfig
-from fcs.telemetry.synthetic import example_fcs_schema, example_plant_schema
+from fcs.runtime.telemetry.blueprint import PanelSpec, build_blueprint, dashboard_panels
+from fcs.runtime.telemetry.readback import read_rrd
+from fcs.runtime.telemetry.recorder import TelemetryRecorder
+from fcs.runtime.telemetry.schema import DROPPED_EVENTS_PATH, DROPPED_ROWS_PATH, TelemetrySchema
+from fcs.runtime.telemetry.sink import SinkConfig
+from tests.support.synthetic_telemetry import example_fcs_schema, example_plant_schema
 
 
 def schema(*paths):

@@ -7,14 +7,14 @@ import time
 
 import pytest
 
-from fcs.telemetry import drain_supervisor
-from fcs.telemetry.bench import _other_threads_cpu_s, bench_schema, run_telemetry_benchmark
-from fcs.telemetry.events import EV_MODE_CHANGE
-from fcs.telemetry.readback import read_rrd
-from fcs.telemetry.recorder import TelemetryRecorder
-from fcs.telemetry.schema import TelemetrySchema
-from fcs.telemetry.shm_segment import segment_prefix
-from fcs.telemetry.sink import SinkConfig
+from fcs.runtime.telemetry import drain_supervisor
+from sim_bridge.tools.bench.telemetry import _other_threads_cpu_s, bench_schema, run_telemetry_benchmark
+from fcs.runtime.telemetry.events import EV_MODE_CHANGE
+from fcs.runtime.telemetry.readback import read_rrd
+from fcs.runtime.telemetry.recorder import TelemetryRecorder
+from fcs.runtime.telemetry.schema import TelemetrySchema
+from fcs.runtime.telemetry.shm_segment import segment_prefix
+from fcs.runtime.telemetry.sink import SinkConfig
 
 APP = "hsv-hil-test"
 SCHEMA = TelemetrySchema.from_tuples([("/test/a", "a", (255, 0, 0), "ft"),
@@ -121,7 +121,7 @@ def test_a_stalled_drain_is_reported_and_close_stays_bounded(tmp_path):
 
 
 def test_unsendable_event_format_and_too_many_sources_are_clear_errors(tmp_path):
-    from fcs.telemetry.events import default_event_table
+    from fcs.runtime.telemetry.events import default_event_table
 
     table = default_event_table()
     table.register(5, "INFO", lambda v: f"x {v}")  # a lambda cannot reach the drain process

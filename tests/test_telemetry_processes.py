@@ -9,16 +9,16 @@ import time
 
 import pytest
 
-from fcs.telemetry.merge import MergeError, merge_rrd
-from fcs.telemetry.readback import read_rrd
-from fcs.telemetry.shm_segment import segment_prefix
-from fcs.telemetry.synthetic import example_fcs_schema, example_plant_schema
+from fcs.runtime.telemetry.merge import MergeError, merge_rrd
+from fcs.runtime.telemetry.readback import read_rrd
+from fcs.runtime.telemetry.shm_segment import segment_prefix
+from tests.support.synthetic_telemetry import example_fcs_schema, example_plant_schema
 
 APP = "hsv-hil-test"
 
 
 def start_synthetic(rrd, role, duration_s, recording_id, progress=None, realtime=True):
-    cmd = [sys.executable, "-m", "fcs.telemetry.synthetic", "--rrd", str(rrd), "--role", role,
+    cmd = [sys.executable, "-m", "tests.support.synthetic_telemetry", "--rrd", str(rrd), "--role", role,
            "--duration-s", str(duration_s), "--app-id", APP, "--recording-id", recording_id]
     if progress:
         cmd += ["--progress", str(progress)]

@@ -4,12 +4,12 @@ import time
 import numpy as np
 import pytest
 
-from fcs.telemetry.events import EV_FAILSAFE, EV_MODE_CHANGE, EV_OVERRUN
-from fcs.telemetry.readback import read_rrd
-from fcs.telemetry.recorder import TelemetryRecorder
-from fcs.telemetry.schema import (DROPPED_EVENTS_PATH, DROPPED_ROWS_PATH, EVENTS_PATH,
+from fcs.runtime.telemetry.events import EV_FAILSAFE, EV_MODE_CHANGE, EV_OVERRUN
+from fcs.runtime.telemetry.readback import read_rrd
+from fcs.runtime.telemetry.recorder import TelemetryRecorder
+from fcs.runtime.telemetry.schema import (DROPPED_EVENTS_PATH, DROPPED_ROWS_PATH, EVENTS_PATH,
                                   TelemetrySchema)
-from fcs.telemetry.sink import SinkConfig, TelemetrySinkError
+from fcs.runtime.telemetry.sink import SinkConfig, TelemetrySinkError
 
 APP = "hsv-hil-test"
 T0_WALL_NS = 1_800_000_000_000_000_000

@@ -8,7 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from fcs.telemetry.ring import Decimator, TelemetryRing
+from fcs.runtime.telemetry.ring import Decimator, TelemetryRing
 
 
 def _out(ring, m=None):
@@ -169,7 +169,7 @@ def test_decimator_rejects_bad_rates(bad):
 # ---- shared-memory storage and the per-row stamp guard ---------------------------------------
 
 def _segments(n_channels=2, cap=8, ecap=4):
-    from fcs.telemetry.shm_segment import SegmentLayout, TelemetrySegment
+    from fcs.runtime.telemetry.shm_segment import SegmentLayout, TelemetrySegment
 
     layout = SegmentLayout(n_channels, cap, ecap, 1)
     made = TelemetrySegment.create(layout)
@@ -177,8 +177,8 @@ def _segments(n_channels=2, cap=8, ecap=4):
 
 
 def _release(made, attached, *rings):
-    from fcs.telemetry.events import EventRing
-    from fcs.telemetry.ring_storage import private_event_storage, private_row_storage
+    from fcs.runtime.telemetry.events import EventRing
+    from fcs.runtime.telemetry.ring_storage import private_event_storage, private_row_storage
 
     for ring in rings:
         if isinstance(ring, EventRing):
@@ -227,7 +227,7 @@ def test_a_row_with_a_wrong_stamp_waits_one_drain_then_is_skipped_and_counted():
 
 
 def test_event_stamp_guard_and_shared_event_ring():
-    from fcs.telemetry.events import EventRing
+    from fcs.runtime.telemetry.events import EventRing
 
     made, attached = _segments(ecap=4)
     producer = EventRing(4, made.events[0])
@@ -242,7 +242,7 @@ def test_event_stamp_guard_and_shared_event_ring():
 
 
 def test_push_into_shared_memory_allocates_nothing_lasting():
-    from fcs.telemetry.shm_segment import SegmentLayout, TelemetrySegment
+    from fcs.runtime.telemetry.shm_segment import SegmentLayout, TelemetrySegment
 
     layout = SegmentLayout(64, 1 << 15, 4, 1)
     seg = TelemetrySegment.create(layout)
@@ -263,7 +263,7 @@ def test_push_into_shared_memory_allocates_nothing_lasting():
         tracemalloc.stop()
     assert ring.pushed == 20400 and ring.counts()[0] == 20400
     assert peak - base < 400 and current - base < 200, (peak - base, current - base)
-    from fcs.telemetry.ring_storage import private_row_storage
+    from fcs.runtime.telemetry.ring_storage import private_row_storage
 
     ring.bind(private_row_storage(64, 1 << 15), copy=False)
     assert seg.close() and seg.unlink()

@@ -8,10 +8,10 @@ import time
 
 import numpy as np
 
-from fcs.process.fcs_telemetry import fcs_schema
-from fcs.telemetry.readback import read_rrd
+from fcs.app.telemetry import fcs_schema
+from fcs.runtime.telemetry.readback import read_rrd
 from hsv_harness import hsv, wait_for_file
-from sim_bridge.process.plant_telemetry import plant_schema
+from sim_bridge.app.telemetry import plant_schema
 
 
 def test_lockstep_run_records_every_entity_at_the_telemetry_rate(tmp_path):
@@ -54,7 +54,7 @@ def test_unreachable_connect_url_does_not_block_the_run(tmp_path):
 
 
 def test_sigkilled_fcs_leaves_a_readable_recording_up_to_the_kill(tmp_path):
-    p = subprocess.Popen([sys.executable, "-m", "sim_bridge.cli.main", "run", "--scenario", "fig2", "--mode",
+    p = subprocess.Popen([sys.executable, "-m", "sim_bridge.tools.cli.main", "run", "--scenario", "fig2", "--mode",
                           "realtime", "--duration", "20", "--out", str(tmp_path), "--no-plots"],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:

@@ -2,9 +2,9 @@
 import numpy as np
 import pytest
 
-from fcs.telemetry.events import (EV_MODE_CHANGE, EV_OVERRUN, EventRing, EventTable,
+from fcs.runtime.telemetry.events import (EV_MODE_CHANGE, EV_OVERRUN, EventRing, EventTable,
                                   default_event_table)
-from fcs.telemetry.schema import (DROPPED_ROWS_PATH, Channel, SchemaError, TelemetrySchema)
+from fcs.runtime.telemetry.schema import (DROPPED_ROWS_PATH, Channel, SchemaError, TelemetrySchema)
 
 
 def test_schema_indexes_channels_in_order_and_formats_display_names():

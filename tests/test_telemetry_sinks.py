@@ -8,11 +8,11 @@ import time
 import numpy as np
 import pytest
 
-from fcs.telemetry.readback import read_rrd
-from fcs.telemetry.recorder import TelemetryRecorder
-from fcs.telemetry.schema import TelemetrySchema
-from fcs.telemetry.screenshot import ScreenshotUnavailable, headless_viewer, wait_for_recording
-from fcs.telemetry.sink import (SinkConfig, add_sink_arguments, bundled_rerun_executable,
+from fcs.runtime.telemetry.readback import read_rrd
+from fcs.runtime.telemetry.recorder import TelemetryRecorder
+from fcs.runtime.telemetry.schema import TelemetrySchema
+from fcs.runtime.telemetry.screenshot import ScreenshotUnavailable, headless_viewer, wait_for_recording
+from fcs.runtime.telemetry.sink import (SinkConfig, add_sink_arguments, bundled_rerun_executable,
                                 sink_config_from_args, tcp_reachable)
 
 APP = "hsv-hil-test"
@@ -44,7 +44,7 @@ def paced_pushes(rec, n, start=0, period_s=0.001):
 def test_unreachable_connect_url_never_blocks_and_is_reported_once(tmp_path, caplog):
     rrd = tmp_path / "run.rrd"
     url = f"rerun+http://127.0.0.1:{closed_port()}/proxy"
-    caplog.set_level(logging.WARNING, logger="fcs.telemetry")
+    caplog.set_level(logging.WARNING, logger="fcs.runtime.telemetry")
     t0 = time.monotonic()
     rec = TelemetryRecorder(APP, "rid-unreachable", SCHEMA,
                             SinkConfig(rrd_path=rrd, connect_url=url),
@@ -189,7 +189,7 @@ def test_viewer_spawns_on_a_display_and_receives_the_run(tmp_path, monkeypatch):
     import shutil
     import signal
 
-    from fcs.telemetry.screenshot import vulkan_drivers
+    from fcs.runtime.telemetry.screenshot import vulkan_drivers
 
     if not shutil.which("Xvfb") or not vulkan_drivers():
         pytest.skip("needs Xvfb and a Vulkan driver (apt-get install xvfb mesa-vulkan-drivers)")
@@ -235,7 +235,7 @@ def test_viewer_spawns_on_a_display_and_receives_the_run(tmp_path, monkeypatch):
 
 
 def test_compact_telemetry_spec_maps_to_sink_config():
-    from fcs.telemetry.sink import TelemetrySinkError, parse_telemetry_spec
+    from fcs.runtime.telemetry.sink import TelemetrySinkError, parse_telemetry_spec
 
     cfg = parse_telemetry_spec("rrd,connect:rerun+http://10.0.0.2:9000/proxy,serve:9900,viewer",
                                default_rrd="run/fcs.rrd")

@@ -1,4 +1,4 @@
-"""UKF estimator (fcs.estimation.ukf): closed-loop acceptance on fig6, observability of the aero scale,
+"""UKF estimator (fcs.law.estimation.ukf): closed-loop acceptance on fig6, observability of the aero scale,
 input rejection, covariance reset, scheduling of the correction, output blending and the hot path."""
 import gc
 import math
@@ -7,20 +7,20 @@ import tracemalloc
 import numpy as np
 import pytest
 
-from fcs.config import ConfigError, load_config
-from fcs.estimation import onboard_model as om
-from fcs.estimation.estimator import Estimate, make_estimator
-from fcs.estimation.sample_check import REJECT_MISSING_CHANNEL, REJECT_NON_FINITE, REJECT_OUT_OF_RANGE
-from fcs.estimation.ukf import UKFEstimator
-from fcs.estimation.ukf_model import IX_ALPHA, IX_H, IX_KA, IX_Q, IX_V, N_X, derivative
-from fcs.flight_computer import FlightComputer
-from fcs.io_types import VALID_H, VALID_SMO, SensorSample
-from sim_bridge.metrics import compute_metrics
-from sim_bridge.plant_sim import PlantSim
-from sim_bridge.runner import run_inprocess
-from sim_bridge.scenario import load_scenario, scenario_from_dict
-from sim_bridge.params import PlantParams
-from sim_bridge.trim import trim
+from fcs.law.config import ConfigError, load_config
+from fcs.law.estimation import onboard_model as om
+from fcs.law.estimation.estimator import Estimate, make_estimator
+from fcs.law.estimation.sample_check import REJECT_MISSING_CHANNEL, REJECT_NON_FINITE, REJECT_OUT_OF_RANGE
+from fcs.law.estimation.ukf import UKFEstimator
+from fcs.law.estimation.ukf_model import IX_ALPHA, IX_H, IX_KA, IX_Q, IX_V, N_X, derivative
+from fcs.law.flight_computer import FlightComputer
+from fcs.law.records import VALID_H, VALID_SMO, SensorSample
+from sim_bridge.tools.metrics import compute_metrics
+from sim_bridge.plant.plant_sim import PlantSim
+from sim_bridge.tools.closed_loop import run_inprocess
+from sim_bridge.tools.scenario import load_scenario, scenario_from_dict
+from sim_bridge.plant.params import PlantParams
+from sim_bridge.plant.trim import trim
 
 FIG6_NOMINAL = {   # fig6 (2000 ft step, alpha(0) 1.5 deg above trim) on the nominal plant, UKF in the loop
     "name": "fig6-nominal-ukf",
@@ -141,11 +141,11 @@ def test_nan_and_out_of_bounds_samples_are_rejected_counted_and_not_fed():
 
 
 def test_a_nan_ins_pitch_is_refused_before_it_reaches_the_filter():
-    """The flight computer's check (shared with the UKF's own, fcs.estimation.sample_check) refuses a
+    """The flight computer's check (shared with the UKF's own, fcs.law.estimation.sample_check) refuses a
     sample whose measured theta is NaN: counted, the command held, the filter untouched."""
     samples, t = trim_samples(60, suite="air-data+ins")
     cfg = load_config({"estimator": "ukf"})
-    from fcs.control.commands import CommandSchedule
+    from fcs.law.control.commands import CommandSchedule
     fc = FlightComputer(cfg, CommandSchedule())
     for k, (s, _) in enumerate(samples):
         if k == 30:
@@ -333,7 +333,7 @@ def test_checkpoint_state_round_trip_and_bad_state_refused():
     a = ukf()
     a.reset(samples[0][0])
     fly(a, samples[:100], t)
-    saved = {k: np.asarray(v, dtype=float) for k, v in a.state().items()}   # as fcs.checkpoint stores it
+    saved = {k: np.asarray(v, dtype=float) for k, v in a.state().items()}   # as fcs.app.checkpoint stores it
     b = ukf()
     b.set_state(saved)
     b.reseed(samples[100][0])

@@ -1,0 +1,108 @@
+"""Three-step adaptive dynamic surface controller for the flight-path angle, eqs (30)-(50).
+
+Inputs per sample: gamma, theta_p = alpha + gamma, q [rad, rad/s], V [ft/s], the reference
+y_r = gamma_d and its derivative [rad, rad/s]. Output: elevator deltaE [rad]. Four RBF networks
+approximate g1^-1 f1 (33), g1^-1 (34), g3^-1 f3 (46) and g3^-1 (47), evaluated and adapted
+together as one bank (fcs.law.control.rbf_bank); velocity enters them normalised by V_norm_fps. The first-order filters (38), (42) are discretised exactly
+(z += (1 - exp(-dt/tau)) (xbar - z)); the weights by explicit Euler.
+
+`frozen` stops all adaptation (safe mode); the filters keep running so the transfer back is bumpless.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from fcs.law.config import DSCConfig
+from fcs.law.control.rbf_bank import RBFBank
+
+
+class DSCController:
+    def __init__(self, cfg: DSCConfig, dt_s: float, elevator_trim_rad: float) -> None:
+        self.cfg = cfg
+        self.elevator_trim_rad = elevator_trim_rad
+        self.dt_s = dt_s
+        self.bank = RBFBank([cfg.gf1, cfg.g1, cfg.gf3, cfg.g3], dt_s)
+        self.gf1, self.g1, self.gf3, self.g3 = self.bank.nets
+        self._k2 = 1.0 - math.exp(-dt_s / cfg.tau2_s)
+        self._k3 = 1.0 - math.exp(-dt_s / cfg.tau3_s)
+        self.frozen = False
+        self.started = False
+        self.weights_loaded = False
+        self.z2 = self.z3 = 0.0
+        self.S1 = self.S2 = self.S3 = 0.0
+        self.xbar2 = self.xbar3 = 0.0
+        self.z2_dot = self.z3_dot = 0.0
+
+    def _set_inputs(self, gamma: float, theta: float, q: float, V: float) -> None:
+        """The bank's input vector: gf1 (gamma, theta, V), g1 (V), gf3 (gamma, theta, q, V), g3 (V)."""
+        vn = V / self.cfg.V_norm_fps
+        x = self.bank.x
+        x[0] = gamma
+        x[1] = theta
+        x[2] = vn
+        x[3] = vn
+        x[4] = gamma
+        x[5] = theta
+        x[6] = q
+        x[7] = vn
+        x[8] = vn
+
+    def step(self, gamma: float, theta: float, q: float, V: float, y_r: float, y_r_dot: float) -> float:
+        """Elevator command for this sample; then advances filters and weights by dt."""
+        c = self.cfg
+        self._set_inputs(gamma, theta, q, V)
+        bank = self.bank
+        bank.basis()
+        if not self.started and c.weight_init == "trim" and not self.weights_loaded:
+            # Warm start: weights that hold the present pitch and the trim elevator (ERRATA E10).
+            self.gf1.set_min_norm_output(-theta)
+            self.gf3.set_min_norm_output(-self.elevator_trim_rad)
+        out = bank.outputs()
+        gf1, g1, gf3, g3 = float(out[0]), float(out[1]), float(out[2]), float(out[3])
+        S1 = gamma - y_r                                                        # (30)
+        xbar2 = -gf1 + g1 * y_r_dot - c.alpha1 * S1                             # (35)
+        if not self.started:
+            self.z2 = xbar2                                                     # (38) z2(0)
+        z2_dot = (xbar2 - self.z2) / c.tau2_s                                   # (53)
+        S2 = theta - self.z2                                                    # (39)
+        xbar3 = -c.alpha2 * S2 + z2_dot                                         # (41)
+        if not self.started:
+            self.z3 = xbar3                                                     # (42) z3(0)
+            self.started = True
+        z3_dot = (xbar3 - self.z3) / c.tau3_s
+        S3 = q - self.z3                                                        # (43)
+        dE = -gf3 + g3 * z3_dot - c.alpha3 * S3                                 # (48)
+        if not self.frozen:
+            sc = bank.s
+            sc[0] = S1                                                          # (36)
+            sc[1] = -S1 * y_r_dot                                               # (37)
+            sc[2] = S3                                                          # (49)
+            sc[3] = -S3 * z3_dot                                                # (50)
+            bank.adapt()
+        self.z2 += self._k2 * (xbar2 - self.z2)                                 # (38)
+        self.z3 += self._k3 * (xbar3 - self.z3)                                 # (42)
+        self.S1, self.S2, self.S3 = S1, S2, S3
+        self.xbar2, self.xbar3 = xbar2, xbar3
+        self.z2_dot, self.z3_dot = z2_dot, z3_dot
+        return dE
+
+    def state(self) -> dict:
+        """Adaptive state for a checkpoint: the four networks' weights and the filter states."""
+        d = {f"theta_{k}": n.theta.copy() for k, n in self.networks().items()}
+        d.update(z2=self.z2, z3=self.z3, started=float(self.started))
+        return d
+
+    def set_state(self, d: dict, restart_filters: bool = True) -> None:
+        """Restore the weights; with restart_filters the filters (38), (42) re-initialise from the next
+        sample (z2(0) = xbar2(0), z3(0) = xbar3(0)) instead of continuing from a stale state, so a
+        warm restart takes over from the live plant without a kick."""
+        for k, n in self.networks().items():
+            np.copyto(n.theta, d[f"theta_{k}"])
+        self.z2, self.z3 = float(d["z2"]), float(d["z3"])
+        self.started = not restart_filters and bool(d["started"])
+        self.weights_loaded = True
+
+    def networks(self) -> dict:
+        return {"gf1": self.gf1, "g1": self.g1, "gf3": self.gf3, "g3": self.g3}

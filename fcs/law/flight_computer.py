@@ -1,0 +1,181 @@
+"""The flight computer's control cycle: estimator, guidance, PI airspeed and DSC altitude control.
+
+`FlightComputer.step(sample, tick)` is one 1 kHz cycle and a pure step function of (state,
+measurement, time step): the mission time is tick * dt_s (injected), no clock is read, nothing is
+printed, logged or allocated. Order within a cycle (zero-order hold on the commands):
+  1. input check of the sample (non-finite / out-of-range / missing channel -> rejected and
+     counted, the last command is held, nothing is fed to the estimator or controllers);
+  2. the estimate for this sample (truth or observer): the controllers use its h, V, q and
+     gamma, alpha (measured values pass straight through for truth and the SMOs, the paper's
+     assumption; the UKF gives filtered ones);
+  3. filtered demands h_d, V_d (section VII) and the flight-path demand gamma_d, eq (24);
+  4. DSC elevator (30)-(50) and PI throttle;
+  5. the estimator and command filters advance to the next sample.
+"""
+from __future__ import annotations
+
+from fcs.law.config import FcsConfig
+from fcs.law.control.command_filter import ThirdOrderFilter
+from fcs.law.control.commands import CommandSchedule
+from fcs.law.control.dsc import DSCController
+from fcs.law.control.flight_path import flight_path_demand
+from fcs.law.control.pi_speed import PISpeedController
+from fcs.law.estimation.estimator import Estimate, make_estimator
+from fcs.law.estimation.sample_check import check_sample
+from fcs.law.records import MODE_NORMAL, MODE_SAFE, ActuatorCommand, SensorSample
+
+
+
+MAX_CATCH_UP = 20  # steps
+
+
+class FlightComputer:
+    def __init__(self, cfg: FcsConfig, schedule: CommandSchedule) -> None:
+        self.cfg = cfg
+        self.schedule = schedule
+        self.dt_s = cfg.dt_s
+        self.h_filter = ThirdOrderFilter(cfg.altitude_filter.gain, cfg.altitude_filter.pole_radps, cfg.dt_s)
+        self.V_filter = ThirdOrderFilter(cfg.speed_filter.gain, cfg.speed_filter.pole_radps, cfg.dt_s)
+        self.h_filter.reset(schedule.h0_ft)
+        self.V_filter.reset(schedule.V0_fps)
+        self.pi = PISpeedController(cfg.pi, cfg.trim.throttle)
+        self.dsc = DSCController(cfg.dsc, cfg.dt_s, cfg.trim.elevator_rad)
+        self.estimator = make_estimator(cfg, 0.0, cfg.trim.alpha_rad)
+        # A slow estimator task (the UKF's filterpy correction), scheduled by the caller at this rate.
+        rate = getattr(self.estimator, "correct_rate_hz", None)
+        self.estimator_task_divisor = int(round(1.0 / (rate * cfg.dt_s))) if rate else 0
+        # ... on ticks that carry no other heavy task (the telemetry rows are on tick % 10 == 0, the
+        # checkpoint on tick % 1000 == 500), so the table's budgets fit the period.
+        self.estimator_task_offset = 5 % self.estimator_task_divisor if rate else 0
+        self.est = Estimate()
+        self.cmd = ActuatorCommand()
+        self.cmd.elevator_rad = cfg.trim.elevator_rad
+        self.cmd.throttle = cfg.trim.throttle
+        self.input_rejects = [0, 0, 0]
+        self.cycles = 0
+        self.safe_mode = False
+        self._started = False
+        self._reseed_next = False
+        self._fade_w = 1.0  # >= 1: no transfer in progress
+        self._last_tick = -1
+        self._fade_from = (cfg.trim.elevator_rad, cfg.trim.throttle)
+        # Signals of the last cycle (for histories and telemetry)
+        self.t_s = 0.0
+        self.h_cmd_ft = schedule.h0_ft
+        self.V_cmd_fps = schedule.V0_fps
+        self.gamma_d_rad = 0.0
+        self.gamma_d_dot_radps = 0.0
+        self.h_d_ft = schedule.h0_ft
+        self.V_d_fps = schedule.V0_fps
+
+    # -- input check ---------------------------------------------------------------------------
+    def _check(self, s: SensorSample) -> int:
+        """-1 if the sample is usable, else a REJECT_* reason (fcs.law.estimation.sample_check)."""
+        return check_sample(s, self.estimator.required_valid)
+
+    # -- safe mode (sensor loss) ---------------------------------------------------------------
+    def set_adaptation_frozen(self, frozen: bool) -> None:
+        """Freeze NN adaptation, the PI integrator and observer adaptation (safe mode)."""
+        self.dsc.frozen = frozen
+        self.pi.frozen = frozen
+        if hasattr(self.estimator, "frozen"):
+            self.estimator.frozen = frozen
+
+    def enter_safe_mode(self) -> None:
+        self.safe_mode = True
+        self.set_adaptation_frozen(True)
+        self.cmd.mode = MODE_SAFE
+
+    def leave_safe_mode(self, s: SensorSample) -> None:
+        """Re-seed the observer from the measurements and resume; commands continue from the held ones."""
+        self.safe_mode = False
+        self.set_adaptation_frozen(False)
+        self.estimator.reseed(s)
+        self.begin_transfer(s)
+        self.cmd.mode = MODE_NORMAL
+
+    def begin_transfer(self, s: SensorSample) -> None:
+        """Fade the commands in from what the vehicle applies now (bumpless transfer)."""
+        self._fade_from = (s.elevator_applied_rad, s.throttle_applied)
+        self._fade_w = 0.0
+
+    def estimator_task(self, tick: int, now_ns: int = 0) -> None:
+        """The estimator's slow task (on ticks with tick % estimator_task_divisor == estimator_task_offset,
+        after the control step)."""
+        est = self.estimator
+        if est.correction_due:
+            est.correct(tick)
+
+    # -- warm restart --------------------------------------------------------------------------
+    def state(self) -> dict:
+        """Everything adaptive or dynamic, for a checkpoint (off the hot path: it allocates)."""
+        d = {"h_filter": self.h_filter.state(), "V_filter": self.V_filter.state(), "pi": self.pi.state(),
+             "dsc": self.dsc.state(), "estimator": self.estimator.state(),
+             "cmd": {"elevator_rad": self.cmd.elevator_rad, "throttle": self.cmd.throttle}}
+        return d
+
+    def set_state(self, d: dict) -> None:
+        """Restore a checkpoint; the estimator is re-seeded from the first sample that follows."""
+        self.h_filter.set_state(d["h_filter"])
+        self.V_filter.set_state(d["V_filter"])
+        self.pi.set_state(d["pi"])
+        self.dsc.set_state(d["dsc"])
+        self.estimator.set_state(d.get("estimator", {}))  # {} for the full-state estimator
+        self.cmd.elevator_rad = float(d["cmd"]["elevator_rad"])
+        self.cmd.throttle = float(d["cmd"]["throttle"])
+        self._started = True
+        self._reseed_next = True
+
+    # -- the cycle -------------------------------------------------------------------------------
+    def step(self, s: SensorSample, tick: int) -> ActuatorCommand:
+        """One control cycle for sample `s` at mission time tick * dt; returns the (reused) command."""
+        cmd = self.cmd
+        cmd.step, cmd.t_us, cmd.stamp_ns = s.step, s.t_us, s.stamp_ns
+        reason = self._check(s)
+        if reason >= 0:
+            self.input_rejects[reason] += 1
+            return cmd  # hold the last command
+        if not self._started:
+            self.estimator.reset(s)
+            self._started = True
+        elif self._reseed_next:
+            self.estimator.reseed(s)
+            self.begin_transfer(s)
+            self._reseed_next = False
+        self.cycles += 1
+        dt = self.dt_s
+        # Steps since the last cycle: > 1 after a lost or late sample in real time. For short gaps
+        # (up to MAX_CATCH_UP steps) the command filters and the PI integrator catch up, so the
+        # reference keeps the vehicle's time base; after a longer gap (safe mode) they just resume.
+        n_elapsed = tick - self._last_tick if 0 <= self._last_tick < tick else 1
+        if n_elapsed > MAX_CATCH_UP:
+            n_elapsed = 1
+        self._last_tick = tick
+        t = tick * dt
+        hf, Vf = self.h_filter, self.V_filter
+        for _ in range(n_elapsed - 1):  # the missed steps, with the raw commands held
+            hf.advance(self.h_cmd_ft)
+            Vf.advance(self.V_cmd_fps)
+        self.t_s = t
+        est = self.est
+        self.estimator.output(s, est)
+        hf_y, Vf_y = hf.y, Vf.y
+        gd, gd_dot = flight_path_demand(est.h_ft, hf_y, est.V_fps, est.gamma_rad, hf.y_dot,
+                                        self.cfg.guidance.k_hf_per_s)                  # (24)
+        dE = self.dsc.step(est.gamma_rad, est.theta_rad, est.q_radps, est.V_fps, gd, gd_dot)
+        beta_c = self.pi.step(Vf_y, est.V_fps, dt * n_elapsed)
+        if self._fade_w < 1.0:  # bumpless transfer after safe mode or a warm restart
+            w = self._fade_w = min(1.0, self._fade_w + dt / self.cfg.transfer_time_s)
+            e0, t0 = self._fade_from
+            dE = e0 + w * (dE - e0)
+            beta_c = t0 + w * (beta_c - t0)
+        self.estimator.advance(s, dE, beta_c, dt)
+        self.h_cmd_ft = self.schedule.h_cmd_ft(t)
+        self.V_cmd_fps = self.schedule.V_cmd_fps(t)
+        hf.advance(self.h_cmd_ft)
+        Vf.advance(self.V_cmd_fps)
+        self.gamma_d_rad, self.gamma_d_dot_radps = gd, gd_dot
+        self.h_d_ft, self.V_d_fps = hf_y, Vf_y
+        cmd.elevator_rad = dE
+        cmd.throttle = beta_c
+        return cmd

@@ -1,0 +1,83 @@
+"""The flight computer's input and output records, in the paper's units (ft, rad, s).
+
+These are the only things that cross between the flight computer and whatever stands in for
+the vehicle: the MAVLink edge (`fcs.icd`) fills a `SensorSample` from a datagram and turns an
+`ActuatorCommand` into one; the in-process runner fills them directly through the same wire
+quantisation (`fcs.icd.wire_units`), so both paths see bit-identical numbers.
+
+Both records are mutable and preallocated once: the 1 kHz hot path overwrites their fields and
+never creates new ones.
+"""
+from __future__ import annotations
+
+# Bits of SensorSample.valid: which channels the vehicle actually measured this sample.
+VALID_V = 1 << 0
+VALID_H = 1 << 1
+VALID_GAMMA = 1 << 2
+VALID_ALPHA = 1 << 3
+VALID_Q = 1 << 4
+VALID_THETA = 1 << 5
+VALID_FULL_STATE = VALID_V | VALID_H | VALID_GAMMA | VALID_ALPHA | VALID_Q | VALID_THETA
+VALID_SMO = VALID_V | VALID_H | VALID_Q  # the observer's measurements (section VI)
+
+# Bits of SensorSample.plant_flags: the vehicle's own status (set by the plant, read by the fcs).
+PLANT_FAILSAFE_HOLD = 1 << 0  # no valid command for the timeout: holding the last one
+PLANT_FAILSAFE_TRIM = 1 << 1  # ... and then commanding trim throttle and elevator
+PLANT_END_OF_RUN = 1 << 7     # the run is over (the last samples of a run)
+
+# Bits of ActuatorCommand.mode
+MODE_NORMAL = 0
+MODE_SAFE = 1  # sensor loss: holding last valid commands, adaptation frozen
+
+
+class SensorSample:
+    """One sensor sample from the vehicle (section III state, paper units).
+
+    step: sample counter of the plant; t_us: plant simulated time of the sample [us];
+    stamp_ns: plant monotonic clock when the sample was sent [ns] (echoed back for latency).
+    """
+
+    __slots__ = ("step", "t_us", "stamp_ns", "V_fps", "h_ft", "gamma_rad", "alpha_rad",
+                 "q_radps", "theta_rad", "elevator_applied_rad", "throttle_applied", "valid", "plant_flags")
+
+    def __init__(self) -> None:
+        self.step = 0
+        self.t_us = 0
+        self.stamp_ns = 0
+        self.V_fps = 0.0
+        self.h_ft = 0.0
+        self.gamma_rad = 0.0
+        self.alpha_rad = 0.0
+        self.q_radps = 0.0
+        self.theta_rad = 0.0
+        self.elevator_applied_rad = 0.0  # actuator position feedback: what the vehicle applies now
+        self.throttle_applied = 0.0
+        self.valid = 0
+        self.plant_flags = 0
+
+    def copy_from(self, other: "SensorSample") -> None:
+        for name in SensorSample.__slots__:
+            setattr(self, name, getattr(other, name))
+
+
+class ActuatorCommand:
+    """One actuator command from the flight computer.
+
+    step / t_us / stamp_ns echo the sensor sample the command answers; elevator_rad is the
+    elevator deflection deltaE [rad]; throttle is the throttle command beta_c [fraction, trim 0.1762].
+    """
+
+    __slots__ = ("step", "t_us", "stamp_ns", "elevator_rad", "throttle", "mode", "flags")
+
+    def __init__(self) -> None:
+        self.step = 0
+        self.t_us = 0
+        self.stamp_ns = 0
+        self.elevator_rad = 0.0
+        self.throttle = 0.0
+        self.mode = MODE_NORMAL
+        self.flags = 0
+
+    def copy_from(self, other: "ActuatorCommand") -> None:
+        for name in ActuatorCommand.__slots__:
+            setattr(self, name, getattr(other, name))

@@ -1,0 +1,17 @@
+"""Fixed-rate executive of the flight computer: clocks, task table, ticker, perf counters.
+
+Nothing here imports sim_bridge. See executive.py for how a cycle runs.
+"""
+from fcs.runtime.executive.clock import FakeClock, LockstepClock, MonotonicClock, monotonic_ns
+from fcs.runtime.executive.events import Event, EventRing, WarnThrottle
+from fcs.runtime.executive.executive import Executive
+from fcs.runtime.executive.histogram import LatencyHistogram
+from fcs.runtime.executive.perf import PerfCounters
+from fcs.runtime.executive.schedule import ScheduleError, ScheduleInfo, TaskSpec, validate_schedule
+from fcs.runtime.executive.ticker import Ticker
+
+__all__ = [
+    "Event", "EventRing", "Executive", "FakeClock", "LatencyHistogram", "LockstepClock",
+    "MonotonicClock", "PerfCounters", "ScheduleError", "ScheduleInfo", "TaskSpec", "Ticker",
+    "WarnThrottle", "monotonic_ns", "validate_schedule",
+]

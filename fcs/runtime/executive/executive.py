@@ -1,0 +1,215 @@
+"""The fixed-rate executive: runs a checked task table, one cycle per base tick.
+
+`run_cycle(tick)` runs every task due on `tick` (tick % divisor == offset) in table order,
+timing each with the clock, and keeps the perf counters exact. It does not care where the
+tick came from:
+  * real time: `run()` takes ticks from a `Ticker` and passes each deadline as the
+    scheduled start (period error = actual start - deadline);
+  * lockstep: the flight computer calls `run_cycle(sample.step)` once per received sensor
+    sample (optionally with a reference time as `scheduled_ns`).
+Either way a jump in tick numbers is one slip with the gap counted as skipped ticks, and a
+tick not after the last one is rejected and counted, so cycles = ticks run + ticks skipped.
+
+Hot path: no logging, no printing, no new containers. Problems go to `events` (an
+`EventRing`) through per-kind `WarnThrottle`s; `events.drain()` plus `format_event()` turn
+them into log lines off the hot path. A task that raises is counted as a fault and the
+cycle goes on (`reraise=True` re-raises instead, for development); the last exception of
+each task is kept in `last_fault`.
+"""
+from __future__ import annotations
+
+import threading
+from operator import index as _as_int
+from typing import Callable
+
+from fcs.runtime.executive import events as ev
+from fcs.runtime.executive.events import Event, EventRing, WarnThrottle
+from fcs.runtime.executive.perf import PerfCounters
+from fcs.runtime.executive.schedule import ScheduleError, TaskSpec, validate_schedule
+
+TaskFn = Callable[[int, int], None]  # fn(tick, now_ns)
+
+
+class Executive:
+    """Fixed-rate executive over `tasks` (validated) with `callbacks[name](tick, now_ns)`.
+
+    clock: times the tasks (MonotonicClock for real compute times, FakeClock in tests).
+    ticker: source of ticks for `run()`; None if cycles are only triggered externally.
+    reserve_us [us]: per-tick time kept out of the budget check for the executive itself.
+    """
+
+    def __init__(self, base_rate_hz: int, tasks: list[TaskSpec], callbacks: dict[str, TaskFn],
+                 clock, ticker=None, *, reserve_us: float = 0.0, event_capacity: int = 256,
+                 max_seconds: int = 3600, warn_penalty: int = 100,
+                 reraise: bool = False) -> None:
+        tasks = list(tasks)
+        self.schedule = validate_schedule(base_rate_hz, tasks, reserve_us)
+        names = [t.name for t in tasks]
+        missing = [n for n in names if n not in callbacks]
+        if missing:
+            raise ScheduleError(f"task {missing[0]!r}: no callback given")
+        extra = [n for n in callbacks if n not in names]
+        if extra:
+            raise ScheduleError(f"callback {extra[0]!r}: no such task in the table")
+        for n in names:
+            if not callable(callbacks[n]):
+                raise ScheduleError(f"task {n!r}: callback is not callable")
+        if ticker is not None and ticker.period_ns != self.schedule.period_ns:
+            raise ScheduleError(f"ticker period {ticker.period_ns} ns != base period "
+                                f"{self.schedule.period_ns} ns")
+        self.base_rate_hz = int(base_rate_hz)
+        self.period_ns = self.schedule.period_ns
+        self.tasks = tuple(tasks)
+        self.clock = clock
+        self.ticker = ticker
+        self.reraise = bool(reraise)
+        self.perf = PerfCounters(tasks, self.schedule, max_seconds)
+        self.events = EventRing(event_capacity)
+        silence = self.base_rate_hz  # a persistent problem: one event per second
+        self._throttle_task = WarnThrottle(warn_penalty, 100 * warn_penalty, silence)
+        self._throttle_cycle = WarnThrottle(warn_penalty, 100 * warn_penalty, silence)
+        self._throttle_slip = WarnThrottle(warn_penalty, 100 * warn_penalty, silence)
+        self._throttle_fault = WarnThrottle(warn_penalty, 100 * warn_penalty, silence)
+        self._throttle_reject = WarnThrottle(warn_penalty, 100 * warn_penalty, silence)
+        self._throttles = (self._throttle_task, self._throttle_cycle, self._throttle_slip,
+                           self._throttle_fault, self._throttle_reject)
+        self.last_fault: list[BaseException | None] = [None] * len(tasks)
+        # Flat per-task rows for the hot loop: (index, fn, divisor, offset, budget_us).
+        self._rows = tuple(
+            (i, callbacks[t.name], d, t.offset, int(round(t.budget_us)))
+            for i, (t, d) in enumerate(zip(tasks, self.schedule.divisors)))
+        self._period_us = self.period_ns // 1000
+        self._last_tick_run = None
+
+    # ---- hot path -------------------------------------------------------------------------
+
+    def run_cycle(self, tick: int, scheduled_ns: int = -1) -> bool:
+        """Run the tasks due on `tick`. scheduled_ns [ns]: its scheduled start (-1: none).
+
+        Returns False if the tick was rejected (not after the last tick run). A non-integer
+        tick raises TypeError before any counter changes (numpy ints are accepted).
+        """
+        tick = _as_int(tick)
+        scheduled_ns = _as_int(scheduled_ns)
+        now = self.clock.now_ns
+        perf = self.perf
+        start = now()
+        skipped = perf.begin_cycle(tick, start, scheduled_ns)
+        if skipped < 0:
+            s = self._throttle_reject.admit(tick)
+            if s >= 0:
+                self.events.push(ev.EV_TICK_REJECTED, tick, -1, self._last_tick_run, 0, s)
+            return False
+        self._last_tick_run = tick
+        bad = False
+        if skipped:
+            bad = True
+            s = self._throttle_slip.admit(tick)
+            if s >= 0:
+                self.events.push(ev.EV_SLIP, tick, -1, skipped, 0, s)
+        for i, fn, divisor, offset, budget_us in self._rows:
+            if tick % divisor != offset:
+                continue
+            t0 = now()
+            try:
+                fn(tick, t0)
+            except Exception as exc:  # counted, not fatal: the cycle goes on
+                self._on_fault(i, tick, exc)
+                bad = True
+            over_ns = perf.task_done(i, t0, now())
+            if over_ns:
+                bad = True
+                s = self._throttle_task.admit(tick)
+                if s >= 0:
+                    self.events.push(ev.EV_TASK_OVERRUN, tick, i, over_ns // 1000, budget_us, s)
+        over_ns = perf.end_cycle(start, now())
+        if over_ns:
+            bad = True
+            s = self._throttle_cycle.admit(tick)
+            if s >= 0:
+                self.events.push(ev.EV_CYCLE_OVERRUN, tick, -1, over_ns // 1000,
+                                 self._period_us, s)
+        if not bad:
+            for th in self._throttles:
+                if th.level:
+                    th.level -= 1
+        return True
+
+    def _on_fault(self, i: int, tick: int, exc: Exception) -> None:
+        n = self.perf.task_fault(i)
+        self.last_fault[i] = exc
+        s = self._throttle_fault.admit(tick)
+        if s >= 0:
+            self.events.push(ev.EV_TASK_FAULT, tick, i, n, 0, s)
+        if self.reraise:
+            raise exc
+
+    def run(self, n_cycles: int | None = None, stop=None) -> int:
+        """Run cycles on the ticker until `n_cycles` have run or `stop` says so.
+
+        stop: a threading.Event, or a callable returning True to stop; checked before each
+        cycle. Returns the number of cycles run by this call.
+        """
+        if self.ticker is None:
+            raise RuntimeError("Executive.run needs a ticker; in lockstep call run_cycle()")
+        if n_cycles is not None and n_cycles < 0:
+            raise ValueError(f"n_cycles must be >= 0, got {n_cycles}")
+        if isinstance(stop, threading.Event):
+            should_stop = stop.is_set
+        elif stop is None or callable(stop):
+            should_stop = stop
+        else:
+            raise TypeError("stop must be a threading.Event, a callable or None")
+        ticker = self.ticker
+        run_cycle = self.run_cycle
+        ran = 0
+        while n_cycles is None or ran < n_cycles:
+            if should_stop is not None and should_stop():
+                break
+            tick = ticker.wait_next()
+            run_cycle(tick, ticker.deadline_ns)
+            ran += 1
+        return ran
+
+    # ---- off the hot path -----------------------------------------------------------------
+
+    def resync(self) -> None:
+        """Forget the last tick run, so the next run_cycle() may start a new sequence
+        (e.g. the plant restarted its step counter). Ticks between the two sequences are not
+        counted as skipped; cycles = ticks run + ticks skipped still holds."""
+        self._last_tick_run = None
+        self.perf.resync()
+
+    def task_name(self, task_id: int) -> str:
+        return self.tasks[task_id].name if 0 <= task_id < len(self.tasks) else "-"
+
+    def format_event(self, e: Event) -> str:
+        """One log line for a drained event."""
+        more = f" (+{e.suppressed} suppressed)" if e.suppressed else ""
+        if e.code == ev.EV_TASK_OVERRUN:
+            body = f"task {self.task_name(e.task_id)} ran {e.value} us > budget {e.limit} us"
+        elif e.code == ev.EV_CYCLE_OVERRUN:
+            body = f"cycle ran {e.value} us > period {e.limit} us"
+        elif e.code == ev.EV_SLIP:
+            body = f"slip: {e.value} ticks skipped"
+        elif e.code == ev.EV_TASK_FAULT:
+            exc = self.last_fault[e.task_id] if 0 <= e.task_id < len(self.tasks) else None
+            body = f"task {self.task_name(e.task_id)} fault #{e.value}: {exc!r}"
+        elif e.code == ev.EV_TICK_REJECTED:
+            body = f"tick rejected: not after last tick {e.value}"
+        else:
+            body = f"event code {e.code} value {e.value} limit {e.limit}"
+        return f"[exec] tick {e.tick}: {e.name}: {body}{more}"
+
+    def summary(self) -> dict:
+        """Perf counters plus event-ring figures, as a JSON-able dict."""
+        out = self.perf.summary()
+        out["events_pushed"] = self.events.pushed
+        out["events_dropped"] = self.events.dropped
+        out["schedule"] = {
+            "hyperperiod_ticks": self.schedule.hyperperiod_ticks,
+            "worst_tick": self.schedule.worst_tick,
+            "worst_load_us": self.schedule.worst_load_us,
+            "worst_tick_tasks": list(self.schedule.worst_tick_tasks),
+        }
+        return out

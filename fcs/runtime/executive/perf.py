@@ -1,0 +1,250 @@
+"""Perf counters of the executive: per task and for the whole cycle, all preallocated.
+
+Per task: runs, compute time [ns] histogram, interval between starts [ns] histogram,
+overruns (compute > budget), faults (the callback raised).
+Per cycle: cycles run, compute time, interval between starts, period error (actual start
+minus scheduled start) [ns], cycle overruns (compute > base period), slips (a gap of >= 1
+tick before this cycle) and ticks skipped, rejected ticks (not after the last one), late
+samples (noted by the caller). Coarse per-second overrun and slip counts for plotting.
+
+Accounting identity, held exactly: last_tick - first_tick + 1 == cycles_run + ticks_skipped.
+The hot-path methods (`begin_cycle`, `task_done`, `end_cycle`) only update int64 arrays
+through memoryviews; `summary()` builds the JSON-able dict off the hot path.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from fcs.runtime.executive.histogram import LatencyHistogram
+from fcs.runtime.executive.schedule import ScheduleInfo, TaskSpec
+
+_NS_PER_S = 1_000_000_000
+_BIN_NS = 1000  # 1 us bins everywhere
+
+# Indices into PerfCounters.counters
+C_CYCLES_RUN = 0
+C_TICKS_SKIPPED = 1
+C_SLIPS = 2
+C_CYCLE_OVERRUNS = 3
+C_TASK_OVERRUNS = 4
+C_TASK_FAULTS = 5
+C_REJECTED_TICKS = 6
+C_LATE_SAMPLES = 7
+C_FIRST_TICK = 8
+C_LAST_TICK = 9
+C_FIRST_START_NS = 10
+C_LAST_START_NS = 11
+C_TICKS_BEFORE_RESYNC = 12
+_N_COUNTERS = 13
+
+
+def interval_histogram(nominal_ns: int, span_ns: int = 5_000_000) -> LatencyHistogram:
+    """1 us bins covering nominal +- min(nominal, span) [ns]; outside goes to under/overflow."""
+    half = min(nominal_ns, span_ns)
+    return LatencyHistogram(n_bins=2 * half // _BIN_NS, bin_ns=_BIN_NS, lo_ns=nominal_ns - half)
+
+
+class PerfCounters:
+    """Counters for one executive (task order = table order). max_seconds: length of the
+    per-second arrays; later seconds accumulate in the last slot."""
+
+    def __init__(self, tasks: list[TaskSpec], info: ScheduleInfo, max_seconds: int = 3600) -> None:
+        if max_seconds < 1:
+            raise ValueError(f"max_seconds must be >= 1, got {max_seconds}")
+        self.task_names = tuple(t.name for t in tasks)
+        self.budget_ns = tuple(int(round(t.budget_us * 1000)) for t in tasks)
+        self.info = info
+        self.period_ns = info.period_ns
+        n_compute = 2 * info.period_ns // _BIN_NS  # 0 .. 2 periods
+        n = len(tasks)
+        self.task_compute = tuple(LatencyHistogram(n_compute, _BIN_NS) for _ in range(n))
+        self.task_interval = tuple(interval_histogram(d * info.period_ns) for d in info.divisors)
+        self.task_runs = np.zeros(n, dtype=np.int64)
+        self.task_overruns = np.zeros(n, dtype=np.int64)
+        self.task_faults = np.zeros(n, dtype=np.int64)
+        self.task_last_start_ns = np.zeros(n, dtype=np.int64)
+        self.cycle_compute = LatencyHistogram(n_compute, _BIN_NS)
+        self.cycle_interval = interval_histogram(info.period_ns)
+        self.period_error = LatencyHistogram(n_compute, _BIN_NS)
+        self.counters = np.zeros(_N_COUNTERS, dtype=np.int64)
+        self.max_seconds = int(max_seconds)
+        self.overruns_per_s = np.zeros(self.max_seconds, dtype=np.int64)
+        self.slips_per_s = np.zeros(self.max_seconds, dtype=np.int64)
+        self._k = memoryview(self.counters)
+        self._runs = memoryview(self.task_runs)
+        self._over = memoryview(self.task_overruns)
+        self._faults = memoryview(self.task_faults)
+        self._tlast = memoryview(self.task_last_start_ns)
+        self._ops = memoryview(self.overruns_per_s)
+        self._sps = memoryview(self.slips_per_s)
+        self._started = False
+        self._resync_pending = False
+
+    # ---- hot path -------------------------------------------------------------------------
+
+    def begin_cycle(self, tick: int, start_ns: int, scheduled_ns: int) -> int:
+        """Account a cycle about to run `tick` started at `start_ns` [ns].
+
+        scheduled_ns < 0 means no schedule (lockstep without a reference): no period error.
+        Returns the ticks skipped before it (>= 0), or -1 if the tick is rejected
+        (not after the last tick run; counted, nothing else changes).
+        """
+        k = self._k
+        skipped = 0
+        if self._started:
+            skipped = tick - k[C_LAST_TICK] - 1
+            if skipped < 0:
+                k[C_REJECTED_TICKS] += 1
+                return -1
+            self.cycle_interval.record(start_ns - k[C_LAST_START_NS])
+            if skipped:
+                k[C_SLIPS] += 1
+                k[C_TICKS_SKIPPED] += skipped
+                self._sps[self._second(start_ns)] += 1
+        else:
+            self._started = True
+            k[C_FIRST_TICK] = tick
+            if not self._resync_pending:
+                k[C_FIRST_START_NS] = start_ns
+            self._resync_pending = False
+        k[C_LAST_TICK] = tick
+        k[C_LAST_START_NS] = start_ns
+        k[C_CYCLES_RUN] += 1
+        if scheduled_ns >= 0:
+            self.period_error.record(start_ns - scheduled_ns)
+        return skipped
+
+    def task_done(self, i: int, t0_ns: int, t1_ns: int) -> int:
+        """Account task `i` run from t0 to t1 [ns]; returns its compute [ns] if it overran,
+        else 0."""
+        dt = t1_ns - t0_ns
+        self.task_compute[i].record(dt)
+        runs = self._runs
+        if runs[i]:
+            self.task_interval[i].record(t0_ns - self._tlast[i])
+        runs[i] += 1
+        self._tlast[i] = t0_ns
+        if dt > self.budget_ns[i]:
+            self._over[i] += 1
+            self._k[C_TASK_OVERRUNS] += 1
+            self._ops[self._second(t0_ns)] += 1
+            return dt
+        return 0
+
+    def task_fault(self, i: int) -> int:
+        """Count a fault of task `i`; returns that task's fault count."""
+        self._faults[i] += 1
+        self._k[C_TASK_FAULTS] += 1
+        return self._faults[i]
+
+    def end_cycle(self, start_ns: int, end_ns: int) -> int:
+        """Account the whole cycle; returns its compute [ns] if over the base period, else 0."""
+        dt = end_ns - start_ns
+        self.cycle_compute.record(dt)
+        if dt > self.period_ns:
+            self._k[C_CYCLE_OVERRUNS] += 1
+            return dt
+        return 0
+
+    def resync(self) -> None:
+        """Start a new tick sequence: the next begin_cycle() is not compared with the last
+        tick. The ticks elapsed so far are kept, so the accounting identity still holds."""
+        if self._started:
+            k = self._k
+            k[C_TICKS_BEFORE_RESYNC] += k[C_LAST_TICK] - k[C_FIRST_TICK] + 1
+            self._resync_pending = True
+        self._started = False
+
+    def note_late_sample(self) -> None:
+        """Count one sensor sample that arrived too late to be used on time (caller decides)."""
+        self._k[C_LATE_SAMPLES] += 1
+
+    def _second(self, t_ns: int) -> int:
+        s = (t_ns - self._k[C_FIRST_START_NS]) // _NS_PER_S
+        if s < 0:
+            return 0
+        return s if s < self.max_seconds else self.max_seconds - 1
+
+    # ---- reading (off the hot path) -------------------------------------------------------
+
+    def counter(self, index: int) -> int:
+        return int(self.counters[index])
+
+    @property
+    def cycles_run(self) -> int:
+        return self.counter(C_CYCLES_RUN)
+
+    @property
+    def ticks_skipped(self) -> int:
+        return self.counter(C_TICKS_SKIPPED)
+
+    @property
+    def slips(self) -> int:
+        return self.counter(C_SLIPS)
+
+    @property
+    def ticks_elapsed(self) -> int:
+        """Ticks from the first to the last run, inclusive, summed over resyncs
+        (= cycles_run + ticks_skipped)."""
+        before = self.counter(C_TICKS_BEFORE_RESYNC)
+        if not self._started:
+            return before
+        return before + self.counter(C_LAST_TICK) - self.counter(C_FIRST_TICK) + 1
+
+    @property
+    def task_overruns_total(self) -> int:
+        return self.counter(C_TASK_OVERRUNS)
+
+    @property
+    def cycle_overruns(self) -> int:
+        return self.counter(C_CYCLE_OVERRUNS)
+
+    @property
+    def rejected_ticks(self) -> int:
+        return self.counter(C_REJECTED_TICKS)
+
+    def span_s(self) -> float:
+        """Wall span [s] from the first cycle start to one period after the last."""
+        if self.cycles_run == 0:
+            return 0.0
+        span_ns = self.counter(C_LAST_START_NS) - self.counter(C_FIRST_START_NS) + self.period_ns
+        return span_ns / _NS_PER_S
+
+    def seconds_used(self) -> int:
+        """How many leading slots of the per-second arrays the run covered."""
+        if self.cycles_run == 0:
+            return 0
+        return min(self._second(self.counter(C_LAST_START_NS)) + 1, self.max_seconds)
+
+    def summary(self) -> dict:
+        """Everything as a plain JSON-able dict (times in us)."""
+        tasks = {}
+        for i, name in enumerate(self.task_names):
+            tasks[name] = {
+                "rate_hz": self.info.base_rate_hz / self.info.divisors[i],
+                "budget_us": self.budget_ns[i] / 1000.0,
+                "runs": int(self.task_runs[i]),
+                "overruns": int(self.task_overruns[i]),
+                "faults": int(self.task_faults[i]),
+                "compute_us": self.task_compute[i].summary_us(),
+                "interval_us": self.task_interval[i].summary_us(),
+            }
+        return {
+            "base_rate_hz": self.info.base_rate_hz,
+            "cycles": self.ticks_elapsed,
+            "cycles_run": self.cycles_run,
+            "ticks_skipped": self.ticks_skipped,
+            "slips": self.slips,
+            "overruns": self.task_overruns_total,
+            "cycle_overruns": self.cycle_overruns,
+            "task_faults": self.counter(C_TASK_FAULTS),
+            "rejected_ticks": self.rejected_ticks,
+            "late_samples": self.counter(C_LATE_SAMPLES),
+            "first_tick": self.counter(C_FIRST_TICK) if self._started else None,
+            "last_tick": self.counter(C_LAST_TICK) if self._started else None,
+            "span_s": round(self.span_s(), 6),
+            "period_error_us": self.period_error.summary_us(),
+            "compute_us": self.cycle_compute.summary_us(),
+            "interval_us": self.cycle_interval.summary_us(),
+            "tasks": tasks,
+        }

@@ -1,0 +1,71 @@
+"""Command-line options and start-up steps shared by the `fcs` and `sim-bridge` processes."""
+from __future__ import annotations
+
+import argparse
+import uuid
+from pathlib import Path
+
+
+class StartupError(ValueError):
+    """Bad command-line input found before the loop starts (the process exits 2)."""
+
+
+def add_common_arguments(p: argparse.ArgumentParser, peer: str, rrd_name: str,
+                         spin_margin_us: float = 300.0, spin_note: str = "") -> None:
+    """Options both processes have: mode, key, run folder, real-time settings, telemetry."""
+    p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep",
+                   help="lockstep: one step per exchanged sample/command, simulated time, deterministic; "
+                        "realtime: a fixed rate on the monotonic clock whatever the other side does")
+    p.add_argument("--key-file", required=True,
+                   help="32-byte MAVLink 2 signing key file, mode 0600 (make one with `hsv keygen PATH`); "
+                        "the key itself is never taken on the command line")
+    p.add_argument("--run-dir", default=".", help="folder for this process's outputs (default: .)")
+    p.add_argument("--ready-file", help="write {'port': N, 'pid': P} here (atomically) once ready")
+    p.add_argument("--duration", type=float, help="override the scenario's duration [s]")
+    p.add_argument("--spin-margin-us", type=float, default=spin_margin_us,
+                   help="realtime: sleep until this long before each tick, then spin on the clock "
+                        f"(default {spin_margin_us:g}{spin_note})")
+    p.add_argument("--spin-wait-us", type=float, default=2000.0,
+                   help="lockstep: poll the socket without sleeping for this long before blocking (default 2000)")
+    p.add_argument("--pin-cpu", type=int, default=-1, help="pin the process to this CPU (default: no pinning)")
+    p.add_argument("--rt-priority", action="store_true",
+                   help="try SCHED_FIFO (or a lower nice value); the log says whether it took effect")
+    p.add_argument("--telemetry", default="off",
+                   help="rerun telemetry sinks, comma-separated: off (default) | rrd[:PATH] (default PATH: "
+                        f"RUN_DIR/{rrd_name}) | connect[:URL] | serve[:PORT] | viewer")
+    p.add_argument("--telemetry-rate", type=int, default=100,
+                   help="telemetry rows per second of simulated time (default 100; 1000 = every step)")
+    p.add_argument("--recording-id", default="",
+                   help=f"rerun recording id shared with the {peer} process (default: a new one)")
+
+
+def check_positive(args, names: tuple[str, ...]) -> None:
+    for name in names:
+        if getattr(args, name) <= 0:
+            raise StartupError(f"--{name.replace('_', '-')} must be positive")
+
+
+def telemetry_sinks(args, run_dir: Path, rrd_name: str):
+    """(SinkConfig, recording id) from --telemetry / --recording-id; StartupError if malformed."""
+    from fcs.runtime.telemetry.sink import TelemetrySinkError, parse_telemetry_spec
+    try:
+        sinks = parse_telemetry_spec(args.telemetry, default_rrd=str(run_dir / rrd_name))
+    except TelemetrySinkError as exc:
+        raise StartupError(f"--telemetry: {exc}") from exc
+    if args.telemetry_rate <= 0:
+        raise StartupError("--telemetry-rate must be positive")
+    return sinks, (args.recording_id or str(uuid.uuid4()))
+
+
+def apply_realtime_settings(args, log):
+    """CPU pinning and scheduling priority as asked; logs whether each took effect.
+    Returns the priority result (to restore at exit) or None."""
+    from fcs.runtime.executive import realtime as rt
+    if args.pin_cpu >= 0:
+        r = rt.pin_cpu(args.pin_cpu)
+        log(f"pin to CPU {args.pin_cpu}: {'ok' if r.ok else 'not applied'} ({r.detail})")
+    if args.rt_priority:
+        prio = rt.raise_priority()
+        log(f"real-time priority: {'ok' if prio.ok else 'not applied'} ({prio.detail})")
+        return prio
+    return None

@@ -1,0 +1,149 @@
+"""Benchmarks behind `hsv bench`: per-step costs and closed-loop speed, as figures, not tests.
+
+- controller_step_us: one FlightComputer cycle with the full-state estimator (PI + DSC + its four
+  networks + command filters + guidance), timed inside a fig2 closed loop;
+- smo_step_us: one NN-form SMO step (96)-(99), fed with a fig6 run's measurements;
+- plant_step_us: one plant RK4 step;
+- inprocess_x_realtime: the in-process closed loop of fig6 (SMO in the loop) as a multiple of real time;
+- scipy_baseline_x_realtime: the same closed loop written the way a researcher would, with
+  scipy.integrate.solve_ivp over each 1 ms controller interval (zero-order hold).
+"""
+from __future__ import annotations
+
+import gc
+import platform
+import time
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from fcs.law.estimation.smo import NNSMO
+from fcs.law.flight_computer import FlightComputer
+from fcs.law.records import ActuatorCommand, SensorSample
+from fcs.icd.wire_units import quantise_command, quantise_sensor
+from sim_bridge.plant.model import coeffs, rhs
+from sim_bridge.tools.closed_loop import make_plant, run_inprocess
+from sim_bridge.tools.scenario import load_scenario
+
+
+def pct(samples_ns: np.ndarray) -> dict:
+    us = samples_ns / 1e3
+    return {"p50": round(float(np.percentile(us, 50)), 2), "p99": round(float(np.percentile(us, 99)), 2),
+            "max": round(float(np.max(us)), 2), "n": int(len(us))}
+
+
+def _timed_closed_loop(scenario: str, steps: int):
+    """Run `steps` of a closed loop, timing fc.step and plant.advance separately [ns]."""
+    sc = load_scenario(scenario, duration_s=steps * 0.001 + 1.0)
+    plant = make_plant(sc)
+    fc = FlightComputer(sc.fcs, sc.schedule)
+    s, s2, c2 = SensorSample(), SensorSample(), ActuatorCommand()
+    t_fc = np.zeros(steps, dtype=np.int64)
+    t_pl = np.zeros(steps, dtype=np.int64)
+    clock = time.perf_counter_ns
+    for k in range(steps):
+        plant.sample(s)
+        quantise_sensor(s, s2)
+        a = clock()
+        cmd = fc.step(s2, k)
+        b = clock()
+        quantise_command(cmd, c2)
+        plant.apply(c2)
+        c = clock()
+        plant.advance()
+        d = clock()
+        t_fc[k] = b - a
+        t_pl[k] = d - c
+    return t_fc, t_pl
+
+
+def bench_smo(steps: int) -> np.ndarray:
+    sc = load_scenario("fig6", duration_s=steps * 0.001)
+    hist = run_inprocess(sc).history
+    obs = NNSMO(sc.fcs.smo)
+    obs.reset(hist["h_ft"][0], hist["q_radps"][0], 0.0, sc.fcs.trim.alpha_rad)
+    V, h, q = hist["V_fps"].tolist(), hist["h_ft"].tolist(), hist["q_radps"].tolist()
+    dE, thr = hist["elevator_rad"].tolist(), hist["throttle"].tolist()
+    out = np.zeros(len(V), dtype=np.int64)
+    clock = time.perf_counter_ns
+    for k in range(len(V)):
+        a = clock()
+        obs.advance(V[k], h[k], q[k], dE[k], thr[k], 0.001)
+        out[k] = clock() - a
+    return out
+
+
+def scipy_baseline(seconds: float) -> float:
+    """Closed loop fig6 with solve_ivp (RK45, rtol 1e-8) over each 1 ms ZOH interval; x real time."""
+    sc = load_scenario("fig6", duration_s=seconds)
+    fc = FlightComputer(sc.fcs, sc.schedule)
+    c = coeffs(sc.plant)
+    x = sc.initial_state()
+    s = SensorSample()
+    dt = sc.dt_s
+
+    def f(t, xx, bc, de):
+        return rhs(*xx, bc, de, c)
+
+    t0 = time.perf_counter()
+    for k in range(sc.n_steps):
+        s.step, s.t_us, s.valid = k, k * 1000, 0xFFFF
+        s.V_fps, s.h_ft, s.gamma_rad, s.alpha_rad, s.q_radps = x[0], x[1], x[2], x[3], x[4]
+        s.theta_rad = x[2] + x[3]
+        cmd = fc.step(s, k)
+        sol = solve_ivp(f, (k * dt, (k + 1) * dt), x, args=(cmd.throttle, cmd.elevator_rad),
+                        rtol=1e-8, atol=1e-10)
+        x = sol.y[:, -1]
+    wall = time.perf_counter() - t0
+    return seconds / wall
+
+
+def run_bench(steps: int = 20000, loop_seconds: float = 20.0, link: bool = True) -> dict:
+    from sim_bridge.tools.bench.link import lockstep_bench, loopback_rtt_us, telemetry_overhead
+    gc.collect()
+    t_fc, t_pl = _timed_closed_loop("fig2", steps)
+    t_smo = bench_smo(steps)
+    sc = load_scenario("fig6", duration_s=loop_seconds)
+    r = run_inprocess(sc)
+    base_s = min(2.0, loop_seconds)
+    scipy_x = scipy_baseline(base_s)
+    inproc_x = r.steps_run * sc.dt_s / r.wall_s
+    out = {
+        "machine": {"python": platform.python_version(), "machine": platform.machine(),
+                    "processor": platform.processor() or "unknown"},
+        "controller_step_us": pct(t_fc[1000:]),
+        "smo_step_us": pct(t_smo[1000:]),
+        "plant_step_us": pct(t_pl[1000:]),
+        "inprocess_x_realtime": round(inproc_x, 2),
+        "inprocess_scenario": "fig6",
+        "scipy_baseline_x_realtime": round(scipy_x, 3),
+        "scipy_baseline_seconds": base_s,
+        "inprocess_vs_scipy_ratio": round(inproc_x / scipy_x, 1),
+        "inprocess_step_us": round(1e3 / inproc_x, 2),
+    }
+    if link:
+        out.update(lockstep_bench(loop_seconds))
+        out["loopback_rtt_us"] = loopback_rtt_us()
+        out.update(telemetry_overhead())
+    return out
+
+
+def format_bench(r: dict) -> str:
+    def row(name, d):
+        return f"  {name:24s} p50 {d['p50']:8.2f} us   p99 {d['p99']:8.2f} us   max {d['max']:9.2f} us"
+
+    lines = ["hsv bench", row("controller step", r["controller_step_us"]), row("SMO step (NN form)", r["smo_step_us"]),
+             row("plant RK4 step", r["plant_step_us"]),
+             f"  {'in-process loop (fig6)':24s} {r['inprocess_x_realtime']:8.1f} x real time",
+             f"  {'scipy solve_ivp baseline':24s} {r['scipy_baseline_x_realtime']:8.2f} x real time "
+             f"(ratio {r['inprocess_vs_scipy_ratio']:.0f}x)"]
+    if "lockstep_x_realtime" in r:
+        ls = r["lockstep_step_us"]
+        lines.append(f"  {'lockstep over UDP (fig6)':24s} {r['lockstep_x_realtime']:8.1f} x real time; one step "
+                     f"p50 {ls['p50']} us, p99 {ls['p99']} us  (= in-process step {r['inprocess_step_us']} us + "
+                     f"loopback round trip p50 {r['loopback_rtt_us']['p50']} us + decode/encode)")
+    if "telemetry_overhead_pct" in r:
+        on, off = r["cycle_compute_telemetry_on_us"], r["cycle_compute_telemetry_off_us"]
+        lines.append(f"  {'fcs cycle, telemetry':24s} off p50 {off['p50']} us, on p50 {on['p50']} us: "
+                     f"overhead {r['telemetry_overhead_pct']:+.1f} % (median)")
+    return "\n".join(lines)

@@ -1,0 +1,103 @@
+"""`hsv run`: fly a scenario (in process, or as two processes over MAVLink) and write its run folder."""
+from __future__ import annotations
+
+import sys
+
+from fcs.law.config import ConfigError
+from sim_bridge.tools.cli.rundir import new_run_dir, write_json
+from sim_bridge.tools.cli.telemetry_args import add_telemetry_arguments
+from sim_bridge.tools.cli.summary import format_summary
+from sim_bridge.app.history import save_history
+from sim_bridge.tools.metrics import compute_metrics
+from sim_bridge.tools.plots import plot_run
+from sim_bridge.tools.scenario import ScenarioError, load_scenario, write_resolved_scenario
+
+HELP = "Fly a scenario and write metrics.json, history.npz and plots into a run folder under logs/."
+
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_DIVERGED = 0, 1, 2, 3
+
+
+def add_arguments(p) -> None:
+    p.add_argument("--scenario", required=True,
+                   help="built-in scenario name (fig2..fig7, see `hsv scenarios`) or path to a scenario TOML file")
+    p.add_argument("--mode", choices=("inprocess", "lockstep", "realtime"), default="inprocess",
+                   help="inprocess: one process, plant and flight computer in one loop (default); "
+                        "lockstep / realtime: two processes over MAVLink UDP")
+    p.add_argument("--out", help="run folder (default: a new folder under logs/)")
+    p.add_argument("--duration", type=float, help="override the scenario's duration [s]")
+    p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    add_telemetry_arguments(p)
+    add_passthrough_arguments(p)
+    p.add_argument("--faults", metavar="SPEC",
+                   help="lockstep/realtime: put the seeded UDP fault proxy between the processes, e.g. "
+                        "loss=0.05,dup=0.02,reorder=0.01,corrupt=0.01,delay_ms=2,outage=20:0.5,seed=1 "
+                        "(up./down. prefixes for one direction)")
+
+
+def add_passthrough_arguments(p) -> None:
+    p.add_argument("--plant-arg", action="append", default=[], dest="plant_args", metavar="ARG",
+                   help="pass one more option to the sim-bridge process (repeatable), e.g. --plant-arg=--resend-ms=2")
+    p.add_argument("--fcs-arg", action="append", default=[], dest="fcs_args", metavar="ARG",
+                   help="pass one more option to the fcs process (repeatable), e.g. --fcs-arg=--spin-margin-us=600")
+
+
+def overrides(args) -> dict:
+    """Top-level scenario overrides from the command line."""
+    o = {"duration_s": args.duration}
+    if getattr(args, "rate", None):
+        o["dt_s"] = 1.0 / args.rate
+    return o
+
+
+def load_checked(args):
+    try:
+        return load_scenario(args.scenario, **overrides(args))
+    except (ScenarioError, ConfigError) as exc:
+        print(f"hsv: error: {exc}", file=sys.stderr)
+        return None
+
+
+def finish(sc, result, run_dir, plots: bool, extra_lines=None, extra_metrics=None) -> int:
+    """Write metrics.json, history.npz and the plot; print the summary; return the exit code."""
+    m = compute_metrics(result.history, sc, result.mode, result.diverged, result.divergence_reason)
+    m["wall_time_s"] = round(result.wall_s, 3)
+    if result.wall_s > 0:
+        m["x_realtime"] = round(result.steps_run * sc.dt_s / result.wall_s, 2)
+    m.update(extra_metrics or {})
+    m.update(result.extra)
+    write_json(run_dir / "metrics.json", m)
+    save_history(run_dir / "history.npz", result.history)
+    if plots and result.steps_run > 1:
+        plot_run(result.history, f"{sc.name}: {sc.description}", run_dir / f"{sc.name}.png",
+                 observer=sc.uses_observer)
+    print(format_summary(m, run_dir, extra_lines))
+    if result.diverged:
+        print(f"hsv: the vehicle diverged ({result.divergence_reason}) at t = "
+              f"{result.steps_run * sc.dt_s:.2f} s; what was recorded is in {run_dir}", file=sys.stderr)
+        return EXIT_DIVERGED
+    return EXIT_OK
+
+
+def main(args) -> int:
+    sc = load_checked(args)
+    if sc is None:
+        return EXIT_BAD_INPUT
+    if args.faults:
+        from sim_bridge.tools.faults.spec import FaultSpecError, parse_fault_spec
+        if args.mode == "inprocess":
+            print("hsv: error: --faults needs --mode lockstep or realtime (there is no link in process)",
+                  file=sys.stderr)
+            return EXIT_BAD_INPUT
+        try:
+            parse_fault_spec(args.faults)
+        except FaultSpecError as exc:
+            print(f"hsv: error: --faults: {exc}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+    run_dir = new_run_dir(f"{sc.name}-{args.mode}", args.out)
+    write_resolved_scenario(args.scenario, run_dir / "scenario.toml", **overrides(args))
+    if args.mode == "inprocess":
+        from sim_bridge.tools.closed_loop import run_inprocess
+        result = run_inprocess(sc)
+        return finish(sc, result, run_dir, not args.no_plots)
+    from sim_bridge.tools.cli.two_process import run_two_process
+    return run_two_process(sc, args, run_dir)

@@ -1,0 +1,119 @@
+"""Join the two processes' outputs into one run folder and say how the run went."""
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+from sim_bridge.app.history import load_history, merge_histories
+from sim_bridge.tools.closed_loop import RunResult
+
+EXIT_OK, EXIT_FAILED, EXIT_DIVERGED = 0, 1, 3
+
+
+def _read_json(path: Path) -> dict:
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError):
+        return {}
+
+
+def _read_history(path: Path) -> dict:
+    try:
+        return load_history(path)
+    except (OSError, ValueError):
+        return {}
+
+
+def write_timing(run_dir: Path, plant: dict, floor: dict | None = None) -> dict | None:
+    """timing.json and timing.png of a real-time run (fcs executive + plant latency)."""
+    from fcs.runtime.executive.perf_io import load_histogram, load_perf
+    from fcs.runtime.executive.report import format_timing_table, timing_report, write_timing_json, write_timing_png
+    try:
+        perf = load_perf(run_dir / "fcs_perf.npz")
+        latency = load_histogram(run_dir / "plant_latency.npz")
+    except (OSError, ValueError, KeyError):
+        return None
+    rep = timing_report(perf, latency=latency, floor=floor, late_commands=plant.get("late_commands", 0),
+                        extra={"plant_achieved_rate_hz": plant.get("achieved_rate_hz"),
+                               "plant_slips": plant.get("slips"),
+                               "missing_at_deadline": plant.get("missing_at_deadline")})
+    write_timing_json(run_dir / "timing.json", rep)
+    write_timing_png(run_dir / "timing.png", perf, latency=latency)
+    rep["_table"] = format_timing_table(rep)
+    return rep
+
+
+def collect_results(sc, args, run_dir: Path, plant_rc, fcs_rc, stop_signal, wall_s: float,
+                    proxy_stats: dict | None) -> int:
+    from sim_bridge.tools.cli.run_cmd import finish
+    plant = _read_json(run_dir / "plant_summary.json")
+    fcs = _read_json(run_dir / "fcs_summary.json")
+    hist = merge_histories(_read_history(run_dir / "plant_history.npz"), _read_history(run_dir / "fcs_history.npz"))
+    if not hist or len(hist.get("t_s", [])) == 0:
+        print(f"hsv: error: no history was recorded (plant exit {plant_rc}, fcs exit {fcs_rc}); "
+              f"see {run_dir}/plant.log and fcs.log", file=sys.stderr)
+        return EXIT_FAILED
+    steps = len(hist["t_s"])
+    from sim_bridge.tools.cli.telemetry_args import merge_run_recording
+    tlm = merge_run_recording(run_dir, hist, getattr(args, "recording_id", None), args.telemetry_rate) \
+        if getattr(args, "telemetry", "off") == "on" else {"run_rrd": None}
+    for side, summ in (("plant", plant), ("fcs", fcs)):
+        t = summ.get("telemetry") or {}
+        tlm[f"{side}_rows_sent"] = t.get("rows_sent")
+        tlm[f"{side}_rows_dropped"] = t.get("rows_dropped")
+        tlm[f"{side}_problems"] = t.get("problems")
+    extra = {
+        "plant_exit_code": plant_rc, "fcs_exit_code": fcs_rc, "stopped_by": stop_signal,
+        "resends": plant.get("resends"), "late_commands": plant.get("late_commands"),
+        "missing_at_deadline": plant.get("missing_at_deadline"),
+        "plant_achieved_rate_hz": plant.get("achieved_rate_hz"),
+        "fcs_achieved_rate_hz": fcs.get("achieved_rate_hz"),
+        "latency_us": plant.get("latency_us"), "plant_rejects": plant.get("rejects"),
+        "fcs_link_rejects": fcs.get("link_rejects"), "fcs_input_rejects": fcs.get("input_rejects"),
+        "duplicates_answered": fcs.get("duplicates_answered"),
+        "plant_failsafe": plant.get("failsafe"), "fcs_safe_mode_entries": fcs.get("safe_mode_entries"),
+        "timesync": fcs.get("timesync"),
+        "telemetry": tlm,
+    }
+    if proxy_stats is not None:
+        extra["fault_proxy"] = proxy_stats
+    lines = []
+    lat = plant.get("latency_us") or {}
+    speed = (f"rates plant {plant.get('achieved_rate_hz')} Hz, fcs {fcs.get('achieved_rate_hz')} Hz"
+             if args.mode == "realtime" else f"speed {plant.get('x_realtime')}x real time")
+    lines.append(f"  link                     resends {plant.get('resends')}   late commands "
+                 f"{plant.get('late_commands')}   step round trip / latency p50/p99 {lat.get('p50')}/"
+                 f"{lat.get('p99')} us   {speed}")
+    lines.append(f"  rejects                  plant {plant.get('rejects') or {}}   fcs {fcs.get('link_rejects') or {}}")
+    if tlm.get("run_rrd"):
+        lines.append(f"  telemetry                {tlm['run_rrd']}  (rows plant {tlm['plant_rows_sent']}, fcs "
+                     f"{tlm['fcs_rows_sent']}; dropped plant {tlm['plant_rows_dropped']}, fcs "
+                     f"{tlm['fcs_rows_dropped']}); open with: rerun {tlm['run_rrd']}")
+    elif tlm.get("merge_error"):
+        lines.append(f"  telemetry                merge failed ({tlm['merge_error']}); per-process files: {tlm['parts']}")
+    if proxy_stats is not None:
+        up, down = proxy_stats.get("up", {}), proxy_stats.get("down", {})
+        lines.append(f"  fault proxy              up: lost {up.get('dropped_loss')} dup {up.get('duplicated')} "
+                     f"reord {up.get('reordered')} corrupt {up.get('corrupted')} outage {up.get('dropped_outage')};"
+                     f"  down: lost {down.get('dropped_loss')} dup {down.get('duplicated')} "
+                     f"reord {down.get('reordered')} corrupt {down.get('corrupted')} outage {down.get('dropped_outage')}")
+    if args.mode == "realtime":
+        rep = write_timing(run_dir, plant, getattr(args, "floor", None))
+        if rep is not None:
+            extra["timing"] = {k: rep[k] for k in ("period_error_us", "compute_us", "latency_us", "overruns",
+                                                   "slips", "late_commands")}
+            lines.append(rep.pop("_table"))
+    result = RunResult(sc, args.mode, hist, bool(plant.get("diverged")), plant.get("divergence_reason", ""),
+                       steps, plant.get("wall_time_s") or wall_s, {})
+    code = finish(sc, result, run_dir, not args.no_plots, lines, extra)
+    if stop_signal:
+        print(f"hsv: stopped by {stop_signal}; what was recorded is in {run_dir}")
+        return EXIT_OK
+    if code != EXIT_OK:
+        return code
+    if plant_rc not in (0, None) or fcs_rc not in (0, None):
+        print(f"hsv: a process failed (plant exit {plant_rc}, fcs exit {fcs_rc}); see {run_dir}/plant.log "
+              f"and fcs.log", file=sys.stderr)
+        return EXIT_FAILED
+    return EXIT_OK

@@ -1,0 +1,18 @@
+"""`hsv scenarios`: list the built-in scenarios."""
+from __future__ import annotations
+
+from sim_bridge.tools.scenario import builtin_names, load_scenario
+
+HELP = "List the built-in scenarios (the paper's figures 2-7)."
+
+
+def add_arguments(p) -> None:
+    pass
+
+
+def main(args) -> int:
+    for name in builtin_names():
+        sc = load_scenario(name)
+        print(f"{name:6s} {sc.duration_s:5.0f} s  plant {sc.plant_preset:12s} estimator {sc.fcs.estimator:9s} "
+              f"{sc.description}")
+    return 0

@@ -1,0 +1,38 @@
+"""`hsv screenshot RUN_DIR`: render the run's rerun dashboard headless, on the CPU, into a PNG.
+
+Needs a Vulkan driver for the bundled viewer: on Debian `apt-get install -y mesa-vulkan-drivers`
+(lavapipe, no GPU and no display needed).
+"""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+HELP = "Render the dashboard of RUN_DIR/run.rrd (or an .rrd file) into a PNG, headless (mesa-vulkan-drivers)."
+
+
+def add_arguments(p) -> None:
+    p.add_argument("run", help="run folder (with run.rrd) or an .rrd file")
+    p.add_argument("--out", help="PNG to write (default: RUN_DIR/dashboard.png)")
+    p.add_argument("--timeout", type=float, default=120.0, help="give up after this many seconds (default 120)")
+
+
+def main(args) -> int:
+    from fcs.runtime.telemetry.screenshot import ScreenshotUnavailable, render_screenshot
+    src = Path(args.run)
+    rrd = src / "run.rrd" if src.is_dir() else src
+    if not rrd.is_file():
+        print(f"hsv: error: no recording at {rrd} (run with telemetry on: hsv run --mode lockstep ...)",
+              file=sys.stderr)
+        return 2
+    png = Path(args.out) if args.out else rrd.with_name("dashboard.png")
+    try:
+        render_screenshot(rrd, png, timeout_s=args.timeout)
+    except ScreenshotUnavailable as exc:
+        print(f"hsv: cannot render here: {exc}", file=sys.stderr)
+        return 1
+    except (TimeoutError, FileNotFoundError) as exc:
+        print(f"hsv: error: {exc}", file=sys.stderr)
+        return 1
+    print(f"wrote {png}")
+    return 0

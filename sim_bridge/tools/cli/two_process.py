@@ -1,0 +1,96 @@
+"""`hsv run --mode lockstep|realtime`: both processes over MAVLink UDP, one run folder.
+
+Starts the plant (`python -m sim_bridge.app.main`), waits until it listens, optionally puts
+the seeded UDP fault proxy in between, starts the flight computer (`python -m fcs.app.main`),
+waits for both and stops both cleanly (also on Ctrl-C / SIGTERM: the children get SIGTERM, flush
+and exit). Then it joins their outputs into the run folder: history.npz (plant truth + commands
+and the flight computer's internals on one step index), metrics.json, plots, timing.json (real
+time), the .tlog and each process's log.
+"""
+from __future__ import annotations
+
+import signal
+import sys
+import time
+from pathlib import Path
+
+from fcs.icd.key_file import generate_key_file
+from sim_bridge.tools.cli.process_pair import ChildProcess, wait_ready_file
+from sim_bridge.tools.cli.rundir import write_json
+from sim_bridge.tools.cli.telemetry_args import process_telemetry_args, recording_id
+
+EXIT_FAILED = 1
+
+
+def run_two_process(sc, args, run_dir: Path) -> int:
+    from sim_bridge.tools.cli.run_results import collect_results
+    mode = args.mode
+    key_path = run_dir / "link.key"
+    generate_key_file(key_path, overwrite=True)
+    path = str((run_dir / "scenario.toml").resolve())  # written by `hsv run` with the overrides applied
+    common = ["--scenario", path, "--mode", mode, "--key-file", str(key_path), "--run-dir", str(run_dir)]
+    tlm_plant, tlm_fcs = process_telemetry_args(args)
+    args.recording_id = recording_id(tlm_plant)
+    extra_plant = tlm_plant + list(getattr(args, "plant_args", []) or [])
+    extra_fcs = tlm_fcs + list(getattr(args, "fcs_args", []) or [])
+    ready = run_dir / "plant.ready"
+    requested_stop = {"signal": None}
+
+    def on_signal(signum, _frame):
+        requested_stop["signal"] = signal.Signals(signum).name
+
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    plant = fcs = proxy = None
+    t0 = time.monotonic()
+    try:
+        plant = ChildProcess("plant", [sys.executable, "-m", "sim_bridge.app.main", *common, "--port", "0",
+                                       "--ready-file", str(ready), *extra_plant], run_dir / "plant.log")
+        info = wait_ready_file(ready, plant, timeout_s=60.0, stop=lambda: requested_stop["signal"])
+        if info is None:
+            print(f"hsv: error: the plant did not start (see {run_dir / 'plant.log'})", file=sys.stderr)
+            return EXIT_FAILED
+        port = info["port"]
+        if getattr(args, "faults", None):
+            from sim_bridge.tools.faults.process_launcher import FaultProxyProcess
+            proxy = FaultProxyProcess(args.faults, port, work_dir=run_dir)
+            proxy.start()
+            port = proxy.listen_port
+        fcs = ChildProcess("fcs", [sys.executable, "-m", "fcs.app.main", *common, "--plant-port", str(port),
+                                   "--ready-file", str(run_dir / "fcs.ready"), *extra_fcs], run_dir / "fcs.log")
+        write_json(run_dir / "pids.json", {"plant": plant.pid, "fcs": fcs.pid, "plant_port": info["port"],
+                                           "proxy_port": port if proxy is not None else None})
+        _wait_pair(plant, fcs, lambda: requested_stop["signal"])
+    finally:
+        for child in (fcs, plant):
+            if child is not None:
+                child.stop()
+        proxy_stats = proxy.stop() if proxy is not None else None
+        for s, h in old.items():
+            signal.signal(s, h)
+    wall_s = time.monotonic() - t0
+    return collect_results(sc, args, run_dir, plant.returncode, fcs.returncode if fcs else None,
+                           requested_stop["signal"], wall_s, proxy_stats)
+
+
+def _wait_pair(plant, fcs, stop) -> None:
+    """Until both have exited, or stop() says so.
+
+    The plant is the vehicle: if the flight computer dies, the plant flies on in its failsafe until
+    its run ends (real time) or it gives up waiting (lockstep), so that `fcs --resume` can take over.
+    Only a flight computer that refused its input (exit 2) stops the run at once. When the plant
+    ends, the flight computer gets a grace period to see the end of the run, then it is stopped.
+    """
+    grace_deadline = None
+    while True:
+        if stop():
+            return
+        p_done, f_done = plant.poll() is not None, fcs.poll() is not None
+        if p_done and f_done:
+            return
+        if f_done and fcs.returncode == 2:
+            return
+        if p_done and grace_deadline is None:
+            grace_deadline = time.monotonic() + 5.0
+        if grace_deadline is not None and time.monotonic() > grace_deadline:
+            return
+        time.sleep(0.05)

@@ -1,0 +1,192 @@
+"""One closed-loop run of `hsv compare-observers`, with the estimator's own calls timed.
+
+The loop is the in-process runner's (sim_bridge.tools.closed_loop.run_inprocess), with the flight computer's
+estimator wrapped in `TimedEstimator`, which times each `output` + `advance` pair (the loop-rate
+part) and, for the UKF, the `correct` slow task (run by the runner right after the control step, as
+the fcs executive schedules it) separately. For the UKF it also
+collects the NEES of (gamma, alpha) after each correction (filterpy.stats.NEES; about 2 when the
+filter is consistent). Returns a plain dict (picklable for the process pool).
+"""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from filterpy.stats import NEES
+
+from sim_bridge.tools.metrics import ESTIMATE_FROM_S, compute_metrics
+from sim_bridge.tools.closed_loop import run_inprocess
+from sim_bridge.tools.scenario import Scenario, load_scenario
+from sim_bridge.plant.sensors import PRESETS, SensorSpec
+
+# Compared rows: label -> (estimator, sensor suite). Truth needs gamma and alpha measured.
+ROWS = {
+    "truth": ("truth", "full"),
+    "smo-model": ("smo-model", "air-data"),
+    "smo-nn": ("smo-nn", "air-data"),
+    "ukf": ("ukf", "air-data"),
+    "ukf+ins": ("ukf", "air-data+ins"),
+}
+PLOT_DECIMATION = 10  # keep every 10th sample (100 Hz) of the histories returned for the plots
+
+
+def ukf_overrides_for_sensors(spec: SensorSpec, dt_s: float) -> dict:
+    """fcs.ukf settings from a sensor datasheet: per-sample 1 sigma (noise and quantisation), the INS
+    pitch and gyro biases (1 sigma of the b_theta, b_gyro states) and the h and theta delays."""
+    def sigma(ch, floor):
+        return max(floor, math.sqrt(ch.noise_sigma ** 2 + ch.quantum ** 2 / 12.0))
+    return {"sigma_V_fps": sigma(spec.V_fps, 0.01), "sigma_h_ft": sigma(spec.h_ft, 0.01),
+            "sigma_q_radps": sigma(spec.q_radps, 1e-5), "sigma_theta_rad": sigma(spec.theta_rad, 1e-5),
+            "bias_theta_sigma_rad": max(1e-5, abs(spec.theta_rad.bias)),
+            "bias_gyro_sigma_radps": max(1e-6, abs(spec.q_radps.bias)),
+            "delay_h_s": spec.h_ft.delay_samples * dt_s, "delay_theta_s": spec.theta_rad.delay_samples * dt_s}
+
+
+def build_scenario(scenario: str, plant_preset: str, row: str, sensors: str,
+                   duration_s: float | None = None, seed: int = 1) -> Scenario:
+    """Built-in `scenario` with the plant, estimator row and sensor preset of one comparison run."""
+    if row not in ROWS:
+        raise ValueError(f"unknown comparison row {row!r}; known: {', '.join(ROWS)}")
+    estimator, suite = ROWS[row]
+    fcs: dict = {"estimator": estimator}
+    if estimator == "ukf" and sensors in PRESETS:
+        sc0 = load_scenario(scenario)
+        fcs["ukf"] = ukf_overrides_for_sensors(PRESETS[sensors], sc0.dt_s)
+    return load_scenario(scenario, fcs=fcs, plant={"preset": plant_preset},
+                         sensors={"suite": suite, "preset": sensors, "seed": seed}, duration_s=duration_s)
+
+
+class TimedEstimator:
+    """Wraps a flight-computer estimator; times its calls into preallocated arrays [ns]."""
+
+    def __init__(self, inner, n_steps: int) -> None:
+        self.inner = inner
+        self.name = inner.name
+        self.required_valid = inner.required_valid
+        self.is_ukf = hasattr(inner, "correct")
+        if self.is_ukf:
+            self.correct_rate_hz = inner.correct_rate_hz
+        self.loop_ns = np.zeros(n_steps, dtype=np.int64)
+        self.correct_ns = np.zeros(n_steps, dtype=np.int64)
+        self.n_loop = self.n_correct = 0
+        self.corrected = False
+        self._out_ns = 0
+
+    def reset(self, s) -> None:
+        self.inner.reset(s)
+
+    def reseed(self, s) -> None:
+        self.inner.reseed(s)
+
+    def state(self) -> dict:
+        return self.inner.state()
+
+    def set_state(self, d: dict) -> None:
+        self.inner.set_state(d)
+
+    def output(self, s, est) -> None:
+        t0 = time.perf_counter_ns()
+        self.inner.output(s, est)
+        self._out_ns = time.perf_counter_ns() - t0
+
+    def advance(self, s, elevator_rad: float, throttle: float, dt_s: float) -> None:
+        t0 = time.perf_counter_ns()
+        self.inner.advance(s, elevator_rad, throttle, dt_s)
+        t1 = time.perf_counter_ns()
+        if self.n_loop < len(self.loop_ns):
+            self.loop_ns[self.n_loop] = self._out_ns + (t1 - t0)
+            self.n_loop += 1
+
+    @property
+    def correction_due(self) -> bool:
+        return self.is_ukf and self.inner.correction_due
+
+    def correct(self, tick: int) -> bool:
+        """The UKF's slow task, timed (the runner calls it as the executive would)."""
+        t0 = time.perf_counter_ns()
+        done = self.inner.correct(tick)
+        if self.n_correct < len(self.correct_ns):
+            self.correct_ns[self.n_correct] = time.perf_counter_ns() - t0
+            self.n_correct += 1
+        self.corrected = True
+        return done
+
+    @property
+    def frozen(self) -> bool:
+        return getattr(self.inner, "frozen", False)
+
+    @frozen.setter
+    def frozen(self, value: bool) -> None:
+        if hasattr(self.inner, "frozen"):
+            self.inner.frozen = value
+
+    def networks(self) -> dict:
+        return self.inner.networks()
+
+
+def _us_stats(ns: np.ndarray) -> dict:
+    if len(ns) == 0:
+        return {"median_us": None, "p99_us": None, "calls": 0}
+    return {"median_us": round(float(np.median(ns)) / 1e3, 2),
+            "p99_us": round(float(np.percentile(ns, 99)) / 1e3, 2), "calls": int(len(ns))}
+
+
+def _estimate_errors(hist: dict) -> dict:
+    """RMSE and worst |error| of gamma and alpha [deg] over t >= ESTIMATE_FROM_S (all rows, truth too)."""
+    sel = hist["t_s"] >= ESTIMATE_FROM_S
+    out = {}
+    for name in ("gamma", "alpha"):
+        err = hist[f"{name}_rad"][sel] - hist[f"{name}_est_rad"][sel]
+        ok = np.isfinite(err)
+        if not np.any(ok):
+            out[f"{name}_rmse_deg"] = out[f"{name}_max_err_deg"] = None
+            continue
+        e = np.degrees(err[ok])
+        out[f"{name}_rmse_deg"] = float(np.sqrt(np.mean(e ** 2)))
+        out[f"{name}_max_err_deg"] = float(np.max(np.abs(e)))
+    return out
+
+
+def run_timed(sc: Scenario, row: str = "") -> dict:
+    """Fly `sc` with the estimator timed; metrics, timing, NEES and a decimated history for plots."""
+    n = sc.n_steps
+    holder: dict = {}
+
+    def wrap(estimator):
+        holder["timed"] = TimedEstimator(estimator, n)
+        return holder["timed"]
+
+    nees: list[float] = []
+
+    def after_step(k: int, plant, fc) -> None:
+        timed = holder["timed"]
+        if timed.corrected:
+            timed.corrected = False
+            if k * sc.dt_s >= ESTIMATE_FROM_S:
+                x = plant.integ.x   # the plant at k + 1, the time of the filter's posterior
+                ukf = timed.inner.ukf
+                nees.append(NEES(np.array([[x[2], x[3]]]), ukf.x[2:4].reshape(1, 2), [ukf.P[2:4, 2:4]])[0])
+
+    r = run_inprocess(sc, wrap_estimator=wrap, after_step=after_step)
+    timed = holder["timed"]
+    ukf = timed.inner if timed.is_ukf else None
+    h = r.history
+    m = compute_metrics(h, sc, "inprocess", r.diverged, r.divergence_reason)
+    m.update(_estimate_errors(h))
+    m["row"] = row
+    m["sensor_suite"] = sc.sensor_suite
+    m["diverged_at_s"] = round(r.steps_run * sc.dt_s, 3) if r.diverged else None
+    m["wall_s"] = round(r.wall_s, 2)
+    m["estimator_loop"] = _us_stats(timed.loop_ns[: timed.n_loop])
+    m["estimator_correct"] = _us_stats(timed.correct_ns[: timed.n_correct]) if ukf is not None else None
+    m["input_rejects"] = r.extra["input_rejects"]
+    if ukf is not None:
+        m["ukf_nees_gamma_alpha_mean"] = float(np.mean(nees)) if nees else None
+        m["ukf_covariance_resets"] = ukf.covariance_resets
+        m["ukf_input_rejects"] = list(ukf.input_rejects)
+        m["ukf_correct_rate_hz"] = ukf.correct_rate_hz
+    keep = ("t_s", "h_ft", "h_cmd_ft", "h_filt_ft", "V_fps", "V_cmd_fps", "V_filt_fps", "gamma_rad",
+            "gamma_est_rad", "alpha_rad", "alpha_est_rad", "elevator_rad")
+    m["_plot"] = {key: h[key][::PLOT_DECIMATION].copy() for key in keep}
+    return m

@@ -7,141 +7,119 @@ then closes the loop over MAVLink 2. Writes fcs_history.npz, fcs_summary.json an
 """
 from __future__ import annotations
 
-import argparse
 import os
 import sys
+from dataclasses import replace
 from pathlib import Path
 
-os.environ.setdefault("MAVLINK20", "1")
-
-from fcs.icd.key_file import KeyFileError, load_key_file  # noqa: E402
-from fcs.law.mission import MissionError, load_mission  # noqa: E402
-from fcs.runtime.process.options import (StartupError, add_common_arguments, apply_realtime_settings,  # noqa: E402
-                                      check_positive, telemetry_sinks)
-from fcs.runtime.process.lifecycle import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, Log, StopFlag, write_json_atomic  # noqa: E402
-
-
-def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="fcs", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--scenario", required=True,
-                   help="scenario TOML path (e.g. sim_bridge/scenarios/fig6.toml): the flight computer reads "
-                        "its commands, gains and estimator from it")
-    add_common_arguments(p, peer="plant", rrd_name="fcs.rrd", spin_margin_us=1000.0,
-                         spin_note=": the whole period, the flight computer owns a core as on a HIL rig; "
-                                   "a smaller margin shares the CPU but wakes on cold caches")
-    p.add_argument("--config", help="TOML of gain overrides (same keys as the scenario's [fcs] table), applied last")
-    p.add_argument("--plant-port", type=int, default=14600, help="the plant's UDP port on 127.0.0.1 (default 14600)")
-    p.add_argument("--port", type=int, default=0, help="own UDP port on 127.0.0.1 (default 0: any free port)")
-    p.add_argument("--control-budget-us", type=float, default=300.0,
-                   help="time budget of the 1 kHz control task; runs over it are counted as overruns (default 300)")
-    p.add_argument("--estimator-budget-us", type=float, default=650.0,
-                   help="time budget of the slow estimator task (the UKF's 50 Hz correction, about 450 us; "
-                        "default 650, with the control task's it must fit one period)")
-    p.add_argument("--sensor-timeout-ms", type=float, default=20.0,
-                   help="realtime: safe mode after this long without a valid sensor sample (default 20)")
-    p.add_argument("--idle-timeout-s", type=float, default=10.0,
-                   help="give up when the plant has been silent this long (default 10)")
-    p.add_argument("--phase-us", type=float, default=250.0,
-                   help="realtime: run each cycle this long after the plant's sample grid (default 250); "
-                        "fcs_summary.json's sample_arrival_after_grid_us shows how late samples arrive, and "
-                        "a sample later than this waits for the next cycle (counted as a late sample)")
-    p.add_argument("--resume", nargs="?", const="", metavar="CHECKPOINT",
-                   help="warm restart: restore the adaptive state from CHECKPOINT (default RUN_DIR/fcs_checkpoint.bin) "
-                        "and take over control from the live plant")
-    p.add_argument("--no-checkpoint", action="store_true",
-                   help="do not write RUN_DIR/fcs_checkpoint.bin (default: written atomically at 1 Hz)")
-    p.add_argument("--no-blueprint", action="store_true",
-                   help="do not send the fcs-only dashboard (the plant sends the whole run's one)")
-    return p
+from fcs.app.checkpoint import CheckpointError, CheckpointWriter, read_checkpoint
+from fcs.app.loops import PlantSilent, run_lockstep, run_realtime
+from fcs.app.node import FcsNode
+from fcs.app.options import FcsOptions, StartupError, parse_options
+from fcs.app.pacer import Pacer
+from fcs.app.plant_link import PlantLink
+from fcs.icd.key_file import KeyFileError, load_key_file
+from fcs.law.config import ConfigError, load_config
+from fcs.law.mission import Mission, load_mission
+from fcs.law.values import ScenarioError, read_toml
+from fcs.runtime.executive import realtime as rt
+from fcs.runtime.executive.clock import MonotonicClock
+from fcs.runtime.executive.perf_io import save_perf
+from fcs.runtime.executive.schedule import ScheduleError
+from fcs.runtime.process.files import save_npz, write_json_atomic
+from fcs.runtime.process.lifecycle import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, Log, StopFlag
+from fcs.runtime.process.options import apply_realtime_settings, telemetry_sinks
 
 
-def _apply_config(mission, path):
-    """The mission with the gain overrides of the TOML file at `path` applied (checked)."""
-    from dataclasses import replace
-
-    from fcs.law.config import ConfigError, load_config
-    from fcs.law.mission import read_toml
+def load_inputs(opts: FcsOptions) -> tuple[Mission, bytes, tuple | None]:
+    """The mission (with --config applied), the key and the checkpoint to resume from (or None)."""
+    mission = load_mission(opts.scenario, opts.duration)
+    if opts.config:
+        try:
+            mission = replace(mission, fcs=load_config(read_toml(opts.config), mission.fcs))
+        except ConfigError as exc:
+            raise ScenarioError(f"{opts.config}: {exc}") from exc
+    rate_hz = int(round(1.0 / mission.dt_s))
+    if rate_hz % opts.telemetry_rate:
+        raise StartupError(f"--telemetry-rate {opts.telemetry_rate} must divide the loop rate {rate_hz} Hz")
+    key = load_key_file(opts.key_file)
+    if opts.resume is None:
+        return mission, key, None
     try:
-        cfg = load_config(read_toml(path), mission.fcs)
-    except ConfigError as exc:
-        raise MissionError(f"{path}: {exc}") from exc
-    return replace(mission, fcs=cfg)
+        checkpoint = read_checkpoint(opts.resume or Path(opts.run_dir) / "fcs_checkpoint.bin")
+    except CheckpointError as exc:
+        raise StartupError(f"--resume: {exc}") from exc
+    meta = checkpoint[1]
+    if meta.get("mission") != mission.name or meta.get("estimator") != mission.fcs.estimator:
+        raise StartupError(f"--resume: the checkpoint is of mission {meta.get('mission')!r} with estimator "
+                           f"{meta.get('estimator')!r}, not {mission.name!r} with {mission.fcs.estimator!r}")
+    return mission, key, checkpoint
+
+
+def build_node(mission: Mission, opts: FcsOptions, key: bytes, log, telemetry) -> tuple[FcsNode, PlantLink]:
+    """The link and the node the options ask for (telemetry: (sinks, recording id) or None)."""
+    link = PlantLink(key, opts.port, opts.plant_port, lockstep=opts.mode == "lockstep")
+    factory = None
+    if telemetry is not None:
+        from fcs.app.telemetry import FcsTelemetry  # loads rerun's blueprint API: only when telemetry is on
+        sinks, rid = telemetry
+        factory = lambda n: FcsTelemetry(n, sinks, rid, opts.telemetry_rate, not opts.no_blueprint,  # noqa: E731
+                                         f"{mission.name} ({opts.mode})")
+    ckpt = CheckpointWriter(opts.checkpoint_path) if opts.checkpoint_path else None
+    features = ("link", "checkpoint") if ckpt is not None else ("link",)
+    node = FcsNode(mission, link, MonotonicClock(), features=features, realtime=opts.mode == "realtime",
+                   budgets={"control_budget_us": opts.control_budget_us,
+                            "estimator_budget_us": opts.estimator_budget_us},
+                   sensor_timeout_ms=opts.sensor_timeout_ms, telemetry_rate_hz=opts.telemetry_rate,
+                   telemetry_factory=factory, checkpoint=ckpt, log=log)
+    return node, link
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
     log = Log("fcs")
     stop = StopFlag().install()
     try:
-        mission = load_mission(args.scenario, args.duration)
-        if args.config:
-            mission = _apply_config(mission, args.config)
-        key = load_key_file(args.key_file)
-    except (MissionError, KeyFileError) as exc:
-        print(f"fcs: error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    from fcs.app.checkpoint import CheckpointError, read_checkpoint
-    ckpt_default = Path(args.run_dir) / "fcs_checkpoint.bin"
-    checkpoint = None
-    if args.resume is not None:
-        try:
-            checkpoint = read_checkpoint(args.resume or ckpt_default)
-        except CheckpointError as exc:
-            print(f"fcs: error: --resume: {exc}", file=sys.stderr)
-            return EXIT_BAD_INPUT
-        meta = checkpoint[1]
-        if meta.get("mission") != mission.name or meta.get("estimator") != mission.fcs.estimator:
-            print(f"fcs: error: --resume: the checkpoint is of mission {meta.get('mission')!r} with estimator "
-                  f"{meta.get('estimator')!r}, not {mission.name!r} with {mission.fcs.estimator!r}", file=sys.stderr)
-            return EXIT_BAD_INPUT
-    args.checkpoint_path = None if args.no_checkpoint else str(ckpt_default)
-    run_dir = Path(args.run_dir)
-    rate_hz = int(round(1.0 / mission.dt_s))
-    try:
-        check_positive(args, ("sensor_timeout_ms", "idle_timeout_s", "control_budget_us", "estimator_budget_us"))
-        sinks, rid = telemetry_sinks(args, run_dir, "fcs.rrd" if args.resume is None else "fcs-resumed.rrd")
-        if rate_hz % args.telemetry_rate:
-            raise StartupError(f"--telemetry-rate {args.telemetry_rate} must divide the loop rate {rate_hz} Hz")
-    except StartupError as exc:
+        opts = parse_options(argv, __doc__)
+        mission, key, checkpoint = load_inputs(opts)
+        run_dir = Path(opts.run_dir)
+        telemetry = telemetry_sinks(opts, run_dir, "fcs.rrd" if opts.resume is None else "fcs-resumed.rrd")
+        if not telemetry[0].enabled:
+            telemetry = None
+    except (ScenarioError, KeyFileError, StartupError) as exc:
         print(f"fcs: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     run_dir.mkdir(parents=True, exist_ok=True)
-    from fcs.runtime.executive import realtime as rt
-    from fcs.runtime.executive.perf_io import save_perf
-    from fcs.runtime.executive.schedule import ScheduleError
-    from fcs.app.fcs_app import FcsApp, PlantSilent
-    from fcs.app.recorder import save_npz
-    factory = None
-    if sinks.enabled:
-        from fcs.app.telemetry import FcsTelemetry
-        factory = lambda a: FcsTelemetry(a, sinks, rid, args.telemetry_rate, not args.no_blueprint)  # noqa: E731
     try:
-        app = FcsApp(mission, args, key, log, stop.event, factory)
+        node, link = build_node(mission, opts, key, log, telemetry)
     except (OSError, ScheduleError) as exc:
         print(f"fcs: error: {exc}", file=sys.stderr)
         return EXIT_FAILED
     log(f"mission {mission.name}: estimator {mission.fcs.estimator}, {mission.n_steps} steps at "
-        f"{app.rate_hz} Hz, mode {args.mode}, plant 127.0.0.1:{args.plant_port}, own port {app.ep.port}")
+        f"{node.rate_hz} Hz, mode {opts.mode}, plant 127.0.0.1:{opts.plant_port}, own port {link.ep.port}")
     if checkpoint is not None:
-        app.resume(*checkpoint)
-        log(f"resumed from the checkpoint of step {app.resumed_from_step}")
-    if args.ready_file:
-        write_json_atomic(args.ready_file, {"port": app.ep.port, "pid": os.getpid()})
-    log("task table: " + ", ".join(f"{t.name} {t.rate_hz:g} Hz budget {t.budget_us:g} us" for t in app.tasks))
-    prio = apply_realtime_settings(args, log)
-    if app.tlm is not None:
-        app.tlm.start()
-        for problem in app.tlm.rec.problems:
+        node.resume(*checkpoint)
+        log(f"resumed from the checkpoint of step {node.resumed_from_step}")
+    if opts.ready_file:
+        write_json_atomic(opts.ready_file, {"port": link.ep.port, "pid": os.getpid()})
+    log("task table: " + ", ".join(f"{t.name} {t.rate_hz:g} Hz budget {t.budget_us:g} us" for t in node.tasks))
+    return _fly(node, link, opts, stop, log)
+
+
+def _fly(node: FcsNode, link: PlantLink, opts: FcsOptions, stop: StopFlag, log) -> int:
+    """Run the loop the options ask for; write the history, perf and summary whatever happens."""
+    prio = apply_realtime_settings(opts, log)
+    if node.tlm is not None:
+        node.tlm.start()
+        for problem in node.tlm.rec.problems:
             log(f"telemetry: {problem}")
-    code = EXIT_OK
-    reason = "done"
+    pacer = Pacer(node.exec.period_ns, opts.phase_us, link.sample) if opts.mode == "realtime" else None
+    code, reason = EXIT_OK, "done"
     try:
         with rt.LoopGc():
-            if args.mode == "lockstep":
-                app.run_lockstep()
+            if pacer is None:
+                run_lockstep(node, link, stop.event, opts)
             else:
-                app.run_realtime()
+                run_realtime(node, link, stop.event, opts, pacer)
     except PlantSilent as exc:
         log(f"error: {exc}")
         code, reason = EXIT_FAILED, "plant silent"
@@ -150,17 +128,18 @@ def main(argv: list[str] | None = None) -> int:
             reason = f"stopped by {stop.signal_name}"
         if prio is not None:
             rt.restore_priority(prio)
-        if app.ckpt is not None:
-            app.ckpt.close()
-        if app.tlm is not None:
-            for problem in app.tlm.close().get("problems", []):
+        if node.ckpt is not None:
+            node.ckpt.close()
+        if node.tlm is not None:
+            for problem in node.tlm.close().get("problems", []):
                 log(f"telemetry: {problem}")
-        summary = app.summary()
-        summary["exit_reason"] = reason
-        app.ep.close()
-        suffix = "" if args.resume is None else "_resumed"
-        save_npz(run_dir / f"fcs_history{suffix}.npz", app.rec.result())
-        save_perf(run_dir / f"fcs_perf{suffix}.npz", app.exec.perf, app.tasks)
+        summary = {"mode": opts.mode, **node.summary(), **link.summary(),
+                   **(pacer.summary() if pacer is not None else {}), "exit_reason": reason}
+        link.close()
+        suffix = "" if opts.resume is None else "_resumed"
+        run_dir = Path(opts.run_dir)
+        save_npz(run_dir / f"fcs_history{suffix}.npz", node.rec.result())
+        save_perf(run_dir / f"fcs_perf{suffix}.npz", node.exec.perf, node.tasks)
         write_json_atomic(run_dir / f"fcs_summary{suffix}.json", summary)
     ex = summary["executive"]
     log(f"{reason}: last step {summary['last_step']}, {ex['cycles_run']} cycles, overruns {ex['overruns']}, "

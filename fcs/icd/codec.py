@@ -3,7 +3,9 @@
 Encoding goes through fcs.icd.wire_units (paper units -> SI, packed as float32 exactly like
 `f32`; altitude as float64), so the receiver's record is bit-identical to `quantise_sensor` / `quantise_command`.
 Decoding fills a caller-preallocated record only when the datagram is ACCEPTED, never raises,
-and counts every datagram exactly once by reason (fcs.icd.reasons) in `counts`.
+and counts every datagram exactly once by reason (fcs.icd.reasons) in `counts`. The content of a
+sample or command is checked by the project's one input check (fcs.law.input_check, paper units),
+on the decoded record, before it is accepted.
 
 Step logic lives in the receiver: it remembers the last accepted step; a sample/command with a
 smaller step is STALE_STEP, the same step again is DUPLICATE, and gaps add to `steps_skipped`.
@@ -24,9 +26,9 @@ from types import ModuleType
 
 import numpy as np
 
-from fcs.law.records import ActuatorCommand, SensorSample
 from fcs.icd import reasons as R
-from fcs.icd.bounds import CommandBounds, SensorBounds
+from fcs.law.input_check import check_command, check_sample
+from fcs.law.records import ActuatorCommand, SensorSample
 from fcs.icd.dialect_loader import DialectError, load_dialect
 from fcs.icd.frame_verifier import FrameVerifier
 from fcs.icd.mavlink_frame import MAX_FRAME_LEN, MAX_PAYLOAD_LEN, PAYLOAD_OFFSET, FrameEncoder
@@ -44,7 +46,6 @@ _SENSOR_ORDER = ("time_usec", "stamp_ns", "altitude", "step", "airspeed", "pitch
                  "flight_path_angle", "angle_of_attack", "pitch", "elevator_applied", "throttle_applied",
                  "valid", "plant_flags")
 _ACTUATOR_ORDER = ("time_usec", "stamp_ns", "step", "elevator", "throttle", "mode", "flags")
-_isfinite = math.isfinite
 
 
 class LinkEncodeError(ValueError):
@@ -219,84 +220,57 @@ class SensorReceiver(_Receiver):
     """The flight computer's receiver of HSV_SENSOR from the plant."""
 
     def __init__(self, secret_key: bytes, peer_system_id: int = PLANT_SYSTEM_ID,
-                 peer_component_id: int = PLANT_COMPONENT_ID, bounds: SensorBounds | None = None,
-                 clock: SigningClock | None = None, dialect: ModuleType | None = None) -> None:
+                 peer_component_id: int = PLANT_COMPONENT_ID, clock: SigningClock | None = None,
+                 dialect: ModuleType | None = None) -> None:
         super().__init__(dialect, secret_key, peer_system_id, peer_component_id, clock)
         self._bind_message("hsv_sensor", _SENSOR_ORDER)
-        self.bounds = bounds if bounds is not None else SensorBounds()
-        self._b = self.bounds.flat()
-        self._valid_reject = ~self.bounds.valid_mask & 0xFFFF
+        self._scratch = SensorSample()
 
     def _content(self, src, off: int, out: SensorSample) -> int:
         t_us, stamp_ns, h, step, V, q, g, a, th, ea, ta, valid, flags = self._st.unpack_from(src, off)
-        if not (_isfinite(V) and _isfinite(h) and _isfinite(q) and _isfinite(g)
-                and _isfinite(a) and _isfinite(th) and _isfinite(ea) and _isfinite(ta)):
-            return R.NON_FINITE
-        b = self._b
-        if not (b[0] <= V <= b[1] and b[2] <= h <= b[3] and b[4] <= q <= b[5]
-                and b[6] <= g <= b[7] and b[8] <= a <= b[9] and b[10] <= th <= b[11]
-                and b[12] <= ea <= b[13] and b[14] <= ta <= b[15]):
-            return R.OUT_OF_RANGE
-        if valid & self._valid_reject:
-            return R.OUT_OF_RANGE
+        s = self._scratch
+        s.step, s.t_us, s.stamp_ns, s.valid, s.plant_flags = step, t_us, stamp_ns, valid, flags
+        sensor_from_wire(V, h, q, g, a, th, ea, ta, s)
+        r = check_sample(s, 0)   # content only: which channels the fcs needs is the law's business
+        if r >= 0:
+            return R.CONTENT_BASE + r
         r = self._step_check(step)
-        if r != R.ACCEPTED:
-            return r
-        out.step = step
-        out.t_us = t_us
-        out.stamp_ns = stamp_ns
-        out.valid = valid
-        out.plant_flags = flags
-        sensor_from_wire(V, h, q, g, a, th, ea, ta, out)
-        return R.ACCEPTED
+        if r == R.ACCEPTED:
+            out.copy_from(s)
+        return r
 
 
 class CommandReceiver(_Receiver):
     """The plant's receiver of HSV_ACTUATOR from the flight computer."""
 
     def __init__(self, secret_key: bytes, peer_system_id: int = FCS_SYSTEM_ID,
-                 peer_component_id: int = FCS_COMPONENT_ID, bounds: CommandBounds | None = None,
-                 clock: SigningClock | None = None, dialect: ModuleType | None = None) -> None:
+                 peer_component_id: int = FCS_COMPONENT_ID, clock: SigningClock | None = None,
+                 dialect: ModuleType | None = None) -> None:
         super().__init__(dialect, secret_key, peer_system_id, peer_component_id, clock)
         self._bind_message("hsv_actuator", _ACTUATOR_ORDER)
-        self.bounds = bounds if bounds is not None else CommandBounds()
-        e, t = self.bounds.elevator_rad, self.bounds.throttle
-        self._b = (float(e[0]), float(e[1]), float(t[0]), float(t[1]))
-        self._mode_mask = self.bounds.mode_mask()
+        self._scratch = ActuatorCommand()
 
     def _content(self, src, off: int, out: ActuatorCommand) -> int:
-        t_us, stamp_ns, step, elevator, throttle, mode, flags = self._st.unpack_from(src, off)
-        if not (_isfinite(elevator) and _isfinite(throttle)):
-            return R.NON_FINITE
-        b = self._b
-        if not (b[0] <= elevator <= b[1] and b[2] <= throttle <= b[3]):
-            return R.OUT_OF_RANGE
-        if not (self._mode_mask >> mode) & 1:
-            return R.OUT_OF_RANGE
-        r = self._step_check(step)
-        if r != R.ACCEPTED:
-            return r
-        out.step = step
-        out.t_us = t_us
-        out.stamp_ns = stamp_ns
-        out.elevator_rad = elevator
-        out.throttle = throttle
-        out.mode = mode
-        out.flags = flags
-        return R.ACCEPTED
+        c = self._scratch
+        c.t_us, c.stamp_ns, c.step, c.elevator_rad, c.throttle, c.mode, c.flags = self._st.unpack_from(src, off)
+        r = check_command(c)
+        if r >= 0:
+            return R.CONTENT_BASE + r
+        r = self._step_check(c.step)
+        if r == R.ACCEPTED:
+            out.copy_from(c)
+        return r
 
 
-def fcs_codec(secret_key: bytes, clock: SigningClock | None = None,
-              bounds: SensorBounds | None = None) -> tuple[LinkEncoder, SensorReceiver]:
+def fcs_codec(secret_key: bytes, clock: SigningClock | None = None) -> tuple[LinkEncoder, SensorReceiver]:
     """Encoder (as the flight computer) and sensor receiver (from the plant), one shared clock."""
     clock = clock if clock is not None else SigningClock()
     return (LinkEncoder(secret_key, FCS_SYSTEM_ID, FCS_COMPONENT_ID, clock=clock),
-            SensorReceiver(secret_key, bounds=bounds, clock=clock))
+            SensorReceiver(secret_key, clock=clock))
 
 
-def plant_codec(secret_key: bytes, clock: SigningClock | None = None,
-                bounds: CommandBounds | None = None) -> tuple[LinkEncoder, CommandReceiver]:
+def plant_codec(secret_key: bytes, clock: SigningClock | None = None) -> tuple[LinkEncoder, CommandReceiver]:
     """Encoder (as the plant) and command receiver (from the flight computer), one shared clock."""
     clock = clock if clock is not None else SigningClock()
     return (LinkEncoder(secret_key, PLANT_SYSTEM_ID, PLANT_COMPONENT_ID, clock=clock),
-            CommandReceiver(secret_key, bounds=bounds, clock=clock))
+            CommandReceiver(secret_key, clock=clock))

@@ -11,7 +11,8 @@ earlier ones passed):
   freshness REPLAY (signing timestamp not newer than the last one of its stream, or a new
             stream's first timestamp more than one minute behind the local timestamp)
   -> OTHER  (a valid frame of another message kind: HEARTBEAT, TIMESYNC, HSV_LINK_STATUS, ...)
-  content   BAD_LENGTH (payload longer than the expected message), NON_FINITE, OUT_OF_RANGE
+  content   BAD_LENGTH (payload longer than the expected message), then the project's one input
+            check (fcs.law.input_check): NON_FINITE, OUT_OF_RANGE (its reasons, numbered here)
   sequence  STALE_STEP (step older than the last accepted one), DUPLICATE (the same step again)
   -> ACCEPTED
 
@@ -19,6 +20,8 @@ DECODER_FAULT counts an unexpected internal exception inside the decoder (a bug,
 input); it is contained so the 1 kHz loop survives, and must stay 0 (the tests check it).
 """
 from __future__ import annotations
+
+from fcs.law import input_check
 
 ACCEPTED = 0
 OTHER = 1
@@ -32,8 +35,9 @@ UNSIGNED = 8         # valid frame without a signature: this link never accepts 
 BAD_SIGNATURE = 9
 WRONG_SYSTEM = 10
 REPLAY = 11
-NON_FINITE = 12      # a float field is NaN or infinite
-OUT_OF_RANGE = 13    # a field outside its configured physical bounds (or an unknown mode/valid bit)
+CONTENT_BASE = 12    # + fcs.law.input_check reason
+NON_FINITE = CONTENT_BASE + input_check.NON_FINITE      # a float field is NaN or infinite
+OUT_OF_RANGE = CONTENT_BASE + input_check.OUT_OF_RANGE  # outside the physical bounds (or an unknown mode/valid bit)
 STALE_STEP = 14
 DUPLICATE = 15
 DECODER_FAULT = 16
@@ -43,10 +47,11 @@ FIRST_REJECT = NOT_MAVLINK
 
 REASON_NAMES = (
     "accepted", "other", "not_mavlink", "truncated", "bad_flags", "bad_length", "unknown_msgid",
-    "bad_crc", "unsigned", "bad_signature", "wrong_system", "replay", "non_finite",
-    "out_of_range", "stale_step", "duplicate", "decoder_fault",
+    "bad_crc", "unsigned", "bad_signature", "wrong_system", "replay",
+    *input_check.REASONS[:2],   # non_finite, out_of_range (a datagram is never missing a channel)
+    "stale_step", "duplicate", "decoder_fault",
 )
-assert len(REASON_NAMES) == N_REASONS
+assert len(REASON_NAMES) == N_REASONS and REASON_NAMES[OUT_OF_RANGE] == "out_of_range"
 
 
 def reason_name(code: int) -> str:

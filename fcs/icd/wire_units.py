@@ -19,6 +19,8 @@ from fcs.law.records import ActuatorCommand, SensorSample
 
 FT_TO_M = 0.3048  # exact, by definition of the international foot
 _F32 = struct.Struct("<f")
+_F32X7 = struct.Struct("<7f")   # the sensor's float32 fields, rounded in one call (same rounding as f32)
+_F32X2 = struct.Struct("<2f")
 
 
 def f32(x: float) -> float:
@@ -55,7 +57,8 @@ def quantise_sensor(s: SensorSample, out: SensorSample) -> None:
     out.stamp_ns = s.stamp_ns
     out.valid = s.valid
     out.plant_flags = s.plant_flags
-    sensor_from_wire(f32(V), h, f32(q), f32(g), f32(a), f32(th), f32(e), f32(t), out)  # altitude float64
+    V, q, g, a, th, e, t = _F32X7.unpack(_F32X7.pack(V, q, g, a, th, e, t))
+    sensor_from_wire(V, h, q, g, a, th, e, t, out)  # altitude float64
 
 
 def quantise_command(c: ActuatorCommand, out: ActuatorCommand) -> None:
@@ -65,5 +68,4 @@ def quantise_command(c: ActuatorCommand, out: ActuatorCommand) -> None:
     out.stamp_ns = c.stamp_ns
     out.mode = c.mode
     out.flags = c.flags
-    out.elevator_rad = f32(c.elevator_rad)
-    out.throttle = f32(c.throttle)
+    out.elevator_rad, out.throttle = _F32X2.unpack(_F32X2.pack(c.elevator_rad, c.throttle))

@@ -21,10 +21,9 @@ from fcs.law.control.dsc import DSCController
 from fcs.law.control.flight_path import flight_path_demand
 from fcs.law.control.pi_speed import PISpeedController
 from fcs.law.estimation.estimator import Estimate, make_estimator
-from fcs.law.estimation.sample_check import check_sample
+from fcs.law.input_check import REASONS, check_sample
 from fcs.law.records import MODE_NORMAL, MODE_SAFE, ActuatorCommand, SensorSample
-
-
+from fcs.law.signals import FcsSignals
 
 MAX_CATCH_UP = 20  # steps
 
@@ -41,17 +40,11 @@ class FlightComputer:
         self.pi = PISpeedController(cfg.pi, cfg.trim.throttle)
         self.dsc = DSCController(cfg.dsc, cfg.dt_s, cfg.trim.elevator_rad)
         self.estimator = make_estimator(cfg, 0.0, cfg.trim.alpha_rad)
-        # A slow estimator task (the UKF's filterpy correction), scheduled by the caller at this rate.
-        rate = getattr(self.estimator, "correct_rate_hz", None)
-        self.estimator_task_divisor = int(round(1.0 / (rate * cfg.dt_s))) if rate else 0
-        # ... on ticks that carry no other heavy task (the telemetry rows are on tick % 10 == 0, the
-        # checkpoint on tick % 1000 == 500), so the table's budgets fit the period.
-        self.estimator_task_offset = 5 % self.estimator_task_divisor if rate else 0
         self.est = Estimate()
         self.cmd = ActuatorCommand()
         self.cmd.elevator_rad = cfg.trim.elevator_rad
         self.cmd.throttle = cfg.trim.throttle
-        self.input_rejects = [0, 0, 0]
+        self.input_rejects = [0] * len(REASONS)  # by fcs.law.input_check reason
         self.cycles = 0
         self.safe_mode = False
         self._started = False
@@ -59,18 +52,16 @@ class FlightComputer:
         self._fade_w = 1.0  # >= 1: no transfer in progress
         self._last_tick = -1
         self._fade_from = (cfg.trim.elevator_rad, cfg.trim.throttle)
-        # Signals of the last cycle (for histories and telemetry)
-        self.t_s = 0.0
-        self.h_cmd_ft = schedule.h0_ft
-        self.V_cmd_fps = schedule.V0_fps
-        self.gamma_d_rad = 0.0
-        self.gamma_d_dot_radps = 0.0
-        self.h_d_ft = schedule.h0_ft
-        self.V_d_fps = schedule.V0_fps
+        self._h_cmd_ft, self._V_cmd_fps = schedule.h0_ft, schedule.V0_fps  # raw commands, held over a step
+        self.signals = FcsSignals()  # the last cycle's signals, read by name (recorder, telemetry)
+        sig = self.signals
+        sig.h_cmd_ft = sig.h_d_ft = schedule.h0_ft
+        sig.V_cmd_fps = sig.V_d_fps = schedule.V0_fps
+        sig.elevator_rad, sig.throttle = cfg.trim.elevator_rad, cfg.trim.throttle
 
     # -- input check ---------------------------------------------------------------------------
     def _check(self, s: SensorSample) -> int:
-        """-1 if the sample is usable, else a REJECT_* reason (fcs.law.estimation.sample_check)."""
+        """-1 if the sample is usable, else a reason of fcs.law.input_check."""
         return check_sample(s, self.estimator.required_valid)
 
     # -- safe mode (sensor loss) ---------------------------------------------------------------
@@ -78,13 +69,13 @@ class FlightComputer:
         """Freeze NN adaptation, the PI integrator and observer adaptation (safe mode)."""
         self.dsc.frozen = frozen
         self.pi.frozen = frozen
-        if hasattr(self.estimator, "frozen"):
-            self.estimator.frozen = frozen
+        self.estimator.frozen = frozen
 
     def enter_safe_mode(self) -> None:
         self.safe_mode = True
         self.set_adaptation_frozen(True)
         self.cmd.mode = MODE_SAFE
+        self.signals.safe_mode = 1.0
 
     def leave_safe_mode(self, s: SensorSample) -> None:
         """Re-seed the observer from the measurements and resume; commands continue from the held ones."""
@@ -93,6 +84,7 @@ class FlightComputer:
         self.estimator.reseed(s)
         self.begin_transfer(s)
         self.cmd.mode = MODE_NORMAL
+        self.signals.safe_mode = 0.0
 
     def begin_transfer(self, s: SensorSample) -> None:
         """Fade the commands in from what the vehicle applies now (bumpless transfer)."""
@@ -100,8 +92,8 @@ class FlightComputer:
         self._fade_w = 0.0
 
     def estimator_task(self, tick: int, now_ns: int = 0) -> None:
-        """The estimator's slow task (on ticks with tick % estimator_task_divisor == estimator_task_offset,
-        after the control step)."""
+        """The estimator's slow task, at estimator.correct_rate_hz, after the control step (the
+        executive's task table schedules it)."""
         est = self.estimator
         if est.correction_due:
             est.correct(tick)
@@ -154,9 +146,8 @@ class FlightComputer:
         t = tick * dt
         hf, Vf = self.h_filter, self.V_filter
         for _ in range(n_elapsed - 1):  # the missed steps, with the raw commands held
-            hf.advance(self.h_cmd_ft)
-            Vf.advance(self.V_cmd_fps)
-        self.t_s = t
+            hf.advance(self._h_cmd_ft)
+            Vf.advance(self._V_cmd_fps)
         est = self.est
         self.estimator.output(s, est)
         hf_y, Vf_y = hf.y, Vf.y
@@ -170,12 +161,23 @@ class FlightComputer:
             dE = e0 + w * (dE - e0)
             beta_c = t0 + w * (beta_c - t0)
         self.estimator.advance(s, dE, beta_c, dt)
-        self.h_cmd_ft = self.schedule.h_cmd_ft(t)
-        self.V_cmd_fps = self.schedule.V_cmd_fps(t)
-        hf.advance(self.h_cmd_ft)
-        Vf.advance(self.V_cmd_fps)
-        self.gamma_d_rad, self.gamma_d_dot_radps = gd, gd_dot
-        self.h_d_ft, self.V_d_fps = hf_y, Vf_y
+        h_cmd = self._h_cmd_ft = self.schedule.h_cmd_ft(t)
+        V_cmd = self._V_cmd_fps = self.schedule.V_cmd_fps(t)
+        hf.advance(h_cmd)
+        Vf.advance(V_cmd)
         cmd.elevator_rad = dE
         cmd.throttle = beta_c
+        self._publish(t, h_cmd, V_cmd, hf_y, Vf_y, gd, gd_dot, dE, beta_c)
         return cmd
+
+    def _publish(self, t, h_cmd, V_cmd, h_d, V_d, gd, gd_dot, dE, beta_c) -> None:
+        """The cycle's signals into the record (plain stores, nothing allocated)."""
+        sig, est, dsc = self.signals, self.est, self.dsc
+        sig.t_s = t
+        sig.h_cmd_ft, sig.V_cmd_fps, sig.h_d_ft, sig.V_d_fps = h_cmd, V_cmd, h_d, V_d
+        sig.gamma_d_rad, sig.gamma_d_dot_radps = gd, gd_dot
+        sig.gamma_est_rad, sig.alpha_est_rad, sig.theta_est_rad = est.gamma_rad, est.alpha_rad, est.theta_rad
+        sig.q_est_radps, sig.h_est_ft, sig.V_est_fps = est.q_radps, est.h_ft, est.V_fps
+        sig.h_hat_ft, sig.q_hat_radps = est.h_hat_ft, est.q_hat_radps
+        sig.S1, sig.S2, sig.S3, sig.z2, sig.z3 = dsc.S1, dsc.S2, dsc.S3, dsc.z2, dsc.z3
+        sig.elevator_rad, sig.throttle = dE, beta_c

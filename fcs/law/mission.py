@@ -3,26 +3,26 @@
 A scenario TOML (see sim_bridge/scenarios/) holds both sides. The flight computer reads only
 `name`, `duration_s`, `dt_s`, `[commands]` (the raw altitude and speed steps) and `[fcs]` (gain
 overrides, estimator); the plant-side tables (`plant`, `initial`, `sensors`, `plant_substeps`,
-`description`) are accepted and ignored here. Every key the flight computer reads is checked, and
-errors name the key. `sim_bridge.tools.scenario` builds on these functions, so both sides parse a file
-the same way.
+`description`) are accepted and ignored here (the header keys name, duration_s and dt_s are
+read by fcs.law.values.scenario_header for both sides). Every key the flight computer reads is checked, and
+errors name the key. `sim_bridge.plant.scenario` reads the plant's part with the same checked readers
+(fcs.law.values), and `sim_bridge.tools.scenario` joins the two.
 """
 from __future__ import annotations
 
-import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
 from fcs.law.config import ConfigError, FcsConfig, load_config
 from fcs.law.control.commands import CommandSchedule
+from fcs.law.values import ScenarioError, number, read_toml, scenario_header, table
 
 PLANT_SIDE_KEYS = frozenset({"description", "plant", "initial", "sensors", "plant_substeps"})
 FCS_SIDE_KEYS = frozenset({"name", "duration_s", "dt_s", "commands", "fcs"})
 
-
-class MissionError(ValueError):
-    """A mission or scenario value that cannot be used; the message names the key."""
+# The command steps must stay inside the model's envelope (sim_bridge's divergence limits).
+MAX_ALTITUDE_OFFSET_FT = 20000.0
+MAX_SPEED_OFFSET_FPS = 3000.0
 
 
 @dataclass(frozen=True)
@@ -38,36 +38,22 @@ class Mission:
         return int(round(self.duration_s / self.dt_s))
 
 
-def number(key: str, v, lo: float = -math.inf, hi: float = math.inf, positive: bool = False) -> float:
-    """v as a finite float within [lo, hi] (and > 0 if positive), else MissionError naming key."""
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-        raise MissionError(f"{key} must be a finite number, got {v!r}")
-    if positive and v <= 0:
-        raise MissionError(f"{key} must be positive, got {v!r}")
-    if not lo <= v <= hi:
-        raise MissionError(f"{key} = {v!r} is outside [{lo}, {hi}]")
-    return float(v)
-
-
-def table(d: dict, key: str, known: set[str] | frozenset[str]) -> dict:
-    """The sub-table d[key] ({} if absent), refusing keys outside `known`."""
-    t = d.get(key, {})
-    if not isinstance(t, dict):
-        raise MissionError(f"[{key}] must be a table")
-    for k in t:
-        if k not in known:
-            raise MissionError(f"unknown key {key}.{k}; known: {', '.join(sorted(known))}")
-    return t
-
-
-def _steps(key: str, v) -> tuple[tuple[float, float], ...]:
+def _steps(key: str, v, limit: float) -> tuple[tuple[float, float], ...]:
+    """[t_s, size] pairs; the command never leaves +-limit of its start (the model's envelope)."""
     if not isinstance(v, list):
-        raise MissionError(f"{key} must be a list of [t_s, size] pairs")
+        raise ScenarioError(f"{key} must be a list of [t_s, size] pairs")
     out = []
+    total = 0.0
     for i, item in enumerate(v):
         if not (isinstance(item, list) and len(item) == 2):
-            raise MissionError(f"{key}[{i}] must be a [t_s, size] pair, got {item!r}")
-        out.append((number(f"{key}[{i}].t_s", item[0], 0.0), number(f"{key}[{i}].size", item[1])))
+            raise ScenarioError(f"{key}[{i}] must be a [t_s, size] pair, got {item!r}")
+        t = number(f"{key}[{i}].t_s", item[0], 0.0, 3600.0)
+        size = number(f"{key}[{i}].size", item[1], -limit, limit)
+        total += size
+        if abs(total) > limit:
+            raise ScenarioError(f"{key}: the command reaches {total:+g} from its start, outside +-{limit:g} "
+                                f"(the model's envelope)")
+        out.append((t, size))
     return tuple(out)
 
 
@@ -75,37 +61,24 @@ def mission_from_dict(d: dict) -> Mission:
     """The flight computer's part of a scenario dict; unknown top-level keys are refused."""
     for k in d:
         if k not in FCS_SIDE_KEYS | PLANT_SIDE_KEYS:
-            raise MissionError(f"unknown key {k!r}; known: {', '.join(sorted(FCS_SIDE_KEYS | PLANT_SIDE_KEYS))}")
-    name = d.get("name")
-    if not isinstance(name, str) or not name:
-        raise MissionError("name must be a non-empty string")
-    duration = number("duration_s", d.get("duration_s", 60.0), 0.0, 3600.0, positive=True)
-    dt = number("dt_s", d.get("dt_s", 0.001), 0.0, 0.05, positive=True)
+            raise ScenarioError(f"unknown key {k!r}; known: {', '.join(sorted(FCS_SIDE_KEYS | PLANT_SIDE_KEYS))}")
+    name, duration, dt = scenario_header(d)
     cmd = table(d, "commands", {"altitude_steps", "speed_steps"})
-    schedule = CommandSchedule(altitude_steps=_steps("commands.altitude_steps", cmd.get("altitude_steps", [])),
-                               speed_steps=_steps("commands.speed_steps", cmd.get("speed_steps", [])))
+    schedule = CommandSchedule(
+        altitude_steps=_steps("commands.altitude_steps", cmd.get("altitude_steps", []), MAX_ALTITUDE_OFFSET_FT),
+        speed_steps=_steps("commands.speed_steps", cmd.get("speed_steps", []), MAX_SPEED_OFFSET_FPS))
     over = d.get("fcs", {})
     if not isinstance(over, dict):
-        raise MissionError("[fcs] must be a table")
+        raise ScenarioError("[fcs] must be a table")
     over = dict(over)
     over.setdefault("dt_s", dt)
     if over["dt_s"] != dt:
-        raise MissionError("fcs.dt_s must equal dt_s (the controller runs once per plant step)")
+        raise ScenarioError("fcs.dt_s must equal dt_s (the controller runs once per plant step)")
     try:
         cfg = load_config(over)
     except ConfigError as exc:
-        raise MissionError(f"fcs: {exc}") from exc
+        raise ScenarioError(f"fcs: {exc}") from exc
     return Mission(name, duration, dt, schedule, cfg)
-
-
-def read_toml(path: str | Path) -> dict:
-    try:
-        with open(path, "rb") as fh:
-            return tomllib.load(fh)
-    except OSError as exc:
-        raise MissionError(f"cannot read {path}: {exc.strerror}") from exc
-    except tomllib.TOMLDecodeError as exc:
-        raise MissionError(f"cannot parse {path}: {exc}") from exc
 
 
 def load_mission(path: str | Path, duration_s: float | None = None) -> Mission:

@@ -2,8 +2,9 @@
 
 These are the only things that cross between the flight computer and whatever stands in for
 the vehicle: the MAVLink edge (`fcs.icd`) fills a `SensorSample` from a datagram and turns an
-`ActuatorCommand` into one; the in-process runner fills them directly through the same wire
-quantisation (`fcs.icd.wire_units`), so both paths see bit-identical numbers.
+`ActuatorCommand` into one; the in-process closed loop passes them through the same wire
+quantisation (`fcs.icd.wire_units`) over an in-memory link, so both paths see bit-identical numbers.
+The law defines them (it depends on nothing else); the ICD and the plant conform to them.
 
 Both records are mutable and preallocated once: the 1 kHz hot path overwrites their fields and
 never creates new ones.
@@ -56,8 +57,12 @@ class SensorSample:
         self.plant_flags = 0
 
     def copy_from(self, other: "SensorSample") -> None:
-        for name in SensorSample.__slots__:
-            setattr(self, name, getattr(other, name))
+        """All fields of `other` into this record (unrolled: the link's receivers call it per sample)."""
+        self.step, self.t_us, self.stamp_ns = other.step, other.t_us, other.stamp_ns
+        self.V_fps, self.h_ft, self.gamma_rad = other.V_fps, other.h_ft, other.gamma_rad
+        self.alpha_rad, self.q_radps, self.theta_rad = other.alpha_rad, other.q_radps, other.theta_rad
+        self.elevator_applied_rad, self.throttle_applied = other.elevator_applied_rad, other.throttle_applied
+        self.valid, self.plant_flags = other.valid, other.plant_flags
 
 
 class ActuatorCommand:
@@ -79,5 +84,7 @@ class ActuatorCommand:
         self.flags = 0
 
     def copy_from(self, other: "ActuatorCommand") -> None:
-        for name in ActuatorCommand.__slots__:
-            setattr(self, name, getattr(other, name))
+        """All fields of `other` into this record (unrolled)."""
+        self.step, self.t_us, self.stamp_ns = other.step, other.t_us, other.stamp_ns
+        self.elevator_rad, self.throttle = other.elevator_rad, other.throttle
+        self.mode, self.flags = other.mode, other.flags

@@ -3,7 +3,7 @@
 Row k holds the plant truth at t_k (the state the k-th sensor sample was taken from) and the
 actuator command the plant applied over [t_k, t_k+1]. The flight computer's internals are
 recorded by fcs.app.recorder.FcsRecorder on the same step index; `merge_histories` joins the two.
-The in-process runner and the `sim-bridge` process use the same recorder, so their histories
+The in-process closed loop and the `sim-bridge` process use the same node and recorder, so their histories
 can be compared bit for bit.
 """
 from __future__ import annotations
@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fcs.app.recorder import save_npz
+from fcs.runtime.process.files import load_npz, save_npz
 
 TRUTH_KEYS = ("t_s", "h_ft", "V_fps", "gamma_rad", "alpha_rad", "q_radps", "theta_rad", "beta")
 COMMAND_KEYS = ("elevator_rad", "throttle")
@@ -65,5 +65,4 @@ def save_history(path: str | Path, hist: dict[str, np.ndarray]) -> None:
 
 
 def load_history(path: str | Path) -> dict[str, np.ndarray]:
-    with np.load(path) as z:
-        return {k: z[k] for k in z.files}
+    return load_npz(path)

@@ -7,107 +7,100 @@ Exit codes: 0 done or stopped by SIGINT/SIGTERM, 1 link failure, 2 bad input, 3 
 """
 from __future__ import annotations
 
-import argparse
 import os
 import sys
 from pathlib import Path
 
-os.environ.setdefault("MAVLINK20", "1")
+from fcs.icd.key_file import KeyFileError, load_key_file
+from fcs.law.records import PLANT_END_OF_RUN
+from fcs.law.values import ScenarioError
+from fcs.runtime.executive.clock import MonotonicClock
+from fcs.runtime.executive.perf_io import save_histogram
+from fcs.runtime.process.files import write_json_atomic
+from fcs.runtime.process.lifecycle import EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_FAILED, EXIT_OK, Log, StopFlag
+from fcs.runtime.process.options import apply_realtime_settings, telemetry_sinks
+from sim_bridge.app.failsafe import CommandFailsafe
+from sim_bridge.app.fcs_link import FcsLink
+from sim_bridge.app.history import save_history
+from sim_bridge.app.loops import LinkGaveUp, run_lockstep, run_realtime
+from sim_bridge.app.node import PlantNode
+from sim_bridge.app.options import PlantOptions, StartupError, parse_options
+from sim_bridge.plant.scenario import load_plant_scenario
 
-from fcs.icd.key_file import KeyFileError, load_key_file  # noqa: E402
-from fcs.runtime.process.options import (StartupError, add_common_arguments, apply_realtime_settings,  # noqa: E402
-                                      check_positive, telemetry_sinks)
-from fcs.runtime.process.lifecycle import (EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_FAILED, EXIT_OK, Log,  # noqa: E402
-                                   StopFlag, write_json_atomic)
 
-
-def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="sim-bridge", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--scenario", required=True,
-                   help="built-in scenario name (fig2..fig7) or scenario TOML path: plant preset, initial "
-                        "offsets, sensors, duration, time step")
-    add_common_arguments(p, peer="fcs", rrd_name="plant.rrd")
-    p.add_argument("--port", type=int, default=14600, help="UDP port to listen on, 127.0.0.1 (0: any free port)")
-    p.add_argument("--no-tlog", action="store_true", help="do not write traffic.tlog")
-    p.add_argument("--gcs-port", type=int, default=0,
-                   help="also send HEARTBEAT/ATTITUDE/VFR_HUD/GLOBAL_POSITION_INT (unsigned, send-only) to "
-                        "127.0.0.1:PORT for a ground station, e.g. 14550 (default: off)")
-    p.add_argument("--gcs-rate-hz", type=int, default=10, help="rate of the ground-station messages (default 10)")
-    p.add_argument("--connect-timeout-s", type=float, default=30.0,
-                   help="give up if the flight computer has not spoken within this time (default 30)")
-    p.add_argument("--resend-ms", type=float, default=5.0,
-                   help="lockstep: resend the sample when its command has not come within this time (default 5)")
-    p.add_argument("--lockstep-timeout-s", type=float, default=10.0,
-                   help="lockstep: give up when one step has waited this long (default 10)")
-    p.add_argument("--failsafe-timeout-ms", type=float, default=50.0,
-                   help="realtime: hold the last command after this long without a valid one (default 50)")
-    p.add_argument("--failsafe-grace-ms", type=float, default=200.0,
-                   help="realtime: then command trim throttle and elevator after this further time (default 200)")
-    return p
+def build_node(sc, opts: PlantOptions, key: bytes, log, telemetry) -> PlantNode:
+    """The link and the node the options ask for (telemetry: (sinks, recording id) or None)."""
+    run_dir = Path(opts.run_dir)
+    link = FcsLink(key, opts.port, None if opts.no_tlog else str(run_dir / "traffic.tlog"), opts.gcs_port)
+    factory = None
+    if telemetry is not None:
+        from sim_bridge.app.telemetry import PlantTelemetry  # loads rerun: only when telemetry is on
+        sinks, rid = telemetry
+        factory = lambda n: PlantTelemetry(n, sinks, rid, opts.telemetry_rate, f"{sc.name} ({opts.mode})")  # noqa: E731
+    failsafe = (CommandFailsafe(opts.failsafe_timeout_ms, opts.failsafe_grace_ms)
+                if opts.mode == "realtime" else None)
+    return PlantNode(sc, link, MonotonicClock(), features=("link",), failsafe=failsafe,
+                     telemetry_rate_hz=opts.telemetry_rate, gcs_rate_hz=opts.gcs_rate_hz,
+                     telemetry_factory=factory, log=log)
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
     log = Log("plant")
     stop = StopFlag().install()
-    from sim_bridge.tools.scenario import ScenarioError, load_scenario
     try:
-        sc = load_scenario(args.scenario, duration_s=args.duration)
-        key = load_key_file(args.key_file)
-    except (ScenarioError, KeyFileError) as exc:
+        opts = parse_options(argv, __doc__)
+        sc = load_plant_scenario(opts.scenario, opts.duration)
+        key = load_key_file(opts.key_file)
+        telemetry = telemetry_sinks(opts, Path(opts.run_dir), "plant.rrd")
+        if not telemetry[0].enabled:
+            telemetry = None
+    except (ScenarioError, KeyFileError, StartupError) as exc:
         print(f"sim-bridge: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    run_dir = Path(args.run_dir)
+    Path(opts.run_dir).mkdir(parents=True, exist_ok=True)
     try:
-        check_positive(args, ("resend_ms", "lockstep_timeout_s", "failsafe_timeout_ms", "connect_timeout_s"))
-        sinks, rid = telemetry_sinks(args, run_dir, "plant.rrd")
-    except StartupError as exc:
-        print(f"sim-bridge: error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    run_dir.mkdir(parents=True, exist_ok=True)
-    args.tlog = None if args.no_tlog else str(run_dir / "traffic.tlog")
-    args.spin_wait_s = max(0.0, args.spin_wait_us) / 1e6
-    from fcs.runtime.executive.perf_io import save_histogram
-    from sim_bridge.app.history import save_history
-    from sim_bridge.app.plant_app import LinkGaveUp, PlantApp
-    factory = None
-    if sinks.enabled:
-        from sim_bridge.app.telemetry import PlantTelemetry
-        factory = lambda a: PlantTelemetry(a, sinks, rid, args.telemetry_rate)  # noqa: E731
-    try:
-        app = PlantApp(sc, args, key, log, stop.event, factory)
+        node = build_node(sc, opts, key, log, telemetry)
     except OSError as exc:
         print(f"sim-bridge: error: {exc}", file=sys.stderr)
         return EXIT_FAILED
     log(f"scenario {sc.name} ({sc.plant_preset}, {sc.sensor_suite} sensors {sc.sensor_preset}), "
-        f"mode {args.mode}, {sc.n_steps} steps of {sc.dt_s * 1e3:g} ms, listening on 127.0.0.1:{app.ep.port}")
-    apply_realtime_settings(args, log)
-    if app.tlm is not None:
-        app.tlm.start()
-        for problem in app.tlm.rec.problems:
+        f"mode {opts.mode}, {sc.n_steps} steps of {sc.dt_s * 1e3:g} ms, listening on 127.0.0.1:{node.link.ep.port}")
+    apply_realtime_settings(opts, log)
+    if node.tlm is not None:
+        node.tlm.start()
+        for problem in node.tlm.rec.problems:
             log(f"telemetry: {problem}")
-    if args.ready_file:  # after telemetry: a gRPC server (--telemetry serve) is up by now
-        write_json_atomic(args.ready_file, {"port": app.ep.port, "pid": os.getpid()})
-    code = EXIT_OK
+    if opts.ready_file:  # after telemetry: a gRPC server (--telemetry serve) is up by now
+        write_json_atomic(opts.ready_file, {"port": node.link.ep.port, "pid": os.getpid()})
+    return _fly(node, opts, stop, log)
+
+
+def _fly(node: PlantNode, opts: PlantOptions, stop: StopFlag, log) -> int:
+    """Run the loop the options ask for; write the history, latency and summary whatever happens."""
+    link = node.link
+    code, ticker = EXIT_OK, None
+    node.t_start_ns = node.t_end_ns = 0
     try:
-        if args.mode == "lockstep":
-            app.run_lockstep()
+        if opts.mode == "lockstep":
+            run_lockstep(node, link, stop.event, opts, log)
         else:
-            app.run_realtime()
+            ticker = run_realtime(node, link, stop.event, opts, log)
+        if link.connected:
+            node.finish(PLANT_END_OF_RUN)
     except LinkGaveUp as exc:
         log(f"error: {exc}")
         code = EXIT_FAILED
     finally:
-        if app.tlm is not None:
-            for problem in app.tlm.close().get("problems", []):
+        if node.tlm is not None:
+            for problem in node.tlm.close().get("problems", []):
                 log(f"telemetry: {problem}")
-        summary = app.summary()
+        summary = {"mode": opts.mode, **_timing(node, ticker), **node.summary(), **link.summary()}
         summary["exit_reason"] = (f"stopped by {stop.signal_name}" if stop.signal_name else
                                   "link gave up" if code == EXIT_FAILED else "done")
-        app.close()
-        save_history(run_dir / "plant_history.npz", app.hist.result())
-        save_histogram(run_dir / "plant_latency.npz", app.latency)
+        link.close()
+        run_dir = Path(opts.run_dir)
+        save_history(run_dir / "plant_history.npz", node.hist.result())
+        save_histogram(run_dir / "plant_latency.npz", link.latency)
         write_json_atomic(run_dir / "plant_summary.json", summary)
     if summary["diverged"]:
         code = EXIT_DIVERGED
@@ -116,6 +109,17 @@ def main(argv: list[str] | None = None) -> int:
         f"resends {summary['resends']}, late commands {summary['late_commands']}, latency p50/p99 "
         f"{lat.get('p50')}/{lat.get('p99')} us, rejects {summary['rejects']}")
     return code
+
+
+def _timing(node: PlantNode, ticker) -> dict:
+    """Wall time, speed and (real time) the ticker's slips."""
+    wall_s = max(1e-9, (node.t_end_ns - node.t_start_ns) / 1e9) if node.t_end_ns else 0.0
+    out = {"wall_time_s": round(wall_s, 4),
+           "x_realtime": round(node.k * node.dt_s / wall_s, 3) if wall_s else None,
+           "achieved_rate_hz": round(node.k / wall_s, 2) if wall_s else None}
+    if ticker is not None:
+        out["slips"], out["ticks_skipped"] = ticker.slips, ticker.ticks_skipped
+    return out
 
 
 if __name__ == "__main__":

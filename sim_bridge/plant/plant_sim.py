@@ -15,6 +15,7 @@ from fcs.law.records import (VALID_ALPHA, VALID_GAMMA, VALID_H, VALID_Q, VALID_T
 from sim_bridge.plant.integrator import PlantIntegrator
 from sim_bridge.plant.model import IX_ALPHA, IX_GAMMA, IX_H, IX_Q, IX_V
 from sim_bridge.plant.params import PlantParams
+from sim_bridge.plant.sensors import make_sensor_model
 
 SUITES = {
     "full": VALID_V | VALID_H | VALID_GAMMA | VALID_ALPHA | VALID_Q | VALID_THETA,  # section IV
@@ -25,6 +26,7 @@ SUITES = {
 # Divergence envelope: outside it the run is declared diverged (and stopped).
 DIVERGENCE_LIMITS = {"alpha_rad": math.radians(30.0), "gamma_rad": math.radians(30.0),
                      "dh_ft": 20000.0, "dV_fps": 3000.0, "q_radps": 2.0}
+_ALPHA_LIM, _GAMMA_LIM, _DH_LIM, _DV_LIM, _Q_LIM = DIVERGENCE_LIMITS.values()
 
 
 class PlantSim:
@@ -82,23 +84,38 @@ class PlantSim:
         self.step_index += 1
 
     def diverged(self) -> str:
-        """'' while inside the envelope, else the name of the violated limit."""
+        """'' while inside the envelope, else the name of the violated limit (one expression per step;
+        the sum of the state is finite only if every element is)."""
+        x = self.integ.x
+        if (math.isfinite(sum(x)) and abs(x[IX_ALPHA]) <= _ALPHA_LIM and abs(x[IX_GAMMA]) <= _GAMMA_LIM
+                and abs(x[IX_H] - self.h0_ft) <= _DH_LIM and abs(x[IX_V] - self.V0_fps) <= _DV_LIM
+                and abs(x[IX_Q]) <= _Q_LIM):
+            return ""
+        return self._violated_limit()
+
+    def _violated_limit(self) -> str:
         x = self.integ.x
         for v in x:
             if not math.isfinite(v):
                 return "non-finite state"
-        lim = DIVERGENCE_LIMITS
-        if abs(x[IX_ALPHA]) > lim["alpha_rad"]:
+        if abs(x[IX_ALPHA]) > _ALPHA_LIM:
             return "|alpha| > 30 deg"
-        if abs(x[IX_GAMMA]) > lim["gamma_rad"]:
+        if abs(x[IX_GAMMA]) > _GAMMA_LIM:
             return "|gamma| > 30 deg"
-        if abs(x[IX_H] - self.h0_ft) > lim["dh_ft"]:
+        if abs(x[IX_H] - self.h0_ft) > _DH_LIM:
             return "|h - h0| > 20000 ft"
-        if abs(x[IX_V] - self.V0_fps) > lim["dV_fps"]:
+        if abs(x[IX_V] - self.V0_fps) > _DV_LIM:
             return "|V - V0| > 3000 ft/s"
-        if abs(x[IX_Q]) > lim["q_radps"]:
+        if abs(x[IX_Q]) > _Q_LIM:
             return "|q| > 2 rad/s"
-        return ""
+        return "non-finite state"  # the sum overflowed: a huge but finite state
 
     def state(self) -> np.ndarray:
         return self.integ.state()
+
+
+def make_plant(sc) -> PlantSim:
+    """The plant of a scenario (sim_bridge.plant.scenario.PlantScenario, or anything with its fields)."""
+    sensor_model = make_sensor_model(sc.sensor_preset, sc.dt_s, sc.sensor_seed)
+    return PlantSim(sc.plant, sc.initial_state(), sc.dt_s, sc.sensor_suite, sc.plant_substeps,
+                    sensor_model, sc.initial_inputs())

@@ -1,10 +1,10 @@
-"""In-process closed loop: plant RK4 and the flight computer at a fixed step, zero-order hold.
+"""The in-process closed loop: the plant's node and the flight computer's node over an in-memory link.
 
-Each step k: the plant's sensor sample at t_k crosses a simulated wire (SI float32, the same
-functions as the MAVLink edge, fcs.icd.wire_units), the flight computer computes its commands
-for step k, the commands cross the wire back, and the plant integrates [t_k, t_k+1] with them
-held. Because the quantisation is the wire's, a lockstep run over UDP reproduces this bit for bit.
-Returns the time histories as numpy arrays; nothing is logged.
+The same nodes as the two processes (sim_bridge.app.node.PlantNode, fcs.app.node.FcsNode: executive,
+task tables, control task, recorders), the same lockstep order (the plant publishes sample k, the
+flight computer's cycle k answers it, the plant's cycle k+1 integrates [t_k, t_k+1] with that
+command held), and the wire's quantisation (fcs.icd.wire_units) in the link. So a lockstep run over
+UDP reproduces this bit for bit by construction; the tests keep proving it. Nothing is logged.
 """
 from __future__ import annotations
 
@@ -13,14 +13,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from fcs.law.flight_computer import FlightComputer
-from fcs.law.records import ActuatorCommand, SensorSample
+from fcs.app.node import FcsNode
 from fcs.icd.wire_units import quantise_command, quantise_sensor
-from fcs.app.recorder import FcsRecorder
-from sim_bridge.app.history import History, merge_histories
-from sim_bridge.plant.plant_sim import PlantSim
+from fcs.law.records import ActuatorCommand, SensorSample
+from fcs.runtime.executive.clock import MonotonicClock
+from sim_bridge.app.history import merge_histories
+from sim_bridge.app.node import PlantNode
 from sim_bridge.tools.scenario import Scenario
-from sim_bridge.plant.sensors import make_sensor_model
+
+_NO_REJECTS = np.zeros(17, dtype=np.uint64)
 
 
 @dataclass
@@ -35,56 +36,81 @@ class RunResult:
     extra: dict = field(default_factory=dict)
 
 
-def make_plant(sc: Scenario) -> PlantSim:
-    sensor_model = make_sensor_model(sc.sensor_preset, sc.dt_s, sc.sensor_seed)
-    return PlantSim(sc.plant, sc.initial_state(), sc.dt_s, sc.sensor_suite, sc.plant_substeps,
-                    sensor_model, sc.initial_inputs())
+class _FcsEnd:
+    """The flight computer's end of the in-memory link (the attributes FcsNode uses of a link)."""
+
+    counts = _NO_REJECTS
+    foreign_in = 0
+    rx_rate_hz = tx_rate_hz = 0.0
+    last_rx_ns = 0
+    end_seen = False
+
+    def __init__(self, plant_end: "_PlantEnd") -> None:
+        self.sample = SensorSample()
+        self.have_new = False
+        self._plant = plant_end
+
+    def drain(self) -> None:
+        pass
+
+    def send_command(self, cmd: ActuatorCommand) -> bool:
+        p = self._plant
+        quantise_command(cmd, p.cmd)
+        p.on_command(p.cmd, 0)
+        return True
+
+    def update_rates(self, period_s: float) -> None:
+        pass
+
+    def housekeeping(self, safe_mode: bool, now_ns: int) -> None:
+        pass
 
 
-def run_inprocess(sc: Scenario, quantise_wire: bool = True, wrap_estimator=None, after_step=None) -> RunResult:
-    """Fly scenario `sc` in one process; stops early (diverged) if the plant leaves the envelope.
+class _PlantEnd:
+    """The plant's end of the in-memory link (the attributes PlantNode uses of a link)."""
+
+    counts = _NO_REJECTS
+    d = None
+    last_latency_ns = 0
+    resends = 0
+    rx_rate_hz = tx_rate_hz = 0.0
+
+    def __init__(self) -> None:
+        self.cmd = ActuatorCommand()
+        self.on_command = None
+        self.fcs = _FcsEnd(self)
+
+    def publish(self, sample: SensorSample) -> None:
+        f = self.fcs
+        quantise_sensor(sample, f.sample)
+        f.have_new = True
+
+    def drain(self) -> None:
+        pass
+
+
+def run_inprocess(sc: Scenario, wrap_estimator=None, after_step=None) -> RunResult:
+    """Fly scenario `sc` in one process; stops early (diverged) when the plant leaves the envelope.
 
     wrap_estimator(estimator) -> estimator: e.g. a timing wrapper (sim_bridge.tools.compare.run);
-    after_step(k, plant, fc): called after the plant has integrated step k.
-    The estimator's slow task (the UKF's correction) runs after the control step on the ticks the
-    fcs executive would run it, so a lockstep run over UDP matches this loop.
+    after_step(k, plant_sim, flight_computer): called once the plant has integrated step k.
     """
-    plant = make_plant(sc)
-    fc = FlightComputer(sc.fcs, sc.schedule)
+    link = _PlantEnd()
+    plant = PlantNode(sc.plant_side, link, MonotonicClock())
+    fcs = FcsNode(sc.mission, link.fcs, MonotonicClock())
+    fc = fcs.fc
     if wrap_estimator is not None:
         fc.estimator = wrap_estimator(fc.estimator)
-    div, off = fc.estimator_task_divisor, fc.estimator_task_offset
-    n = sc.n_steps
-    hist = History(n)
-    fcs_rec = FcsRecorder(n)
-    truth, seen = SensorSample(), SensorSample()
-    cmd_seen = ActuatorCommand()
-    reason = ""
+    n = plant.n
     t0 = time.perf_counter()
-    k = 0
-    for k in range(n):
-        plant.sample(truth)
-        if quantise_wire:
-            quantise_sensor(truth, seen)
-        else:
-            seen.copy_from(truth)
-        cmd = fc.step(seen, k)
-        if div and k % div == off:
-            fc.estimator_task(k)
-        if quantise_wire:
-            quantise_command(cmd, cmd_seen)
-        else:
-            cmd_seen.copy_from(cmd)
-        hist.record_truth(k, k * sc.dt_s, plant.integ.x)
-        hist.record_command(k, cmd_seen.elevator_rad, cmd_seen.throttle)
-        fcs_rec.record(k, fc)
-        plant.apply(cmd_seen)
-        plant.advance()
-        if after_step is not None:
-            after_step(k, plant, fc)
-        reason = plant.diverged()
-        if reason:
+    for k in range(n + 1):
+        plant.cycle(k)                  # integrates [t_k-1, t_k] with command k-1, publishes sample k
+        if after_step is not None and k > 0:
+            after_step(k - 1, plant.sim, fc)
+        if plant.done:
             break
+        fcs.cycle(k)                    # the control task answers sample k
     wall = time.perf_counter() - t0
-    return RunResult(sc, "inprocess", merge_histories(hist.result(), fcs_rec.result()), bool(reason), reason, k + 1, wall,
-                     {"input_rejects": list(fc.input_rejects)})
+    hist = merge_histories(plant.hist.result(), fcs.rec.result())
+    return RunResult(sc, "inprocess", hist, bool(plant.diverged), plant.diverged, plant.k, wall,
+                     {"input_rejects": list(fc.input_rejects), "perf": fcs.exec.summary()})

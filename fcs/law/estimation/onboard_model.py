@@ -20,6 +20,16 @@ CT_SLOPE = 0.02576  # ERRATA E1
 HALF_RHO_S = 0.5 * RHO0_SLUGFT3 * S0_FT2
 
 
+def lift_lbf(qbar_S_lbf: float, alpha: float) -> float:
+    """L = qbar S C_L, eqs (6), (12); qbar_S_lbf = rho V^2 S / 2 [lbf]."""
+    return qbar_S_lbf * 0.6203 * alpha
+
+
+def drag_lbf(qbar_S_lbf: float, alpha: float) -> float:
+    """D = qbar S C_D, eqs (7), (13)."""
+    return qbar_S_lbf * (0.6450 * alpha * alpha + 0.0043378 * alpha + 0.003772)
+
+
 def thrust_lbf(V_fps: float, beta: float) -> float:
     """T = qbar S C_T(beta), eqs (8), (14)."""
     ct = CT_SLOPE * beta if beta < 1.0 else 0.0224 + 0.00336 * beta
@@ -29,7 +39,7 @@ def thrust_lbf(V_fps: float, beta: float) -> float:
 def gamma_dot_nominal(V_fps: float, h_ft: float, gamma: float, alpha: float, T_lbf: float) -> float:
     """(L^ + T sin alpha)/(m V) - (mu - V^2 r) cos(gamma)/(V r^2), eq (80) without injection."""
     r = h_ft + R_EARTH_FT
-    L = HALF_RHO_S * V_fps * V_fps * 0.6203 * alpha
+    L = lift_lbf(HALF_RHO_S * V_fps * V_fps, alpha)
     return ((L + T_lbf * math.sin(alpha)) / (M0_SLUG * V_fps)
             - (MU_FT3_S2 - V_fps * V_fps * r) * math.cos(gamma) / (V_fps * r * r))
 
@@ -46,5 +56,5 @@ def q_dot_nominal(V_fps: float, alpha: float, q: float, dE: float) -> float:
 def v_dot_nominal(V_fps: float, h_ft: float, gamma: float, alpha: float, T_lbf: float) -> float:
     """(T cos alpha - D)/m - mu sin(gamma)/r^2, eq (1) with nominal constants."""
     r = h_ft + R_EARTH_FT
-    D = HALF_RHO_S * V_fps * V_fps * (0.6450 * alpha * alpha + 0.0043378 * alpha + 0.003772)
+    D = drag_lbf(HALF_RHO_S * V_fps * V_fps, alpha)
     return (T_lbf * math.cos(alpha) - D) / M0_SLUG - MU_FT3_S2 * math.sin(gamma) / (r * r)

@@ -35,7 +35,7 @@ from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
 
 from fcs.law.config import FcsConfig, ukf_correction_period_steps
 from fcs.law.estimation import onboard_model as om
-from fcs.law.estimation.sample_check import check_sample
+from fcs.law.input_check import check_sample
 from fcs.law.estimation.ukf_model import (IX_ALPHA, IX_BGYRO, IX_BTH, IX_GAMMA, IX_H, IX_Q, IX_V, N_X,
                                       NominalEngine, derivative, measurement, process_noise_diag,
                                       propagate_heun)
@@ -146,6 +146,8 @@ class UKFEstimator:
         est.gamma_rad = x[IX_GAMMA] - o[IX_GAMMA]
         est.alpha_rad = x[IX_ALPHA] - o[IX_ALPHA]
         est.theta_rad = est.gamma_rad + est.alpha_rad
+        est.h_hat_ft = est.h_ft
+        est.q_hat_radps = x[IX_Q] - o[IX_Q]
         if self.cfg.ukf.use_measured_q and self.check(s) < 0:
             est.q_radps = s.q_radps
         else:

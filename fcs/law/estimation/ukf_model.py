@@ -44,8 +44,8 @@ def derivative(x, dE_rad: float, T_lbf: float, inv_tau: tuple) -> tuple:
     r = h + om.R_EARTH_FT
     qbar_S = om.HALF_RHO_S * V * V
     sg, cg = math.sin(g), math.cos(g)
-    drag = qbar_S * (0.6450 * a * a + 0.0043378 * a + 0.003772)                  # (13)
-    lift = qbar_S * 0.6203 * a                                                      # (12)
+    drag = om.drag_lbf(qbar_S, a)                                                   # (13)
+    lift = om.lift_lbf(qbar_S, a)                                                   # (12)
     gdot = (scale * (lift + T_lbf * math.sin(a)) / (om.M0_SLUG * V)
             - (om.MU_FT3_S2 - V * V * r) * cg / (V * r * r) + x[6])
     return (scale * (T_lbf * math.cos(a) - drag) / om.M0_SLUG - om.MU_FT3_S2 * sg / (r * r),

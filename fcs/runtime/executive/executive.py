@@ -74,10 +74,14 @@ class Executive:
         self._throttles = (self._throttle_task, self._throttle_cycle, self._throttle_slip,
                            self._throttle_fault, self._throttle_reject)
         self.last_fault: list[BaseException | None] = [None] * len(tasks)
-        # Flat per-task rows for the hot loop: (index, fn, divisor, offset, budget_us).
-        self._rows = tuple(
-            (i, callbacks[t.name], d, t.offset, int(round(t.budget_us)))
-            for i, (t, d) in enumerate(zip(tasks, self.schedule.divisors)))
+        # Per tick of the hyperperiod, the rows of the tasks due on it, in table order:
+        # (index, fn, budget_us). The hot loop looks its tick up instead of testing every task.
+        rows = tuple((i, callbacks[t.name], d, t.offset, int(round(t.budget_us)))
+                     for i, (t, d) in enumerate(zip(tasks, self.schedule.divisors)))
+        hyper = self.schedule.hyperperiod_ticks
+        self._hyper = hyper
+        self._due = tuple(tuple((i, fn, b) for i, fn, d, off, b in rows if tick % d == off)
+                          for tick in range(hyper))
         self._period_us = self.period_ns // 1000
         self._last_tick_run = None
 
@@ -107,9 +111,7 @@ class Executive:
             s = self._throttle_slip.admit(tick)
             if s >= 0:
                 self.events.push(ev.EV_SLIP, tick, -1, skipped, 0, s)
-        for i, fn, divisor, offset, budget_us in self._rows:
-            if tick % divisor != offset:
-                continue
+        for i, fn, budget_us in self._due[tick % self._hyper]:
             t0 = now()
             try:
                 fn(tick, t0)

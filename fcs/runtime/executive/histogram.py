@@ -5,7 +5,10 @@ plant's sensor-to-actuator latency. All storage is two preallocated int64 numpy 
 `record()` writes them through memoryviews, so it creates no arrays and keeps nothing.
 
 Bins: `n_bins` bins of `bin_ns` starting at `lo_ns`, plus an underflow bin (values < lo_ns)
-and an overflow bin (values >= lo_ns + n_bins * bin_ns). Percentiles are read from the bins
+and an overflow bin (values >= lo_ns + n_bins * bin_ns). `record()` only appends the value to a
+preallocated buffer of PENDING values (one store and an index increment, about 0.1 us); the buffer
+is folded into the bins and the exact count/sum/min/max with numpy when it is full (a few tens of
+us once per PENDING values) and whenever the histogram is read (`counts`, `stats`, the summaries). Percentiles are read from the bins
 as the upper edge of the bin holding the rank (an upper bound at bin resolution), clamped to
 the exact min/max; a rank in the overflow bin reports the exact max.
 """
@@ -18,12 +21,13 @@ _I64_MIN = np.iinfo(np.int64).min
 
 # Layout of the stats array.
 _COUNT, _SUM, _MIN, _MAX = 0, 1, 2, 3
+PENDING = 4096  # values buffered between folds
 
 
 class LatencyHistogram:
     """Histogram of int values [ns]: `lo_ns` first bin edge, `bin_ns` bin width, `n_bins` bins."""
 
-    __slots__ = ("lo_ns", "bin_ns", "n_bins", "counts", "stats", "_c", "_s", "_hi_ns", "_last")
+    __slots__ = ("lo_ns", "bin_ns", "n_bins", "_counts", "_stats", "_hi_ns", "_last", "_pend", "_pm", "_n")
 
     def __init__(self, n_bins: int = 2000, bin_ns: int = 1000, lo_ns: int = 0) -> None:
         if int(n_bins) < 1 or int(bin_ns) < 1:
@@ -35,35 +39,57 @@ class LatencyHistogram:
         self._hi_ns = self.lo_ns + self.n_bins * self.bin_ns
         self._last = self.n_bins + 1
         # counts[0] underflow, counts[1..n_bins] bins, counts[n_bins+1] overflow
-        self.counts = np.zeros(self.n_bins + 2, dtype=np.int64)
-        self.stats = np.zeros(4, dtype=np.int64)
-        self._c = memoryview(self.counts)
-        self._s = memoryview(self.stats)
+        self._counts = np.zeros(self.n_bins + 2, dtype=np.int64)
+        self._stats = np.zeros(4, dtype=np.int64)
+        self._pend = np.zeros(PENDING, dtype=np.int64)
+        self._pm = memoryview(self._pend)
+        self._n = 0
         self.reset()
 
     def reset(self) -> None:
         """Forget everything recorded (not for the hot path's inner loop, but allocation-free)."""
-        self.counts[:] = 0
-        self.stats[_COUNT] = 0
-        self.stats[_SUM] = 0
-        self.stats[_MIN] = _I64_MAX
-        self.stats[_MAX] = _I64_MIN
+        self._n = 0
+        self._counts[:] = 0
+        self._stats[_COUNT] = 0
+        self._stats[_SUM] = 0
+        self._stats[_MIN] = _I64_MAX
+        self._stats[_MAX] = _I64_MIN
 
     def record(self, value_ns: int) -> None:
-        """Add one int value [ns]. Hot-path safe: only memoryview item updates."""
-        s = self._s
-        s[0] += 1
-        s[1] += value_ns
-        if value_ns < s[2]:
-            s[2] = value_ns
-        if value_ns > s[3]:
-            s[3] = value_ns
-        if value_ns < self.lo_ns:
-            self._c[0] += 1
-        elif value_ns >= self._hi_ns:
-            self._c[self._last] += 1
-        else:
-            self._c[1 + (value_ns - self.lo_ns) // self.bin_ns] += 1
+        """Add one int value [ns]. Hot-path safe: one store into the preallocated buffer."""
+        i = self._n
+        self._pm[i] = value_ns
+        i += 1
+        self._n = i
+        if i == PENDING:
+            self._fold()
+
+    def _fold(self) -> None:
+        """The buffered values into the bins and the exact count/sum/min/max."""
+        n = self._n
+        if n == 0:
+            return
+        v = self._pend[:n]
+        st = self._stats
+        st[_COUNT] += n
+        st[_SUM] += int(v.sum())
+        st[_MIN] = min(int(st[_MIN]), int(v.min()))
+        st[_MAX] = max(int(st[_MAX]), int(v.max()))
+        idx = np.clip((v - self.lo_ns) // self.bin_ns + 1, 0, self._last)
+        self._counts += np.bincount(idx, minlength=self._last + 1)
+        self._n = 0
+
+    @property
+    def counts(self) -> np.ndarray:
+        """Counts per bin: [0] underflow, [1..n_bins] the bins, [n_bins+1] overflow (folded first)."""
+        self._fold()
+        return self._counts
+
+    @property
+    def stats(self) -> np.ndarray:
+        """count, sum, min, max [ns] (folded first)."""
+        self._fold()
+        return self._stats
 
     # ---- reading (off the hot path) -------------------------------------------------------
 

@@ -129,3 +129,38 @@ def validate_schedule(base_rate_hz: int, tasks, reserve_us: float = 0.0) -> Sche
             f"> period {period_us:g} us")
     return ScheduleInfo(int(base_rate_hz), period_ns, tuple(divisors), hyper, worst, worst_load,
                         on_worst)
+
+
+# -- a process's static task table ----------------------------------------------------------------
+LOOP_RATE = "loop"   # symbolic rate of a TaskRow: the base (loop) rate
+
+
+@dataclass(frozen=True)
+class TaskRow:
+    """One row of a process's static task table (F Prime / ArduPilot style): the task, its rate
+    [Hz, or a name resolved at start-up: LOOP_RATE or a rate the configuration gives], its offset
+    [base ticks], its budget [us, or the name of an option that gives it] and the feature it needs
+    ("" = always there; a task whose feature is off is not in the table at all)."""
+
+    name: str
+    rate: float | str
+    offset: int
+    budget_us: float | str
+    needs: str = ""
+
+
+def task_table(rows, base_rate_hz: int, values: dict, features: set) -> list[TaskSpec]:
+    """The TaskSpecs of `rows` whose feature is in `features`, with symbolic rates and budgets taken
+    from `values` (LOOP_RATE is base_rate_hz). Offsets beyond a task's period wrap (mod its divisor),
+    so one table serves every loop rate; validate_schedule checks the result."""
+    out = []
+    for row in rows:
+        if row.needs and row.needs not in features:
+            continue
+        rate = base_rate_hz if row.rate == LOOP_RATE else values.get(row.rate, row.rate)
+        budget = values.get(row.budget_us, row.budget_us)
+        if isinstance(rate, str) or isinstance(budget, str):
+            raise ScheduleError(f"task {row.name!r}: no value for {rate if isinstance(rate, str) else budget!r}")
+        divisor = max(1, int(round(base_rate_hz / rate))) if rate > 0 else 1
+        out.append(TaskSpec(row.name, rate, row.offset % divisor, budget))
+    return out

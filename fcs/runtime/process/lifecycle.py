@@ -3,18 +3,17 @@
 - `StopFlag`: SIGINT / SIGTERM set a flag the loops poll; a second signal exits at once.
 - `Log`: one line per event to stdout, prefixed with the process name and its uptime; the
   orchestrator redirects stdout into the run folder (`fcs.log`, `plant.log`).
-- `write_json_atomic`: temp file + rename, so a killed process never leaves half a file.
+- the exit codes of both processes and of `hsv` (one definition).
 """
 from __future__ import annotations
 
-import json
 import os
 import signal
 import sys
 import threading
 import time
-from pathlib import Path
 
+# Exit codes: 0 done (or stopped by SIGINT/SIGTERM), 1 link or process failure, 2 bad input, 3 diverged.
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_DIVERGED = 0, 1, 2, 3
 
 
@@ -49,20 +48,3 @@ class Log:
     def __call__(self, msg: str) -> None:
         self.stream.write(f"[{self.name} {time.monotonic() - self.t0:9.3f}s] {msg}\n")
         self.stream.flush()
-
-
-def write_json_atomic(path: str | os.PathLike, data) -> None:
-    path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "w") as fh:
-        json.dump(data, fh, indent=2, default=_json_default)
-        fh.write("\n")
-    os.replace(tmp, path)
-
-
-def _json_default(o):
-    if hasattr(o, "item"):
-        return o.item()
-    if hasattr(o, "tolist"):
-        return o.tolist()
-    return str(o)

@@ -2,8 +2,12 @@
 from __future__ import annotations
 
 import argparse
+import math
 import uuid
 from pathlib import Path
+
+from fcs.runtime.executive import realtime as rt
+from fcs.runtime.telemetry.sink import TelemetrySinkError, parse_telemetry_spec
 
 
 class StartupError(ValueError):
@@ -39,15 +43,26 @@ def add_common_arguments(p: argparse.ArgumentParser, peer: str, rrd_name: str,
                    help=f"rerun recording id shared with the {peer} process (default: a new one)")
 
 
-def check_positive(args, names: tuple[str, ...]) -> None:
-    for name in names:
-        if getattr(args, name) <= 0:
-            raise StartupError(f"--{name.replace('_', '-')} must be positive")
+def in_range(args, name: str, lo: float, hi: float) -> None:
+    """args.<name> must be a finite number within [lo, hi], else StartupError naming the option."""
+    v = getattr(args, name)
+    if v is None:
+        return
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not lo <= v <= hi:
+        raise StartupError(f"--{name.replace('_', '-')} must be a finite number in [{lo:g}, {hi:g}], got {v!r}")
+
+
+def check_common(args) -> None:
+    """The common options' ranges (both processes)."""
+    in_range(args, "duration", 1e-3, 3600.0)
+    in_range(args, "spin_margin_us", 0.0, 1e6)
+    in_range(args, "spin_wait_us", 0.0, 1e6)
+    in_range(args, "telemetry_rate", 1, 100_000)
+    in_range(args, "pin_cpu", -1, 4095)
 
 
 def telemetry_sinks(args, run_dir: Path, rrd_name: str):
     """(SinkConfig, recording id) from --telemetry / --recording-id; StartupError if malformed."""
-    from fcs.runtime.telemetry.sink import TelemetrySinkError, parse_telemetry_spec
     try:
         sinks = parse_telemetry_spec(args.telemetry, default_rrd=str(run_dir / rrd_name))
     except TelemetrySinkError as exc:
@@ -60,7 +75,6 @@ def telemetry_sinks(args, run_dir: Path, rrd_name: str):
 def apply_realtime_settings(args, log):
     """CPU pinning and scheduling priority as asked; logs whether each took effect.
     Returns the priority result (to restore at exit) or None."""
-    from fcs.runtime.executive import realtime as rt
     if args.pin_cpu >= 0:
         r = rt.pin_cpu(args.pin_cpu)
         log(f"pin to CPU {args.pin_cpu}: {'ok' if r.ok else 'not applied'} ({r.detail})")

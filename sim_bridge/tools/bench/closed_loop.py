@@ -22,7 +22,8 @@ from fcs.law.flight_computer import FlightComputer
 from fcs.law.records import ActuatorCommand, SensorSample
 from fcs.icd.wire_units import quantise_command, quantise_sensor
 from sim_bridge.plant.model import coeffs, rhs
-from sim_bridge.tools.closed_loop import make_plant, run_inprocess
+from sim_bridge.plant.plant_sim import make_plant
+from sim_bridge.tools.closed_loop import run_inprocess
 from sim_bridge.tools.scenario import load_scenario
 
 

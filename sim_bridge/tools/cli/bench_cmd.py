@@ -15,7 +15,7 @@ def add_arguments(p) -> None:
 
 
 def main(args) -> int:
-    from sim_bridge.tools.bench.closed_loop import format_bench, run_bench
+    from sim_bridge.tools.bench.closed_loop import format_bench, run_bench  # scipy, rerun: only for `hsv bench`
     run_dir = new_run_dir("bench", args.out)
     results = run_bench(args.steps, args.loop_seconds, link=not args.no_link)
     write_json(run_dir / "bench.json", results)

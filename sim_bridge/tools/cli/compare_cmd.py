@@ -24,7 +24,7 @@ def add_arguments(p) -> None:
 
 
 def main(args) -> int:
-    from sim_bridge.tools.compare.campaign import run_comparison
+    from sim_bridge.tools.compare.campaign import run_comparison  # matplotlib, filterpy: only when comparing
     if args.duration is not None and not args.duration > 0:
         print(f"hsv: error: --duration must be positive, got {args.duration}", file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -4,17 +4,16 @@ from __future__ import annotations
 import sys
 
 from fcs.law.config import ConfigError
-from sim_bridge.tools.cli.rundir import new_run_dir, write_json
+from fcs.runtime.process.lifecycle import EXIT_BAD_INPUT
+from sim_bridge.tools.cli.run_results import finish
+from sim_bridge.tools.cli.rundir import new_run_dir
 from sim_bridge.tools.cli.telemetry_args import add_telemetry_arguments
-from sim_bridge.tools.cli.summary import format_summary
-from sim_bridge.app.history import save_history
-from sim_bridge.tools.metrics import compute_metrics
-from sim_bridge.tools.plots import plot_run
+from sim_bridge.tools.cli.two_process import run_two_process
+from sim_bridge.tools.closed_loop import run_inprocess
+from sim_bridge.tools.faults.spec import FaultSpecError, parse_fault_spec
 from sim_bridge.tools.scenario import ScenarioError, load_scenario, write_resolved_scenario
 
 HELP = "Fly a scenario and write metrics.json, history.npz and plots into a run folder under logs/."
-
-EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_DIVERGED = 0, 1, 2, 3
 
 
 def add_arguments(p) -> None:
@@ -57,33 +56,11 @@ def load_checked(args):
         return None
 
 
-def finish(sc, result, run_dir, plots: bool, extra_lines=None, extra_metrics=None) -> int:
-    """Write metrics.json, history.npz and the plot; print the summary; return the exit code."""
-    m = compute_metrics(result.history, sc, result.mode, result.diverged, result.divergence_reason)
-    m["wall_time_s"] = round(result.wall_s, 3)
-    if result.wall_s > 0:
-        m["x_realtime"] = round(result.steps_run * sc.dt_s / result.wall_s, 2)
-    m.update(extra_metrics or {})
-    m.update(result.extra)
-    write_json(run_dir / "metrics.json", m)
-    save_history(run_dir / "history.npz", result.history)
-    if plots and result.steps_run > 1:
-        plot_run(result.history, f"{sc.name}: {sc.description}", run_dir / f"{sc.name}.png",
-                 observer=sc.uses_observer)
-    print(format_summary(m, run_dir, extra_lines))
-    if result.diverged:
-        print(f"hsv: the vehicle diverged ({result.divergence_reason}) at t = "
-              f"{result.steps_run * sc.dt_s:.2f} s; what was recorded is in {run_dir}", file=sys.stderr)
-        return EXIT_DIVERGED
-    return EXIT_OK
-
-
 def main(args) -> int:
     sc = load_checked(args)
     if sc is None:
         return EXIT_BAD_INPUT
     if args.faults:
-        from sim_bridge.tools.faults.spec import FaultSpecError, parse_fault_spec
         if args.mode == "inprocess":
             print("hsv: error: --faults needs --mode lockstep or realtime (there is no link in process)",
                   file=sys.stderr)
@@ -96,8 +73,6 @@ def main(args) -> int:
     run_dir = new_run_dir(f"{sc.name}-{args.mode}", args.out)
     write_resolved_scenario(args.scenario, run_dir / "scenario.toml", **overrides(args))
     if args.mode == "inprocess":
-        from sim_bridge.tools.closed_loop import run_inprocess
         result = run_inprocess(sc)
         return finish(sc, result, run_dir, not args.no_plots)
-    from sim_bridge.tools.cli.two_process import run_two_process
     return run_two_process(sc, args, run_dir)

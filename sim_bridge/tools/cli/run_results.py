@@ -5,10 +5,15 @@ import json
 import sys
 from pathlib import Path
 
-from sim_bridge.app.history import load_history, merge_histories
+from fcs.runtime.executive.perf_io import load_histogram, load_perf
+from fcs.runtime.executive.report import format_timing_table, timing_report, write_timing_json, write_timing_png
+from fcs.runtime.process.lifecycle import EXIT_DIVERGED, EXIT_FAILED, EXIT_OK
+from sim_bridge.app.history import load_history, merge_histories, save_history
+from sim_bridge.tools.cli.rundir import write_json
+from sim_bridge.tools.cli.summary import format_summary
+from sim_bridge.tools.cli.telemetry_args import merge_run_recording
 from sim_bridge.tools.closed_loop import RunResult
-
-EXIT_OK, EXIT_FAILED, EXIT_DIVERGED = 0, 1, 3
+from sim_bridge.tools.metrics import compute_metrics
 
 
 def _read_json(path: Path) -> dict:
@@ -27,8 +32,6 @@ def _read_history(path: Path) -> dict:
 
 def write_timing(run_dir: Path, plant: dict, floor: dict | None = None) -> dict | None:
     """timing.json and timing.png of a real-time run (fcs executive + plant latency)."""
-    from fcs.runtime.executive.perf_io import load_histogram, load_perf
-    from fcs.runtime.executive.report import format_timing_table, timing_report, write_timing_json, write_timing_png
     try:
         perf = load_perf(run_dir / "fcs_perf.npz")
         latency = load_histogram(run_dir / "plant_latency.npz")
@@ -46,7 +49,6 @@ def write_timing(run_dir: Path, plant: dict, floor: dict | None = None) -> dict 
 
 def collect_results(sc, args, run_dir: Path, plant_rc, fcs_rc, stop_signal, wall_s: float,
                     proxy_stats: dict | None) -> int:
-    from sim_bridge.tools.cli.run_cmd import finish
     plant = _read_json(run_dir / "plant_summary.json")
     fcs = _read_json(run_dir / "fcs_summary.json")
     hist = merge_histories(_read_history(run_dir / "plant_history.npz"), _read_history(run_dir / "fcs_history.npz"))
@@ -55,7 +57,6 @@ def collect_results(sc, args, run_dir: Path, plant_rc, fcs_rc, stop_signal, wall
               f"see {run_dir}/plant.log and fcs.log", file=sys.stderr)
         return EXIT_FAILED
     steps = len(hist["t_s"])
-    from sim_bridge.tools.cli.telemetry_args import merge_run_recording
     tlm = merge_run_recording(run_dir, hist, getattr(args, "recording_id", None), args.telemetry_rate) \
         if getattr(args, "telemetry", "off") == "on" else {"run_rrd": None}
     for side, summ in (("plant", plant), ("fcs", fcs)):
@@ -116,4 +117,26 @@ def collect_results(sc, args, run_dir: Path, plant_rc, fcs_rc, stop_signal, wall
         print(f"hsv: a process failed (plant exit {plant_rc}, fcs exit {fcs_rc}); see {run_dir}/plant.log "
               f"and fcs.log", file=sys.stderr)
         return EXIT_FAILED
+    return EXIT_OK
+
+
+def finish(sc, result, run_dir, plots: bool, extra_lines=None, extra_metrics=None) -> int:
+    """Write metrics.json, history.npz and the plot; print the summary; return the exit code."""
+    m = compute_metrics(result.history, sc, result.mode, result.diverged, result.divergence_reason)
+    m["wall_time_s"] = round(result.wall_s, 3)
+    if result.wall_s > 0:
+        m["x_realtime"] = round(result.steps_run * sc.dt_s / result.wall_s, 2)
+    m.update(extra_metrics or {})
+    m.update(result.extra)
+    write_json(run_dir / "metrics.json", m)
+    save_history(run_dir / "history.npz", result.history)
+    if plots and result.steps_run > 1:
+        from sim_bridge.tools.plots import plot_run  # matplotlib: only when a plot is drawn
+        plot_run(result.history, f"{sc.name}: {sc.description}", run_dir / f"{sc.name}.png",
+                 observer=sc.uses_observer)
+    print(format_summary(m, run_dir, extra_lines))
+    if result.diverged:
+        print(f"hsv: the vehicle diverged ({result.divergence_reason}) at t = "
+              f"{result.steps_run * sc.dt_s:.2f} s; what was recorded is in {run_dir}", file=sys.stderr)
+        return EXIT_DIVERGED
     return EXIT_OK

@@ -5,7 +5,7 @@ import os
 import time
 from pathlib import Path
 
-from fcs.runtime.process.lifecycle import write_json_atomic
+from fcs.runtime.process.files import write_json_atomic
 
 
 def logs_root() -> Path:

@@ -18,7 +18,7 @@ def add_arguments(p) -> None:
 
 
 def main(args) -> int:
-    from fcs.runtime.telemetry.screenshot import ScreenshotUnavailable, render_screenshot
+    from fcs.runtime.telemetry.screenshot import ScreenshotUnavailable, render_screenshot  # rerun: only here
     src = Path(args.run)
     rrd = src / "run.rrd" if src.is_dir() else src
     if not rrd.is_file():

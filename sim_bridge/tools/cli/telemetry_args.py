@@ -7,6 +7,10 @@ from pathlib import Path
 
 import numpy as np
 
+from fcs.icd.telemetry import observer_error_schema
+from fcs.runtime.telemetry.merge import merge_rrd
+from fcs.runtime.telemetry.sink import display_available
+
 DEFAULT_SERVE_PORT = 9877
 VIEWER_URL = "rerun+http://127.0.0.1:9876/proxy"
 
@@ -34,7 +38,6 @@ def process_telemetry_args(args) -> tuple[list[str], list[str]]:
         plant.append(f"connect:{args.connect}")
         fcs.append(f"connect:{args.connect}")
     if args.viewer:
-        from fcs.runtime.telemetry.sink import display_available
         if display_available():
             plant.append("viewer")  # the plant starts first and spawns it; the fcs connects to it
             fcs.append(f"connect:{VIEWER_URL}")
@@ -60,11 +63,10 @@ def write_observer_error(path: Path, hist: dict, rid: str, rate_hz: int) -> bool
     processes' data), as a recording of its own to merge into the run's."""
     if "gamma_est_rad" not in hist or not np.any(np.isfinite(hist["gamma_est_rad"])):
         return False
-    import rerun as rr
+    import rerun as rr  # heavy: only when the run's recording is written
     t = hist["t_s"]
     step = max(1, int(round(1.0 / (rate_hz * (t[1] - t[0])))) if len(t) > 1 else 1)
     sel = slice(0, len(t), step)
-    from sim_bridge.app.telemetry import observer_error_schema
     rec = rr.RecordingStream("hsv-hil", recording_id=rid)
     rec.save(str(path))
     times = rr.TimeColumn("sim_time", duration=t[sel])
@@ -80,7 +82,6 @@ def write_observer_error(path: Path, hist: dict, rid: str, rate_hz: int) -> bool
 
 def merge_run_recording(run_dir: Path, hist: dict, rid: str | None, rate_hz: int) -> dict:
     """RUN_DIR/run.rrd from plant.rrd, fcs.rrd and the observer error; returns what happened."""
-    from fcs.runtime.telemetry.merge import merge_rrd
     parts = [p for p in (run_dir / "plant.rrd", run_dir / "fcs.rrd") if p.exists()]
     if not parts:
         return {"run_rrd": None}

@@ -7,8 +7,13 @@ slips, late commands, and the executive's jitter as a ratio to the floor.
 """
 from __future__ import annotations
 
+from fcs.runtime.executive.floor import measure_spin_floor
+from fcs.runtime.process.lifecycle import EXIT_BAD_INPUT
+from sim_bridge.tools.cli.run_cmd import add_passthrough_arguments, load_checked
 from sim_bridge.tools.cli.rundir import new_run_dir
 from sim_bridge.tools.cli.telemetry_args import add_telemetry_arguments
+from sim_bridge.tools.cli.two_process import run_two_process
+from sim_bridge.tools.scenario import write_resolved_scenario
 
 HELP = "Real-time timing test of both processes (timing.json, timing.png, a one-screen table)."
 
@@ -27,15 +32,10 @@ def add_arguments(p) -> None:
                         "spin the whole period; e.g. 300 sleeps most of it)")
     p.add_argument("--out", help="run folder (default: a new folder under logs/)")
     add_telemetry_arguments(p)
-    from sim_bridge.tools.cli.run_cmd import add_passthrough_arguments
     add_passthrough_arguments(p)
 
 
 def main(args) -> int:
-    from fcs.runtime.executive.floor import measure_spin_floor
-    from sim_bridge.tools.cli.run_cmd import EXIT_BAD_INPUT, load_checked
-    from sim_bridge.tools.cli.two_process import run_two_process
-    from sim_bridge.tools.scenario import write_resolved_scenario
     if args.rate <= 0 or 1_000_000 % args.rate:
         print(f"hsv: error: --rate {args.rate} must divide 1 MHz (a whole number of microseconds per step)")
         return EXIT_BAD_INPUT

@@ -15,15 +15,15 @@ import time
 from pathlib import Path
 
 from fcs.icd.key_file import generate_key_file
+from fcs.runtime.process.lifecycle import EXIT_FAILED
 from sim_bridge.tools.cli.process_pair import ChildProcess, wait_ready_file
+from sim_bridge.tools.cli.run_results import collect_results
 from sim_bridge.tools.cli.rundir import write_json
 from sim_bridge.tools.cli.telemetry_args import process_telemetry_args, recording_id
-
-EXIT_FAILED = 1
+from sim_bridge.tools.faults.process_launcher import FaultProxyProcess
 
 
 def run_two_process(sc, args, run_dir: Path) -> int:
-    from sim_bridge.tools.cli.run_results import collect_results
     mode = args.mode
     key_path = run_dir / "link.key"
     generate_key_file(key_path, overwrite=True)
@@ -51,7 +51,6 @@ def run_two_process(sc, args, run_dir: Path) -> int:
             return EXIT_FAILED
         port = info["port"]
         if getattr(args, "faults", None):
-            from sim_bridge.tools.faults.process_launcher import FaultProxyProcess
             proxy = FaultProxyProcess(args.faults, port, work_dir=run_dir)
             proxy.start()
             port = proxy.listen_port

@@ -58,20 +58,23 @@ def build_scenario(scenario: str, plant_preset: str, row: str, sensors: str,
 
 
 class TimedEstimator:
-    """Wraps a flight-computer estimator; times its calls into preallocated arrays [ns]."""
+    """Wraps a flight-computer estimator (fcs.law.estimation.estimator.Estimator); times its calls into
+    preallocated arrays [ns]: each output + advance pair (the loop-rate part) and each slow-task correct."""
 
     def __init__(self, inner, n_steps: int) -> None:
         self.inner = inner
         self.name = inner.name
         self.required_valid = inner.required_valid
-        self.is_ukf = hasattr(inner, "correct")
-        if self.is_ukf:
-            self.correct_rate_hz = inner.correct_rate_hz
+        self.correct_rate_hz = inner.correct_rate_hz
+        self.is_ukf = inner.correct_rate_hz > 0
         self.loop_ns = np.zeros(n_steps, dtype=np.int64)
         self.correct_ns = np.zeros(n_steps, dtype=np.int64)
         self.n_loop = self.n_correct = 0
         self.corrected = False
         self._out_ns = 0
+
+    frozen = property(lambda self: self.inner.frozen, lambda self, v: setattr(self.inner, "frozen", v))
+    correction_due = property(lambda self: self.inner.correction_due)
 
     def reset(self, s) -> None:
         self.inner.reset(s)
@@ -84,6 +87,12 @@ class TimedEstimator:
 
     def set_state(self, d: dict) -> None:
         self.inner.set_state(d)
+
+    def take_reset_event(self) -> bool:
+        return self.inner.take_reset_event()
+
+    def networks(self) -> dict:
+        return self.inner.networks()
 
     def output(self, s, est) -> None:
         t0 = time.perf_counter_ns()
@@ -98,12 +107,8 @@ class TimedEstimator:
             self.loop_ns[self.n_loop] = self._out_ns + (t1 - t0)
             self.n_loop += 1
 
-    @property
-    def correction_due(self) -> bool:
-        return self.is_ukf and self.inner.correction_due
-
     def correct(self, tick: int) -> bool:
-        """The UKF's slow task, timed (the runner calls it as the executive would)."""
+        """The UKF's slow task, timed (the executive runs it after the control task)."""
         t0 = time.perf_counter_ns()
         done = self.inner.correct(tick)
         if self.n_correct < len(self.correct_ns):
@@ -111,18 +116,6 @@ class TimedEstimator:
             self.n_correct += 1
         self.corrected = True
         return done
-
-    @property
-    def frozen(self) -> bool:
-        return getattr(self.inner, "frozen", False)
-
-    @frozen.setter
-    def frozen(self, value: bool) -> None:
-        if hasattr(self.inner, "frozen"):
-            self.inner.frozen = value
-
-    def networks(self) -> dict:
-        return self.inner.networks()
 
 
 def _us_stats(ns: np.ndarray) -> dict:

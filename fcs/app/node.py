@@ -1,0 +1,204 @@
+"""The flight computer's node: the control cycle on its executive, behind any link.
+
+One node runs the fcs process (over UDP, fcs.app.plant_link) and the in-process closed loop (over an
+in-memory link, sim_bridge.tools.closed_loop): the same task table, the same control task, the same
+recorder, so lockstep and in-process histories are equal by construction. The task table (checked at
+start-up by fcs.runtime.executive.schedule; a task whose feature is off is not in the table):
+
+  task          rate             does
+  control       loop (1 kHz)     newest sample -> estimator -> guidance (24) -> DSC + PI -> command
+  estimator     the estimator's  the UKF's filterpy correction (only with a slow estimator task)
+  telemetry     --telemetry-rate one row of signals into the shared-memory ring
+  link          10 Hz            datagram rates, new rejects and estimator resets -> events
+  housekeeping  1 Hz             HEARTBEAT, TIMESYNC, HSV_LINK_STATUS, executive events -> log, gc
+  checkpoint    1 Hz             adaptive state to the checkpoint writer thread
+
+Safe mode (real time): no valid sample for `sensor_timeout_ms` -> hold the last commands, adaptation
+and integrators frozen; on the next sample the observer is re-seeded and the commands fade back in.
+"""
+from __future__ import annotations
+
+from fcs.app.recorder import FcsRecorder
+from fcs.law.flight_computer import FlightComputer
+from fcs.law.input_check import REASONS
+from fcs.law.mission import Mission
+from fcs.runtime.executive import events as exec_events
+from fcs.runtime.executive.executive import Executive
+from fcs.runtime.executive.perf import C_LATE_SAMPLES
+from fcs.runtime.executive.realtime import collect_since_freeze
+from fcs.runtime.executive.schedule import LOOP_RATE, TaskRow, task_table
+
+FCS_TASKS = (
+    TaskRow("control", LOOP_RATE, 0, "control_budget_us"),
+    TaskRow("estimator", "estimator_rate_hz", 5, "estimator_budget_us", needs="estimator"),
+    TaskRow("telemetry", "telemetry_rate_hz", 0, 100.0, needs="telemetry"),
+    TaskRow("link", 10, 3, 200.0, needs="link"),
+    TaskRow("housekeeping", 1, 7, 600.0, needs="link"),
+    TaskRow("checkpoint", 1, 500, 600.0, needs="checkpoint"),
+)
+LINK_TASK_RATE_HZ = 10.0
+
+# Events of the node (rendered by fcs.app.telemetry's table); value in the comment.
+EV_SAFE_MODE_ON = 10      # sensor silence when entered [ms]
+EV_SAFE_MODE_OFF = 11     # step at which samples came back
+EV_TASK_OVERRUN = 12      # compute [us] (already throttled by the executive)
+EV_SLIP = 13              # ticks skipped
+EV_ESTIMATOR_RESET = 16   # resets so far (the UKF's covariance went bad; re-initialised)
+
+
+class FcsStatus:
+    """The node's own status, read by name (telemetry): last cycle's timing and the link's figures."""
+
+    __slots__ = ("period_error_us", "compute_us", "_node")
+
+    def __init__(self, node: "FcsNode") -> None:
+        self.period_error_us = 0.0
+        self.compute_us = 0.0
+        self._node = node
+
+    overruns = property(lambda self: self._node.exec.perf.task_overruns_total)
+    late_samples = property(lambda self: self._node.exec.perf.counter(C_LATE_SAMPLES))
+    rx_rate_hz = property(lambda self: self._node.link.rx_rate_hz)
+    tx_rate_hz = property(lambda self: self._node.link.tx_rate_hz)
+    foreign_in = property(lambda self: self._node.link.foreign_in)
+
+
+class _Quiet:
+    """Telemetry stand-in when telemetry is off: events go nowhere."""
+
+    def event(self, code: int, value: float) -> None:
+        pass
+
+    def report_rejects(self) -> None:
+        pass
+
+
+class FcsNode:
+    """FlightComputer + recorder + executive over `link`; `cycle(tick)` runs one executive cycle.
+
+    clock: the executive's clock (MonotonicClock; its compute times are the perf figures).
+    features: which optional tasks exist ("link", "checkpoint"; "estimator" and "telemetry" follow
+    from the mission and `telemetry`). budgets: control_budget_us, estimator_budget_us [us].
+    """
+
+    def __init__(self, mission: Mission, link, clock, *, features=(), budgets=None, realtime: bool = False,
+                 sensor_timeout_ms: float = 20.0, telemetry_rate_hz: int = 100, telemetry_factory=None,
+                 checkpoint=None, log=None) -> None:
+        self.m = mission
+        self.link = link
+        self.fc = FlightComputer(mission.fcs, mission.schedule)
+        self.rec = FcsRecorder(mission.n_steps)
+        self.status = FcsStatus(self)
+        self.realtime = realtime
+        self.sensor_timeout_ns = int(sensor_timeout_ms * 1e6)
+        self.ckpt = checkpoint
+        self.log = log or (lambda msg: None)
+        self.rate_hz = int(round(1.0 / mission.dt_s))
+        self.safe_entries = 0
+        self.safe_enter_delays_ms: list[float] = []
+        self.estimator_resets = 0
+        self.last_step_done = -1
+        self.resumed_from_step = None
+        feats = set(features)
+        est_rate = self.fc.estimator.correct_rate_hz
+        if est_rate:
+            feats.add("estimator")
+        self.tlm = telemetry_factory(self) if telemetry_factory is not None else None
+        if self.tlm is not None:
+            feats.add("telemetry")
+        values = {"estimator_rate_hz": est_rate, "telemetry_rate_hz": telemetry_rate_hz,
+                  "control_budget_us": 300.0, "estimator_budget_us": 650.0, **(budgets or {})}
+        self.tasks = task_table(FCS_TASKS, self.rate_hz, values, feats)
+        callbacks = {"control": self._control, "estimator": self.fc.estimator_task, "link": self._link,
+                     "housekeeping": self._housekeeping, "checkpoint": self._checkpoint,
+                     "telemetry": self.tlm.task if self.tlm is not None else None}
+        self.exec = Executive(self.rate_hz, self.tasks, {t.name: callbacks[t.name] for t in self.tasks}, clock)
+        self._events = self.tlm if self.tlm is not None else _Quiet()
+
+    # -- the cycle ----------------------------------------------------------------------------------
+    def cycle(self, tick: int) -> bool:
+        """One executive cycle for base tick `tick` (lockstep / in process: the sample's step)."""
+        return self.exec.run_cycle(tick)
+
+    def resume(self, state: dict, meta: dict) -> None:
+        """Warm restart from a checkpoint of this mission (fcs.app.checkpoint)."""
+        self.fc.set_state(state)
+        self.resumed_from_step = int(meta["step"])
+
+    # -- tasks --------------------------------------------------------------------------------------
+    def _control(self, tick: int, now_ns: int) -> None:
+        ticker = self.exec.ticker
+        if ticker is not None:
+            self.status.period_error_us = (now_ns - ticker.deadline_ns) / 1000.0
+        link = self.link
+        if self.realtime:
+            link.drain()
+            if link.sample.step < tick:
+                self.exec.perf.note_late_sample()  # the sample for this tick is not here (yet)
+            if not link.have_new:
+                self._watch_sensor_silence(now_ns)
+        if link.have_new:
+            link.have_new = False
+            self._step(link.sample)
+        self.status.compute_us = (self.exec.clock.now_ns() - now_ns) / 1000.0
+
+    def _step(self, s) -> None:
+        fc = self.fc
+        if fc.safe_mode:
+            fc.leave_safe_mode(s)
+            self._events.event(EV_SAFE_MODE_OFF, s.step)
+            self.log(f"sensor samples back at step {s.step}: safe mode off, observer re-seeded")
+        cmd = fc.step(s, s.step)
+        self.rec.record(s.step, fc.signals)
+        self.link.send_command(cmd)
+        self.last_step_done = s.step
+
+    def _watch_sensor_silence(self, now_ns: int) -> None:
+        silence_ns = now_ns - self.link.last_rx_ns
+        if not self.fc.safe_mode and silence_ns > self.sensor_timeout_ns:
+            self.fc.enter_safe_mode()
+            self.safe_entries += 1
+            self._events.event(EV_SAFE_MODE_ON, silence_ns / 1e6)
+            if len(self.safe_enter_delays_ms) < 100:
+                self.safe_enter_delays_ms.append(silence_ns / 1e6)
+
+    def _link(self, tick: int, now_ns: int) -> None:
+        self.link.update_rates(1.0 / LINK_TASK_RATE_HZ)
+        self._events.report_rejects()
+        if self.fc.estimator.take_reset_event():  # the UKF re-initialised itself from the measurements
+            self.estimator_resets += 1
+            self._events.event(EV_ESTIMATOR_RESET, self.estimator_resets)
+
+    def _housekeeping(self, tick: int, now_ns: int) -> None:
+        self.link.housekeeping(self.fc.safe_mode, now_ns)
+        for e in self.exec.events.drain():
+            self.log(self.exec.format_event(e))
+            if e.code == exec_events.EV_TASK_OVERRUN:
+                self._events.event(EV_TASK_OVERRUN, e.value)
+            elif e.code == exec_events.EV_SLIP:
+                self._events.event(EV_SLIP, e.value)
+        collect_since_freeze(tick, now_ns)
+
+    def _checkpoint(self, tick: int, now_ns: int) -> None:
+        """Adaptive state to the writer thread (1 Hz; allocates a few kB, off the 1 kHz path)."""
+        if self.last_step_done >= 0:
+            self.ckpt.capture(self.fc.state(), {"mission": self.m.name, "estimator": self.m.fcs.estimator,
+                                                "step": self.last_step_done})
+
+    # -- results ------------------------------------------------------------------------------------
+    def summary(self) -> dict:
+        ex = self.exec.summary()
+        return {
+            "mission": self.m.name,
+            "estimator": self.m.fcs.estimator,
+            "last_step": self.last_step_done,
+            "input_rejects": dict(zip(REASONS, self.fc.input_rejects)),
+            "safe_mode_entries": self.safe_entries,
+            "estimator_resets": self.estimator_resets,
+            "safe_mode_entry_after_ms": self.safe_enter_delays_ms,
+            "achieved_rate_hz": round(ex["cycles_run"] / ex["span_s"], 2) if ex["span_s"] else None,
+            "executive": ex,
+            "telemetry": self.tlm.rec.summary() if self.tlm is not None else None,
+            "checkpoint": self.ckpt.summary() if self.ckpt is not None else None,
+            "resumed_from_step": self.resumed_from_step,
+        }

@@ -1,0 +1,100 @@
+"""The `fcs` process's options: the command line, parsed into one typed, checked record.
+
+Every numeric option is checked for finiteness and its documented range here, before anything is
+created (StartupError names the option; the process exits 2). `hsv run` calls `parse_options` on the
+arguments it is about to pass, so a bad option is refused before either process starts.
+"""
+from __future__ import annotations
+
+import argparse
+from dataclasses import dataclass, fields
+from pathlib import Path
+
+from fcs.runtime.process.options import StartupError, add_common_arguments, check_common, in_range
+
+
+@dataclass(frozen=True)
+class FcsOptions:
+    """What the flight-computer process was asked to do (units in the names)."""
+
+    scenario: str
+    key_file: str
+    mode: str = "lockstep"                  # lockstep | realtime (inprocess: driven by the closed loop)
+    run_dir: str = "."
+    ready_file: str | None = None
+    duration: float | None = None
+    config: str | None = None
+    plant_port: int = 14600
+    port: int = 0
+    control_budget_us: float = 300.0
+    estimator_budget_us: float = 650.0
+    sensor_timeout_ms: float = 20.0
+    idle_timeout_s: float = 10.0
+    phase_us: float = 250.0
+    spin_margin_us: float = 1000.0
+    spin_wait_us: float = 2000.0
+    pin_cpu: int = -1
+    rt_priority: bool = False
+    telemetry: str = "off"
+    telemetry_rate: int = 100
+    recording_id: str = ""
+    resume: str | None = None
+    no_checkpoint: bool = False
+    no_blueprint: bool = False
+
+    @property
+    def checkpoint_path(self) -> str | None:
+        return None if self.no_checkpoint else str(Path(self.run_dir) / "fcs_checkpoint.bin")
+
+
+def build_parser(description: str = "") -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="fcs", description=description,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--scenario", required=True,
+                   help="scenario TOML path (e.g. sim_bridge/scenarios/fig6.toml): the flight computer reads "
+                        "its commands, gains and estimator from it")
+    add_common_arguments(p, peer="plant", rrd_name="fcs.rrd", spin_margin_us=1000.0,
+                         spin_note=": the whole period, the flight computer owns a core as on a HIL rig; "
+                                   "a smaller margin shares the CPU but wakes on cold caches")
+    p.add_argument("--config", help="TOML of gain overrides (same keys as the scenario's [fcs] table), applied last")
+    p.add_argument("--plant-port", type=int, default=14600, help="the plant's UDP port on 127.0.0.1 (default 14600)")
+    p.add_argument("--port", type=int, default=0, help="own UDP port on 127.0.0.1 (default 0: any free port)")
+    p.add_argument("--control-budget-us", type=float, default=300.0,
+                   help="time budget of the 1 kHz control task; runs over it are counted as overruns (default 300)")
+    p.add_argument("--estimator-budget-us", type=float, default=650.0,
+                   help="time budget of the slow estimator task (the UKF's 50 Hz correction, about 450 us; "
+                        "default 650, with the control task's it must fit one period)")
+    p.add_argument("--sensor-timeout-ms", type=float, default=20.0,
+                   help="realtime: safe mode after this long without a valid sensor sample (default 20)")
+    p.add_argument("--idle-timeout-s", type=float, default=10.0,
+                   help="give up when the plant has been silent this long (default 10)")
+    p.add_argument("--phase-us", type=float, default=250.0,
+                   help="realtime: run each cycle this long after the plant's sample grid (default 250); "
+                        "fcs_summary.json's sample_arrival_after_grid_us shows how late samples arrive, and "
+                        "a sample later than this waits for the next cycle (counted as a late sample)")
+    p.add_argument("--resume", nargs="?", const="", metavar="CHECKPOINT",
+                   help="warm restart: restore the adaptive state from CHECKPOINT (default RUN_DIR/fcs_checkpoint.bin) "
+                        "and take over control from the live plant")
+    p.add_argument("--no-checkpoint", action="store_true",
+                   help="do not write RUN_DIR/fcs_checkpoint.bin (default: written atomically at 1 Hz)")
+    p.add_argument("--no-blueprint", action="store_true",
+                   help="do not send the run's dashboard (by default the fcs sends it: it knows both sides' channels)")
+    return p
+
+
+def parse_options(argv: list[str] | None, description: str = "") -> FcsOptions:
+    """FcsOptions from a command line; argparse exits 2 on syntax, StartupError on a bad value."""
+    args = build_parser(description).parse_args(argv)
+    check_common(args)
+    in_range(args, "plant_port", 1, 65535)
+    in_range(args, "port", 0, 65535)
+    in_range(args, "control_budget_us", 1.0, 1e6)
+    in_range(args, "estimator_budget_us", 1.0, 1e6)
+    in_range(args, "sensor_timeout_ms", 1.0, 60_000.0)
+    in_range(args, "idle_timeout_s", 0.1, 3600.0)
+    in_range(args, "phase_us", 0.0, 1e6)
+    names = {f.name for f in fields(FcsOptions)}
+    return FcsOptions(**{k: v for k, v in vars(args).items() if k in names})
+
+
+__all__ = ["FcsOptions", "StartupError", "build_parser", "parse_options"]

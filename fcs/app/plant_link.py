@@ -1,0 +1,125 @@
+"""The flight computer's end of the MAVLink link to the plant: endpoint + codec, one record in, one out.
+
+`handle(n)` decodes one received datagram (in `ep.rx_buf`): an accepted HSV_SENSOR lands in `sample`
+and sets `have_new`; in lockstep a duplicate of the last sample (the plant resent it: our command
+was lost) is answered with the same command, re-signed; TIMESYNC requests are answered and replies
+measured. `drain()` handles what is pending (real time). `send_command`, `housekeeping` (HEARTBEAT,
+TIMESYNC, HSV_LINK_STATUS at 1 Hz) and `update_rates` (10 Hz) are the node's outputs. The in-process
+closed loop has an in-memory link with the same attributes (sim_bridge.tools.closed_loop).
+"""
+from __future__ import annotations
+
+from fcs.icd import reasons as R
+from fcs.icd.codec import fcs_codec
+from fcs.icd.endpoint import UdpEndpoint
+from fcs.icd.standard import (CUSTOM_MODE_NORMAL, CUSTOM_MODE_SAFE, TimesyncStats, heartbeat, timesync_reply,
+                              timesync_request)
+from fcs.law.records import PLANT_END_OF_RUN, ActuatorCommand, SensorSample
+from fcs.runtime.executive.clock import monotonic_ns
+
+
+class PlantLink:
+    """UDP to the plant at 127.0.0.1:plant_port (the peer is fixed: foreign sources are dropped)."""
+
+    def __init__(self, key: bytes, port: int, plant_port: int, lockstep: bool) -> None:
+        self.enc, self.rx = fcs_codec(key)
+        self.d = self.rx.dialect
+        self.ep = UdpEndpoint(port, peer=("127.0.0.1", plant_port), lock_peer=True, rx_timestamps=not lockstep)
+        self.lockstep = lockstep
+        self.sample = SensorSample()
+        self.have_new = False
+        self.end_seen = False
+        self.last_rx_ns = 0             # when the last sample was accepted [ns, CLOCK_MONOTONIC]
+        self.on_sample = None           # callback(rx_mono_ns) for each accepted sample (real-time pacing)
+        self.last_command: ActuatorCommand | None = None
+        self.timesync = TimesyncStats()
+        self.commands_sent = 0
+        self.duplicates_answered = 0
+        self.rx_rate_hz = self.tx_rate_hz = 0.0
+        self._rx_prev = self._tx_prev = 0
+
+    @property
+    def counts(self):
+        """Datagrams by reason code (fcs.icd.reasons)."""
+        return self.rx.counts
+
+    @property
+    def foreign_in(self) -> int:
+        return self.ep.foreign_in
+
+    def handle(self, n: int) -> int:
+        """Decode one datagram of length n; returns its reason code."""
+        r = self.rx.decode(self.ep.rx_buf, n, self.sample)
+        if r == R.ACCEPTED:
+            self.last_rx_ns = monotonic_ns()
+            if self.sample.plant_flags & PLANT_END_OF_RUN:
+                self.end_seen = True
+            else:
+                self.have_new = True
+                if self.on_sample is not None:
+                    self.on_sample(self.ep.rx_mono_ns)
+        elif r == R.DUPLICATE and self.lockstep and self.last_command is not None:
+            if self.ep.send(self.enc.encode_command(self.last_command)):
+                self.duplicates_answered += 1
+        elif r == R.OTHER:
+            self._other()
+        return r
+
+    def _other(self) -> None:
+        msg = self.rx.other_message()
+        if msg is not None and msg.get_type() == "TIMESYNC":
+            if msg.tc1 == 0:
+                self.send_message(timesync_reply(self.d, msg, monotonic_ns()))
+            else:
+                self.timesync.on_reply(msg, monotonic_ns())
+
+    def drain(self) -> None:
+        """Handle every datagram pending now."""
+        while True:
+            n = self.ep.recv_nowait()
+            if n < 0:
+                return
+            self.handle(n)
+
+    def send_command(self, cmd: ActuatorCommand) -> bool:
+        self.last_command = cmd
+        if self.ep.send(self.enc.encode_command(cmd)):
+            self.commands_sent += 1
+            return True
+        return False
+
+    def send_message(self, msg) -> None:
+        self.ep.send(self.enc.encode_message(msg))
+
+    def hello(self) -> None:
+        """A signed HEARTBEAT: the plant learns our address from it (we speak first)."""
+        self.send_message(heartbeat(self.d))
+
+    def housekeeping(self, safe_mode: bool, now_ns: int) -> None:
+        """1 Hz: HEARTBEAT (custom mode normal / safe), TIMESYNC request, HSV_LINK_STATUS."""
+        self.send_message(heartbeat(self.d, critical=safe_mode,
+                                    custom_mode=CUSTOM_MODE_SAFE if safe_mode else CUSTOM_MODE_NORMAL))
+        self.send_message(timesync_request(self.d, monotonic_ns()))
+        self.ep.send(self.enc.encode_link_status(now_ns // 1000, self.ep.datagrams_in, self.ep.datagrams_out,
+                                                 self.rx.steps_skipped, 0, self.rx.counts))
+
+    def update_rates(self, period_s: float) -> None:
+        """Datagram rates over the last `period_s` [Hz]."""
+        ep = self.ep
+        self.rx_rate_hz = (ep.datagrams_in - self._rx_prev) / period_s
+        self.tx_rate_hz = (ep.datagrams_out - self._tx_prev) / period_s
+        self._rx_prev, self._tx_prev = ep.datagrams_in, ep.datagrams_out
+
+    def summary(self) -> dict:
+        return {
+            "commands_sent": self.commands_sent,
+            "duplicates_answered": self.duplicates_answered,
+            "end_of_run_seen": self.end_seen,
+            "link_rejects": {**{k: v for k, v in R.counts_by_name(self.rx.counts).items() if v},
+                             **({"foreign_source": self.ep.foreign_in} if self.ep.foreign_in else {})},
+            "steps_skipped": self.rx.steps_skipped,
+            "timesync": self.timesync.summary(),
+        }
+
+    def close(self) -> None:
+        self.ep.close()

@@ -1,0 +1,123 @@
+"""The plant's end of the MAVLink link to the flight computer: endpoint + codec + the run's .tlog.
+
+The plant listens on its port and learns the flight computer's address from the first authentic
+message (it speaks first). `handle(n)` decodes one received datagram (in `ep.rx_buf`): an accepted
+HSV_ACTUATOR lands in `cmd` and is passed to `on_command(cmd, rx_mono_ns)` (the node decides what to
+do with it); authentic frames go to the .tlog; TIMESYNC requests are answered. `publish(sample)` sends
+a sensor sample; `send_message` any standard message (also to a ground station's port when asked).
+The in-process closed loop has an in-memory link with the same attributes (sim_bridge.tools.closed_loop).
+"""
+from __future__ import annotations
+
+from fcs.icd import reasons as R
+from fcs.icd.codec import plant_codec
+from fcs.icd.endpoint import UdpEndpoint
+from fcs.icd.standard import timesync_reply
+from fcs.icd.tlog_writer import TlogWriter
+from fcs.law.records import ActuatorCommand
+from fcs.runtime.executive.clock import monotonic_ns
+from fcs.runtime.executive.histogram import LatencyHistogram
+
+
+class FcsLink:
+    """UDP from/to the flight computer; every frame sent or accepted into the tlog (if any)."""
+
+    def __init__(self, key: bytes, port: int, tlog_path: str | None = None, gcs_port: int = 0) -> None:
+        self.enc, self.rx = plant_codec(key)
+        self.d = self.rx.dialect
+        self.ep = UdpEndpoint(port, rx_timestamps=True)
+        self.gcs_ep = UdpEndpoint(0, peer=("127.0.0.1", gcs_port)) if gcs_port else None
+        self.tlog = TlogWriter(tlog_path) if tlog_path else None
+        self.cmd = ActuatorCommand()
+        self.on_command = None          # callback(cmd, rx_mono_ns) for each accepted command
+        self.connected = False          # an authentic message from the flight computer has arrived
+        self.latency = LatencyHistogram(n_bins=5000, bin_ns=1000)
+        self.last_latency_ns = 0
+        self.resends = 0
+        self.rx_rate_hz = self.tx_rate_hz = 0.0
+        self._rx_prev = self._tx_prev = 0
+
+    @property
+    def counts(self):
+        """Datagrams by reason code (fcs.icd.reasons)."""
+        return self.rx.counts
+
+    def handle(self, n: int) -> int:
+        """Decode one datagram of length n; authentic ones adopt the peer, go to the tlog and are handled."""
+        r = self.rx.decode(self.ep.rx_buf, n, self.cmd)
+        if R.is_authentic(r):
+            self.ep.adopt_source()
+            self.connected = True
+            if self.tlog is not None:
+                self.tlog.append(memoryview(self.ep.rx_buf)[:n])
+            if r == R.ACCEPTED:
+                if self.on_command is not None:
+                    self.on_command(self.cmd, self.ep.rx_mono_ns)
+            else:
+                self._other()
+        return r
+
+    def _other(self) -> None:
+        msg = self.rx.other_message()
+        if msg is not None and msg.get_type() == "TIMESYNC" and msg.tc1 == 0:
+            self._send(self.enc.encode_message(timesync_reply(self.d, msg, monotonic_ns())))
+
+    def drain(self) -> None:
+        """Handle every datagram pending now."""
+        while True:
+            n = self.ep.recv_nowait()
+            if n < 0:
+                return
+            self.handle(n)
+
+    def record_latency(self, cmd: ActuatorCommand, rx_mono_ns: int) -> None:
+        """Sensor-to-actuator latency of `cmd`: its arrival minus the stamp of the sample it answers."""
+        self.last_latency_ns = rx_mono_ns - cmd.stamp_ns
+        self.latency.record(self.last_latency_ns)
+
+    def _send(self, frame) -> None:
+        self.ep.send(frame)
+        if self.tlog is not None:
+            self.tlog.append(frame)
+
+    def publish(self, sample) -> None:
+        """Send a sensor sample, stamped now (CLOCK_MONOTONIC)."""
+        sample.stamp_ns = monotonic_ns()
+        self._send(self.enc.encode_sensor(sample))
+
+    def resend(self, sample) -> None:
+        """The same sample again, freshly signed (lockstep: its command did not come)."""
+        self.resends += 1
+        self._send(self.enc.encode_sensor(sample))
+
+    def send_message(self, msg, to_gcs: bool = False) -> None:
+        frame = self.enc.encode_message(msg)
+        self._send(frame)
+        if to_gcs and self.gcs_ep is not None:
+            self.gcs_ep.send(frame)
+
+    def update_rates(self, period_s: float) -> None:
+        ep = self.ep
+        self.rx_rate_hz = (ep.datagrams_in - self._rx_prev) / period_s
+        self.tx_rate_hz = (ep.datagrams_out - self._tx_prev) / period_s
+        self._rx_prev, self._tx_prev = ep.datagrams_in, ep.datagrams_out
+
+    def summary(self) -> dict:
+        return {
+            "resends": self.resends,
+            "latency_us": self.latency.summary_us(),
+            "rejects": {k: v for k, v in R.counts_by_name(self.rx.counts).items() if v},
+            "steps_skipped_by_fcs_commands": self.rx.steps_skipped,
+            "datagrams_in": self.ep.datagrams_in,
+            "datagrams_out": self.ep.datagrams_out,
+            "peer_changes": self.ep.peer_changes,
+            "tlog_frames": self.tlog.frames_appended if self.tlog else 0,
+            "tlog_dropped": self.tlog.frames_dropped if self.tlog else 0,
+        }
+
+    def close(self) -> None:
+        if self.tlog is not None:
+            self.tlog.close()
+        self.ep.close()
+        if self.gcs_ep is not None:
+            self.gcs_ep.close()

@@ -1,6 +1,7 @@
 # Two commands do everything on a fresh machine:
 #   make run    - set up .venv, run the paper's fig6 scenario with both processes over MAVLink (logs/)
-#   make test   - set up .venv, run the test suite
+#   make test   - set up .venv, check the layering (import-linter), run the whole test suite
+# For your own loop: make test-fast (no processes, no slow tests; about a minute).
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
@@ -8,7 +9,7 @@ STAMP  := $(VENV)/.installed
 SCENARIO ?= fig6
 MODE     ?= lockstep
 
-.PHONY: run test bench timing venv clean
+.PHONY: run test test-fast lint bench timing venv clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -21,8 +22,14 @@ venv: $(STAMP)
 run: $(STAMP)
 	$(BIN)/hsv run --scenario $(SCENARIO) --mode $(MODE)
 
-test: $(STAMP)
+lint: $(STAMP)
+	$(BIN)/lint-imports
+
+test: lint
 	$(BIN)/pytest -q
+
+test-fast: lint
+	$(BIN)/pytest -q -m "not process and not slow"
 
 bench: $(STAMP)
 	$(BIN)/hsv bench

@@ -1,18 +1,26 @@
-"""Shared fixtures: paper scenario runs are computed once per test session and reused."""
+"""Shared fixtures and guards of the suite.
+
+- tests/support/ (hostile frames, the `hsv` harness, reference formulas) is importable by module name.
+- Paper scenario runs are computed once per test session and reused (`paper_run`).
+- A test that starts a process must be marked `process` (or be in a file marked so): unmarked tests
+  that try to are failed with a clear message, so `make test-fast` (-m "not process and not slow")
+  never starts a process and the marks stay honest.
+"""
 from __future__ import annotations
 
 import functools
 import os
+import subprocess
 import sys
 
 import pytest
 
-os.environ.setdefault("MAVLINK20", "1")
 os.environ.setdefault("MPLBACKEND", "Agg")
-
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-if ROOT not in sys.path:
-    sys.path.insert(0, ROOT)
+SUPPORT = os.path.join(ROOT, "tests", "support")
+for p in (ROOT, SUPPORT):
+    if p not in sys.path:
+        sys.path.insert(0, p)
 
 
 @functools.lru_cache(maxsize=None)
@@ -28,3 +36,16 @@ def _paper_run(name: str, estimator: str | None = None):
 def paper_run():
     """paper_run(name, estimator=None) -> (scenario, RunResult), cached for the session."""
     return _paper_run
+
+
+@pytest.fixture(autouse=True)
+def _processes_need_the_mark(request, monkeypatch):
+    if request.node.get_closest_marker("process") is not None:
+        return
+    real_init = subprocess.Popen.__init__
+
+    def refuse(self, *args, **kwargs):
+        raise AssertionError(f"{request.node.nodeid} starts a process: mark it @pytest.mark.process")
+
+    monkeypatch.setattr(subprocess.Popen, "__init__", refuse)
+    del real_init

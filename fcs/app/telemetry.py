@@ -64,7 +64,6 @@ class FcsTelemetry:
         self._nets = tuple(nets[n] for n in names)
         status_names = tuple(c[4] for c in T.FCS_STATUS_CHANNELS)
         self._status = operator.attrgetter(*status_names)
-        self._status(node.status)   # a missing field fails here, at start-up, not in the loop
         n_sig, n_net, n_st = len(sig_names), len(names), len(status_names)
         self._v_sig = self.row[:n_sig]
         self._v_st = self.row[n_sig + n_net:n_sig + n_net + n_st]
@@ -77,6 +76,7 @@ class FcsTelemetry:
         self._next_step = 0
 
     def start(self) -> None:
+        self._status(self.node.status)   # a missing status field fails here, at start-up, not in the loop
         self.rec.start()
 
     def event(self, code: int, value: float) -> None:

@@ -32,7 +32,6 @@ import threading
 from pathlib import Path
 from types import ModuleType
 
-os.environ.setdefault("MAVLINK20", "1")  # before any pymavlink import (see fcs/icd/__init__.py)
 
 DIALECT_NAME = "hsv"
 DIALECT_XML = Path(__file__).resolve().parent / "dialect" / "hsv.xml"
@@ -49,12 +48,12 @@ class DialectError(RuntimeError):
 
 
 def _pymavlink_defs_dir() -> Path:
-    import pymavlink
+    import pymavlink  # here, not at import: MAVLINK20 must be set first (fcs.icd does)
     return Path(pymavlink.__file__).resolve().parent / "dialects" / "v20"
 
 
 def _pymavlink_version() -> str:
-    import pymavlink
+    import pymavlink  # as above
     return str(getattr(pymavlink, "__version__", "unknown"))
 
 
@@ -122,7 +121,7 @@ def output_dir(preferred: Path | None = None) -> Path:
 
 def _run_mavgen(xml_path: Path, out_py: Path) -> None:
     """Generate out_py from xml_path with pymavlink's mavgen (Python, wire protocol 2.0)."""
-    from pymavlink.generator import mavgen, mavparse
+    from pymavlink.generator import mavgen, mavparse  # heavy (the code generator): only when generating
 
     work = out_py.parent
     # A copy of the dialect XML whose includes point at absolute resolved paths, so mavgen
@@ -199,7 +198,7 @@ def register_with_mavutil(name: str = DIALECT_NAME) -> ModuleType:
     module under that name (nothing is written into pymavlink's directory).
     """
     mod = load_dialect()
-    import pymavlink.dialects.v20 as v20
+    import pymavlink.dialects.v20 as v20  # pymavlink's package of dialects: only when registering
     sys.modules[f"pymavlink.dialects.v20.{name}"] = mod
     setattr(v20, name, mod)
     return mod

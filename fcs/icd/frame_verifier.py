@@ -56,11 +56,6 @@ class FrameVerifier:
         self.link_id = 0
         self.sign_timestamp_10us = 0
 
-    def reset_streams(self) -> None:
-        """Forget all stream timestamps (e.g. a deliberately restarted session)."""
-        for i in range(256):
-            self._stream_ts[i] = -1
-
     def verify(self, buf: bytes | bytearray, n: int) -> int:
         """Reason code for the datagram buf[:n]: ACCEPTED if a valid fresh signed frame from the
         expected peer (any message kind of the dialect), else the first failing check."""

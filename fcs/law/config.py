@@ -8,9 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import tomllib
 from dataclasses import dataclass, field
-from pathlib import Path
 
 
 class ConfigError(ValueError):
@@ -330,17 +328,3 @@ def load_config(overrides: dict | None = None, base: FcsConfig | None = None) ->
     cfg = _merge(base or FcsConfig(), overrides or {}, "")
     _check(cfg)
     return cfg
-
-
-def load_config_file(path: str | Path) -> FcsConfig:
-    """Read overrides from a TOML file (same keys as FcsConfig, nested tables)."""
-    try:
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
-    except (OSError, tomllib.TOMLDecodeError) as exc:
-        raise ConfigError(f"cannot read config file {path}: {exc}") from exc
-    return load_config(data)
-
-
-def config_to_dict(cfg: FcsConfig) -> dict:
-    return dataclasses.asdict(cfg)

@@ -64,6 +64,7 @@ def _await_command(node, link, stop, opts, k: int) -> bool:
 
 def run_lockstep(node, link, stop, opts, log) -> None:
     wait_for_fcs(link, stop, opts.connect_timeout_s, log)
+    node.connected()
     node.t_start_ns = monotonic_ns()
     for k in range(node.n + 1):
         if stop.is_set():
@@ -77,6 +78,7 @@ def run_lockstep(node, link, stop, opts, log) -> None:
 def run_realtime(node, link, stop, opts, log) -> Ticker:
     """Run on the ticker until the run ends; returns the ticker (its slips go into the summary)."""
     wait_for_fcs(link, stop, opts.connect_timeout_s, log)
+    node.connected()
     period_ns = node.exec.period_ns
     ticker = Ticker(period_ns, MonotonicClock(), int(opts.spin_margin_us * 1000))
     t0 = monotonic_ns() + 2 * period_ns

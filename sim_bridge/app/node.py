@@ -38,6 +38,7 @@ PLANT_TASKS = (
 EV_FAILSAFE_HOLD = 60     # command silence [ms]
 EV_FAILSAFE_TRIM = 61
 EV_FAILSAFE_CLEAR = 62
+EV_FCS_CONNECTED = 63
 EV_DIVERGED = 64          # time [s]
 DEG = 57.29577951308232
 
@@ -117,6 +118,10 @@ class PlantNode:
 
     def cycle(self, tick: int) -> bool:
         return self.exec.run_cycle(tick)
+
+    def connected(self) -> None:
+        """The flight computer has spoken (an event in the telemetry)."""
+        self._events.event(EV_FCS_CONNECTED)
 
     # -- commands -----------------------------------------------------------------------------------
     def _on_command(self, cmd, rx_mono_ns: int) -> None:

@@ -17,7 +17,6 @@ from fcs.runtime.telemetry.events import default_event_table
 from fcs.runtime.telemetry.recorder import TelemetryRecorder
 from sim_bridge.app import node as N
 
-EV_FCS_CONNECTED = 63
 EV_PLANT_REJECT_BASE = 70  # + reason code; value: new rejects
 
 
@@ -26,7 +25,7 @@ def plant_event_table():
     t.register(N.EV_FAILSAFE_HOLD, "ERROR", "plant failsafe: no valid command for {value:.1f} ms, holding the last one")
     t.register(N.EV_FAILSAFE_TRIM, "ERROR", "plant failsafe: commanding trim throttle and trim elevator")
     t.register(N.EV_FAILSAFE_CLEAR, "INFO", "plant failsafe cleared: valid commands again")
-    t.register(EV_FCS_CONNECTED, "INFO", "plant: flight computer connected")
+    t.register(N.EV_FCS_CONNECTED, "INFO", "plant: flight computer connected")
     t.register(N.EV_DIVERGED, "ERROR", "plant: vehicle left the envelope at t = {value:.3f} s")
     T.register_reject_events(t, EV_PLANT_REJECT_BASE, "plant")
     return t
@@ -42,20 +41,22 @@ class PlantTelemetry:
                                      recording_name=recording_name)
         self.row = self.schema.new_row()
         self._status = operator.attrgetter(*(c[4] for c in T.PLANT_STATUS_CHANNELS))
-        self._status(node.status)   # a missing field fails here, at start-up, not in the loop
         n_st = len(T.PLANT_STATUS_CHANNELS)
         self._v_st, self._v_rej = self.row[:n_st], self.row[n_st:]
         self._rejects = T.RejectReporter(node.link.counts, EV_PLANT_REJECT_BASE, self.event)
 
     def start(self) -> None:
+        self._status(self.node.status)   # a missing status field fails here, at start-up, not in the loop
         self.rec.start()
 
     def event(self, code: int, value: float = 0.0) -> None:
         self.rec.push_event(code, value, self.node.sim.t_us * 1000, time.time_ns())
 
     def task(self, tick: int, now_ns: int) -> None:
-        """One row of the vehicle's state at its present step."""
+        """One row of the vehicle's state at its present step (none after the run's last sample)."""
         node = self.node
+        if node.done:
+            return
         t_sim_ns = node.sim.t_us * 1000
         if not self.rec.due(t_sim_ns):
             return

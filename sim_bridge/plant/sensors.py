@@ -71,10 +71,6 @@ class SensorSpec:
         for name, ch in zip(CHANNELS, self.channels()):
             ch.check(name)
 
-    def as_dict(self) -> dict:
-        return {name: {f.name: getattr(ch, f.name) for f in fields(ch)}
-                for name, ch in zip(CHANNELS, self.channels())}
-
 
 _DEG = math.pi / 180.0
 

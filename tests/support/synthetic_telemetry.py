@@ -1,8 +1,8 @@
 """Example schemas for both processes and a synthetic flight that exercises the recorder.
 
 `example_fcs_schema()` / `example_plant_schema()` list the dashboard's entity paths with
-labels, colours and units - a starting point for the real schemas. `python -m
-tests.support.synthetic_telemetry --rrd out.rrd --role fcs --duration-s 3` records a synthetic run at
+labels, colours and units - a starting point for the real schemas. `python
+tests/support/synthetic_telemetry.py --rrd out.rrd --role fcs --duration-s 3` records a synthetic run at
 1 kHz (sinusoids, a few events); tests use it as a real child process (SIGKILL, merge), and
 it feeds the dashboard screenshot.
 """

@@ -48,41 +48,6 @@ class MonotonicClock:
         sleep_then_spin_until_ns(deadline_ns, spin_margin_ns, monotonic_ns, time.sleep)
 
 
-class LockstepClock:
-    """Time driven by the sensor samples: now_ns() is the last sample time [ns].
-
-    In lockstep mode the flight computer runs one cycle per received sample; this clock gives
-    tasks the plant's simulated time. It cannot wait (nothing advances it but samples).
-    A sample time going backwards is rejected and counted, never applied.
-    """
-
-    __slots__ = ("_t_ns", "rejected")
-
-    def __init__(self, t_us: int = 0) -> None:
-        if t_us < 0:
-            raise ValueError(f"LockstepClock: start time must be >= 0 us, got {t_us}")
-        self._t_ns = int(t_us) * 1000
-        self.rejected = 0  # sample times that went backwards (or were negative)
-
-    def set_sample_time_us(self, t_us: int) -> bool:
-        """Move the clock to sample time `t_us` [us]; returns False (and counts) if it went back."""
-        t_ns = t_us * 1000
-        if t_ns < self._t_ns or t_ns < 0:
-            self.rejected += 1
-            return False
-        self._t_ns = t_ns
-        return True
-
-    def now_ns(self) -> int:
-        return self._t_ns
-
-    def wait_until_ns(self, deadline_ns: int, spin_margin_ns: int = 0) -> None:
-        if deadline_ns > self._t_ns:
-            raise RuntimeError(
-                "LockstepClock cannot wait: it only advances with sensor samples "
-                "(drive Executive.run_cycle per sample instead of using a ticker)")
-
-
 class FakeClock:
     """Test clock [ns]: time moves only through advance()/set() and waiting.
 

@@ -175,13 +175,6 @@ class Executive:
 
     # ---- off the hot path -----------------------------------------------------------------
 
-    def resync(self) -> None:
-        """Forget the last tick run, so the next run_cycle() may start a new sequence
-        (e.g. the plant restarted its step counter). Ticks between the two sequences are not
-        counted as skipped; cycles = ticks run + ticks skipped still holds."""
-        self._last_tick_run = None
-        self.perf.resync()
-
     def task_name(self, task_id: int) -> str:
         return self.tasks[task_id].name if 0 <= task_id < len(self.tasks) else "-"
 

@@ -27,7 +27,8 @@ PENDING = 4096  # values buffered between folds
 class LatencyHistogram:
     """Histogram of int values [ns]: `lo_ns` first bin edge, `bin_ns` bin width, `n_bins` bins."""
 
-    __slots__ = ("lo_ns", "bin_ns", "n_bins", "_counts", "_stats", "_hi_ns", "_last", "_pend", "_pm", "_n")
+    __slots__ = ("lo_ns", "bin_ns", "n_bins", "_counts", "_stats", "_hi_ns", "_last", "_pend", "_pm", "_n",
+                 "_idx")
 
     def __init__(self, n_bins: int = 2000, bin_ns: int = 1000, lo_ns: int = 0) -> None:
         if int(n_bins) < 1 or int(bin_ns) < 1:
@@ -42,6 +43,7 @@ class LatencyHistogram:
         self._counts = np.zeros(self.n_bins + 2, dtype=np.int64)
         self._stats = np.zeros(4, dtype=np.int64)
         self._pend = np.zeros(PENDING, dtype=np.int64)
+        self._idx = np.zeros(PENDING, dtype=np.int64)   # scratch of the fold: nothing allocated there
         self._pm = memoryview(self._pend)
         self._n = 0
         self.reset()
@@ -75,8 +77,12 @@ class LatencyHistogram:
         st[_SUM] += int(v.sum())
         st[_MIN] = min(int(st[_MIN]), int(v.min()))
         st[_MAX] = max(int(st[_MAX]), int(v.max()))
-        idx = np.clip((v - self.lo_ns) // self.bin_ns + 1, 0, self._last)
-        self._counts += np.bincount(idx, minlength=self._last + 1)
+        idx = self._idx[:n]
+        np.subtract(v, self.lo_ns, out=idx)
+        np.floor_divide(idx, self.bin_ns, out=idx)
+        np.add(idx, 1, out=idx)
+        np.clip(idx, 0, self._last, out=idx)
+        np.add.at(self._counts, idx, 1)
         self._n = 0
 
     @property

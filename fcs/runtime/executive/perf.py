@@ -34,8 +34,7 @@ C_FIRST_TICK = 8
 C_LAST_TICK = 9
 C_FIRST_START_NS = 10
 C_LAST_START_NS = 11
-C_TICKS_BEFORE_RESYNC = 12
-_N_COUNTERS = 13
+_N_COUNTERS = 12
 
 
 def interval_histogram(nominal_ns: int, span_ns: int = 5_000_000) -> LatencyHistogram:
@@ -78,7 +77,6 @@ class PerfCounters:
         self._ops = memoryview(self.overruns_per_s)
         self._sps = memoryview(self.slips_per_s)
         self._started = False
-        self._resync_pending = False
 
     # ---- hot path -------------------------------------------------------------------------
 
@@ -104,9 +102,7 @@ class PerfCounters:
         else:
             self._started = True
             k[C_FIRST_TICK] = tick
-            if not self._resync_pending:
-                k[C_FIRST_START_NS] = start_ns
-            self._resync_pending = False
+            k[C_FIRST_START_NS] = start_ns
         k[C_LAST_TICK] = tick
         k[C_LAST_START_NS] = start_ns
         k[C_CYCLES_RUN] += 1
@@ -146,15 +142,6 @@ class PerfCounters:
             return dt
         return 0
 
-    def resync(self) -> None:
-        """Start a new tick sequence: the next begin_cycle() is not compared with the last
-        tick. The ticks elapsed so far are kept, so the accounting identity still holds."""
-        if self._started:
-            k = self._k
-            k[C_TICKS_BEFORE_RESYNC] += k[C_LAST_TICK] - k[C_FIRST_TICK] + 1
-            self._resync_pending = True
-        self._started = False
-
     def note_late_sample(self) -> None:
         """Count one sensor sample that arrived too late to be used on time (caller decides)."""
         self._k[C_LATE_SAMPLES] += 1
@@ -184,12 +171,10 @@ class PerfCounters:
 
     @property
     def ticks_elapsed(self) -> int:
-        """Ticks from the first to the last run, inclusive, summed over resyncs
-        (= cycles_run + ticks_skipped)."""
-        before = self.counter(C_TICKS_BEFORE_RESYNC)
+        """Ticks from the first to the last run, inclusive (= cycles_run + ticks_skipped)."""
         if not self._started:
-            return before
-        return before + self.counter(C_LAST_TICK) - self.counter(C_FIRST_TICK) + 1
+            return 0
+        return self.counter(C_LAST_TICK) - self.counter(C_FIRST_TICK) + 1
 
     @property
     def task_overruns_total(self) -> int:

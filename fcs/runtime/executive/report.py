@@ -140,7 +140,7 @@ def _hist_axes(ax, hist: LatencyHistogram | None, title: str) -> None:
 
 def write_timing_png(path, source, latency: LatencyHistogram | None = None) -> Path:
     """PNG with period-error, compute-time and latency histograms and overruns per second."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.backends.backend_agg import FigureCanvasAgg  # heavy: only when a PNG is drawn
     from matplotlib.figure import Figure
 
     perf = _perf_of(source)

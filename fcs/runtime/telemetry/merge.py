@@ -67,7 +67,7 @@ def merge_rrd(files: list[str | Path], out: str | Path, *, compact: bool = True,
 
 
 def _merge_python(paths: list[Path], out: Path) -> None:
-    from rerun.chunk import LazyChunkStream, RrdReader
+    from rerun.chunk import LazyChunkStream, RrdReader  # heavy (rerun): only when merging
 
     streams, ids = [], set()
     with warnings.catch_warnings():

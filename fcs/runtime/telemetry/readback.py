@@ -119,7 +119,7 @@ def read_rrd(path: str | Path) -> RrdContents:
         recordings = reader.recordings()
         blueprints = reader.blueprints()
         try:
-            from rerun_bindings import check_for_rrd_footer
+            from rerun_bindings import check_for_rrd_footer  # heavy (rerun): only when reading back
             has_footer = bool(check_for_rrd_footer(str(path)))
         except Exception:
             has_footer = False

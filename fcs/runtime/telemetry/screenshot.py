@@ -60,7 +60,7 @@ def headless_viewer(memory_limit: str = "2GiB") -> Iterator[object]:
         raise ScreenshotUnavailable("the bundled rerun binary (rerun_cli/rerun) is missing")
     if not vulkan_drivers():
         raise ScreenshotUnavailable(f"no Vulkan driver installed; install one with: {_INSTALL_HINT}")
-    from rerun.experimental import ViewerClient
+    from rerun.experimental import ViewerClient  # heavy (rerun): only for a screenshot
 
     try:
         client = ViewerClient.spawn(headless=True, port=_free_port(), executable_path=exe,

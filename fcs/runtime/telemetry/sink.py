@@ -127,7 +127,7 @@ def display_available(env: dict[str, str] | None = None) -> bool:
 def bundled_rerun_executable() -> str | None:
     """Path of the `rerun` binary shipped inside the rerun-sdk wheel, if present."""
     try:
-        import rerun_cli
+        import rerun_cli  # heavy: only to find the bundled viewer
     except ImportError:
         return None
     path = Path(rerun_cli.__file__).with_name("rerun")
@@ -215,7 +215,7 @@ def open_sinks(config: SinkConfig) -> OpenedSinks:
 
 
 def _add_viewer(config: SinkConfig, out: OpenedSinks) -> None:
-    import rerun as rr
+    import rerun as rr  # here, not at import: a pushing process never needs rerun
 
     url = f"rerun+http://127.0.0.1:{config.viewer_port}/proxy"
     if url == config.connect_url:

@@ -10,17 +10,25 @@
 """
 from __future__ import annotations
 
-import argparse
+import json
+import socket
 import subprocess
 import sys
 import tempfile
-import threading
 import time
 from pathlib import Path
 
 import numpy as np
 
+from fcs.app.main import build_node
+from fcs.app.options import FcsOptions
+from fcs.icd.codec import plant_codec
+from fcs.icd.endpoint import UdpEndpoint
+from fcs.law.mission import load_mission
+from fcs.law.records import VALID_SMO, SensorSample
 from fcs.runtime.executive.clock import monotonic_ns
+from fcs.runtime.telemetry.sink import SinkConfig
+from sim_bridge.plant.scenario import scenario_path
 
 _ECHO = ("import socket,sys\ns=socket.socket(socket.AF_INET,socket.SOCK_DGRAM);s.bind(('127.0.0.1',0))\n"
          "print(s.getsockname()[1],flush=True)\nwhile True:\n d,a=s.recvfrom(2048)\n if d==b'q':break\n s.sendto(d,a)\n")
@@ -28,7 +36,6 @@ _ECHO = ("import socket,sys\ns=socket.socket(socket.AF_INET,socket.SOCK_DGRAM);s
 
 def loopback_rtt_us(n: int = 3000) -> dict:
     """Round trip of a 60-byte datagram to an echo process on 127.0.0.1 [us]."""
-    import socket
     p = subprocess.Popen([sys.executable, "-c", _ECHO], stdout=subprocess.PIPE, text=True)
     try:
         port = int(p.stdout.readline())
@@ -51,7 +58,6 @@ def loopback_rtt_us(n: int = 3000) -> dict:
 
 def lockstep_bench(seconds: float = 20.0) -> dict:
     """fig6 over UDP in lockstep; the plant's summary gives speed and the per-step round trip."""
-    import json
     with tempfile.TemporaryDirectory(prefix="hsv-bench-") as d:
         r = subprocess.run([sys.executable, "-m", "sim_bridge.tools.cli.main", "run", "--scenario", "fig6", "--mode",
                             "lockstep", "--duration", str(seconds), "--out", d, "--no-plots", "--telemetry", "off"],
@@ -64,73 +70,54 @@ def lockstep_bench(seconds: float = 20.0) -> dict:
             "lockstep_step_us": {"p50": lat["p50"], "p99": lat["p99"]}}
 
 
-def _trim_sample(step: int, valid: int):
+def _trim_sample(step: int, valid: int) -> SensorSample:
     """A sensor sample at the nominal trim (what the bench feeds the flight computer)."""
-    from fcs.law.records import SensorSample
     s = SensorSample()
     s.step, s.t_us, s.stamp_ns, s.valid = step, 1000 * step, 1, valid
     s.V_fps, s.h_ft, s.alpha_rad, s.theta_rad = 15060.0, 110000.0 + 0.01 * step, 0.031227, 0.031227
     return s
 
 
-def _opts(plant_port: int) -> argparse.Namespace:
-    return argparse.Namespace(mode="lockstep", port=0, plant_port=plant_port, control_budget_us=300.0,
-                              sensor_timeout_ms=20.0, idle_timeout_s=10.0, phase_us=250.0,
-                              spin_margin_us=300.0, spin_wait_us=0.0, telemetry_rate=100,
-                              estimator_budget_us=650.0, checkpoint_path=None)
-
-
 def telemetry_overhead(cycles_per_block: int = 2000, blocks: int = 6) -> dict:
-    """Median cycle compute [us] of the fcs process's own cycle with telemetry off and on."""
-    from fcs.law.records import VALID_SMO
-    from fcs.icd.codec import plant_codec
-    from fcs.icd.endpoint import UdpEndpoint
-    from fcs.law.mission import load_mission
-    from fcs.app.fcs_app import FcsApp
-    from fcs.app.telemetry import FcsTelemetry
-    from fcs.runtime.telemetry.sink import SinkConfig
-    from sim_bridge.tools.scenario import scenario_path
-
+    """Median cycle compute [us] of the fcs process's own node (UDP link, fig6, NN SMO) with telemetry
+    off and on, interleaved in blocks in the same run."""
     key = bytes(range(32))
     n = cycles_per_block * blocks
     mission = load_mission(scenario_path("fig6"), duration_s=n * 0.001 + 1.0)
     enc, _ = plant_codec(key)
     with tempfile.TemporaryDirectory(prefix="hsv-bench-tlm-") as d:
-        apps, plants = {}, {}
+        nodes, plants = {}, {}
         for name in ("off", "on"):
             plant = UdpEndpoint(0)
-            factory = None
-            if name == "on":
-                sinks = SinkConfig(rrd_path=str(Path(d) / "bench.rrd"))
-                factory = lambda a, s=sinks: FcsTelemetry(a, s, "bench", 100, False)  # noqa: E731
-            app = FcsApp(mission, _opts(plant.port), key, lambda _m: None, threading.Event(), factory)
-            plant.set_peer(app.ep.address)
-            if app.tlm is not None:
-                app.tlm.start()
-            apps[name], plants[name] = app, plant
-        frames = []
-        for k in range(n):
-            frames.append(bytes(enc.encode_sensor(_trim_sample(k, VALID_SMO))))
+            opts = FcsOptions(scenario="bench", key_file="-", plant_port=plant.port, no_checkpoint=True,
+                              no_blueprint=True)
+            tlm = (SinkConfig(rrd_path=str(Path(d) / "bench.rrd")), "bench") if name == "on" else None
+            node, link = build_node(mission, opts, key, lambda _m: None, tlm)
+            plant.set_peer(link.ep.address)
+            if node.tlm is not None:
+                node.tlm.start()
+            nodes[name], plants[name] = node, plant
+        frames = [bytes(enc.encode_sensor(_trim_sample(k, VALID_SMO))) for k in range(n)]
         compute = {"off": [], "on": []}
         k = {"off": 0, "on": 0}
         for b in range(blocks * 2):
             name = ("off", "on")[b % 2]
-            app, plant = apps[name], plants[name]
+            node, plant = nodes[name], plants[name]
+            link = node.link
             for _ in range(cycles_per_block // 2):
                 plant.send(frames[k[name]])
                 k[name] += 1
-                nbytes = app.ep.recv_wait(1.0)
-                app._handle(nbytes)
+                link.handle(link.ep.recv_wait(1.0))
                 t0 = monotonic_ns()
-                app.exec.run_cycle(app.sample.step)
+                node.cycle(link.sample.step)
                 compute[name].append(monotonic_ns() - t0)
                 while plant.recv_nowait() >= 0:
                     pass
         summary = None
-        for name, app in apps.items():
-            if app.tlm is not None:
-                summary = app.tlm.close()
-            app.ep.close()
+        for name, node in nodes.items():
+            if node.tlm is not None:
+                summary = node.tlm.close()
+            node.link.close()
             plants[name].close()
     off = np.array(compute["off"][500:]) / 1e3
     on = np.array(compute["on"][500:]) / 1e3

@@ -4,6 +4,7 @@ from __future__ import annotations
 import sys
 
 from fcs.law.config import ConfigError
+from fcs.runtime.process.lifecycle import EXIT_BAD_INPUT, EXIT_OK
 from sim_bridge.tools.cli.rundir import new_run_dir
 from sim_bridge.tools.scenario import ScenarioError
 from sim_bridge.plant.sensors import PRESET_NAMES
@@ -11,7 +12,6 @@ from sim_bridge.plant.sensors import PRESET_NAMES
 HELP = ("Compare the estimators (truth, smo-model, smo-nn, ukf, ukf+ins) on fig6 and fig7, nominal and "
         "paper-corner plant; writes compare.md, compare.json and PNG plots into a run folder.")
 
-EXIT_OK, EXIT_BAD_INPUT = 0, 2
 
 
 def add_arguments(p) -> None:

@@ -18,7 +18,6 @@ class ChildProcess:
         self.log_path = log_path
         self._log = open(log_path, "ab", buffering=0)
         e = dict(os.environ)
-        e.setdefault("MAVLINK20", "1")
         e["PYTHONUNBUFFERED"] = "1"
         e.update(env or {})
         self.proc = subprocess.Popen(argv, stdout=self._log, stderr=subprocess.STDOUT, env=e,

@@ -8,6 +8,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from fcs.runtime.process.lifecycle import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK
+
 HELP = "Render the dashboard of RUN_DIR/run.rrd (or an .rrd file) into a PNG, headless (mesa-vulkan-drivers)."
 
 
@@ -24,15 +26,15 @@ def main(args) -> int:
     if not rrd.is_file():
         print(f"hsv: error: no recording at {rrd} (run with telemetry on: hsv run --mode lockstep ...)",
               file=sys.stderr)
-        return 2
+        return EXIT_BAD_INPUT
     png = Path(args.out) if args.out else rrd.with_name("dashboard.png")
     try:
         render_screenshot(rrd, png, timeout_s=args.timeout)
     except ScreenshotUnavailable as exc:
         print(f"hsv: cannot render here: {exc}", file=sys.stderr)
-        return 1
+        return EXIT_FAILED
     except (TimeoutError, FileNotFoundError) as exc:
         print(f"hsv: error: {exc}", file=sys.stderr)
-        return 1
+        return EXIT_FAILED
     print(f"wrote {png}")
     return 0

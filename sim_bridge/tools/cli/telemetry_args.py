@@ -51,7 +51,7 @@ def process_telemetry_args(args) -> tuple[list[str], list[str]]:
     rid = str(uuid.uuid4())
     common = ["--recording-id", rid, "--telemetry-rate", str(args.telemetry_rate)]
     return (["--telemetry", ",".join(plant), *common],
-            ["--telemetry", ",".join(fcs), *common, "--no-blueprint"])
+            ["--telemetry", ",".join(fcs), *common])  # the fcs sends the run's dashboard
 
 
 def recording_id(plant_args: list[str]) -> str | None:

@@ -31,9 +31,6 @@ class DatagramRing:
         self.count = 0
 
     @property
-    def is_full(self) -> bool:
-        return self.count >= self.capacity
-
     def tail_view(self) -> memoryview:
         """Receive buffer for the next datagram (valid until the next ``push``)."""
         return self.views[self.tail]

@@ -136,10 +136,6 @@ class FaultProxy:
         """True once ``stop()`` has been called."""
         return self._stop_requested
 
-    def wakeup_fileno(self) -> int:
-        """Non-blocking fd that wakes ``poll_once`` when written (usable with signal.set_wakeup_fd)."""
-        return self._wake_w.fileno()
-
     # ------------------------------------------------------------------- loop
     def poll_once(self, max_wait_s: float | None) -> None:
         """Block until traffic, a release deadline, a wakeup, or ``max_wait_s`` (None = no limit)."""

@@ -58,8 +58,8 @@ class FcsStatus:
 
     overruns = property(lambda self: self._node.exec.perf.task_overruns_total)
     late_samples = property(lambda self: self._node.exec.perf.counter(C_LATE_SAMPLES))
-    rx_rate_hz = property(lambda self: self._node.link.rx_rate_hz)
-    tx_rate_hz = property(lambda self: self._node.link.tx_rate_hz)
+    rx_rate_hz = property(lambda self: self._node.link.rates.rx_hz)
+    tx_rate_hz = property(lambda self: self._node.link.rates.tx_hz)
     foreign_in = property(lambda self: self._node.link.foreign_in)
 
 
@@ -163,7 +163,7 @@ class FcsNode:
                 self.safe_enter_delays_ms.append(silence_ns / 1e6)
 
     def _link(self, tick: int, now_ns: int) -> None:
-        self.link.update_rates(1.0 / LINK_TASK_RATE_HZ)
+        self.link.rates.update(1.0 / LINK_TASK_RATE_HZ)
         self._events.report_rejects()
         if self.fc.estimator.take_reset_event():  # the UKF re-initialised itself from the measurements
             self.estimator_resets += 1

@@ -7,22 +7,16 @@ arguments it is about to pass, so a bad option is refused before either process 
 from __future__ import annotations
 
 import argparse
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from pathlib import Path
 
-from fcs.runtime.process.options import StartupError, add_common_arguments, check_common, in_range
+from fcs.runtime.process.options import CommonOptions, StartupError, add_common_arguments, parse_typed
 
 
 @dataclass(frozen=True)
-class FcsOptions:
+class FcsOptions(CommonOptions):
     """What the flight-computer process was asked to do (units in the names)."""
 
-    scenario: str
-    key_file: str
-    mode: str = "lockstep"                  # lockstep | realtime (inprocess: driven by the closed loop)
-    run_dir: str = "."
-    ready_file: str | None = None
-    duration: float | None = None
     config: str | None = None
     plant_port: int = 14600
     port: int = 0
@@ -32,12 +26,6 @@ class FcsOptions:
     idle_timeout_s: float = 10.0
     phase_us: float = 250.0
     spin_margin_us: float = 1000.0
-    spin_wait_us: float = 2000.0
-    pin_cpu: int = -1
-    rt_priority: bool = False
-    telemetry: str = "off"
-    telemetry_rate: int = 100
-    recording_id: str = ""
     resume: str | None = None
     no_checkpoint: bool = False
     no_blueprint: bool = False
@@ -82,19 +70,14 @@ def build_parser(description: str = "") -> argparse.ArgumentParser:
     return p
 
 
+RANGES = {"plant_port": (1, 65535), "port": (0, 65535), "control_budget_us": (1.0, 1e6),
+          "estimator_budget_us": (1.0, 1e6), "sensor_timeout_ms": (1.0, 60_000.0), "idle_timeout_s": (0.1, 3600.0),
+          "phase_us": (0.0, 1e6)}
+
+
 def parse_options(argv: list[str] | None, description: str = "") -> FcsOptions:
     """FcsOptions from a command line; argparse exits 2 on syntax, StartupError on a bad value."""
-    args = build_parser(description).parse_args(argv)
-    check_common(args)
-    in_range(args, "plant_port", 1, 65535)
-    in_range(args, "port", 0, 65535)
-    in_range(args, "control_budget_us", 1.0, 1e6)
-    in_range(args, "estimator_budget_us", 1.0, 1e6)
-    in_range(args, "sensor_timeout_ms", 1.0, 60_000.0)
-    in_range(args, "idle_timeout_s", 0.1, 3600.0)
-    in_range(args, "phase_us", 0.0, 1e6)
-    names = {f.name for f in fields(FcsOptions)}
-    return FcsOptions(**{k: v for k, v in vars(args).items() if k in names})
+    return parse_typed(FcsOptions, build_parser(description), argv, RANGES)
 
 
 __all__ = ["FcsOptions", "StartupError", "build_parser", "parse_options"]

@@ -4,14 +4,14 @@
 and sets `have_new`; in lockstep a duplicate of the last sample (the plant resent it: our command
 was lost) is answered with the same command, re-signed; TIMESYNC requests are answered and replies
 measured. `drain()` handles what is pending (real time). `send_command`, `housekeeping` (HEARTBEAT,
-TIMESYNC, HSV_LINK_STATUS at 1 Hz) and `update_rates` (10 Hz) are the node's outputs. The in-process
+TIMESYNC, HSV_LINK_STATUS at 1 Hz) and `rates` (updated at 10 Hz) are the node's outputs. The in-process
 closed loop has an in-memory link with the same attributes (sim_bridge.tools.closed_loop).
 """
 from __future__ import annotations
 
 from fcs.icd import reasons as R
 from fcs.icd.codec import fcs_codec
-from fcs.icd.endpoint import UdpEndpoint
+from fcs.icd.endpoint import DatagramRates, UdpEndpoint
 from fcs.icd.standard import (CUSTOM_MODE_NORMAL, CUSTOM_MODE_SAFE, TimesyncStats, heartbeat, timesync_reply,
                               timesync_request)
 from fcs.law.records import PLANT_END_OF_RUN, ActuatorCommand, SensorSample
@@ -35,8 +35,7 @@ class PlantLink:
         self.timesync = TimesyncStats()
         self.commands_sent = 0
         self.duplicates_answered = 0
-        self.rx_rate_hz = self.tx_rate_hz = 0.0
-        self._rx_prev = self._tx_prev = 0
+        self.rates = DatagramRates(self.ep)     # rx/tx rates, updated by the node's periodic task
 
     @property
     def counts(self):
@@ -102,13 +101,6 @@ class PlantLink:
         self.send_message(timesync_request(self.d, monotonic_ns()))
         self.ep.send(self.enc.encode_link_status(now_ns // 1000, self.ep.datagrams_in, self.ep.datagrams_out,
                                                  self.rx.steps_skipped, 0, self.rx.counts))
-
-    def update_rates(self, period_s: float) -> None:
-        """Datagram rates over the last `period_s` [Hz]."""
-        ep = self.ep
-        self.rx_rate_hz = (ep.datagrams_in - self._rx_prev) / period_s
-        self.tx_rate_hz = (ep.datagrams_out - self._tx_prev) / period_s
-        self._rx_prev, self._tx_prev = ep.datagrams_in, ep.datagrams_out
 
     def summary(self) -> dict:
         return {

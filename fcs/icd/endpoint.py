@@ -194,3 +194,20 @@ class UdpEndpoint:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+class DatagramRates:
+    """Received and sent datagram rates of an endpoint over the caller's period [Hz] (off the hot path)."""
+
+    __slots__ = ("ep", "rx_hz", "tx_hz", "_rx_prev", "_tx_prev")
+
+    def __init__(self, ep: UdpEndpoint) -> None:
+        self.ep = ep
+        self.rx_hz = self.tx_hz = 0.0
+        self._rx_prev = self._tx_prev = 0
+
+    def update(self, period_s: float) -> None:
+        ep = self.ep
+        self.rx_hz = (ep.datagrams_in - self._rx_prev) / period_s
+        self.tx_hz = (ep.datagrams_out - self._tx_prev) / period_s
+        self._rx_prev, self._tx_prev = ep.datagrams_in, ep.datagrams_out

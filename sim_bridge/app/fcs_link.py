@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from fcs.icd import reasons as R
 from fcs.icd.codec import plant_codec
-from fcs.icd.endpoint import UdpEndpoint
+from fcs.icd.endpoint import DatagramRates, UdpEndpoint
 from fcs.icd.standard import timesync_reply
 from fcs.icd.tlog_writer import TlogWriter
 from fcs.law.records import ActuatorCommand
@@ -34,8 +34,7 @@ class FcsLink:
         self.latency = LatencyHistogram(n_bins=5000, bin_ns=1000)
         self.last_latency_ns = 0
         self.resends = 0
-        self.rx_rate_hz = self.tx_rate_hz = 0.0
-        self._rx_prev = self._tx_prev = 0
+        self.rates = DatagramRates(self.ep)     # rx/tx rates, updated by the node's periodic task
 
     @property
     def counts(self):
@@ -95,12 +94,6 @@ class FcsLink:
         self._send(frame)
         if to_gcs and self.gcs_ep is not None:
             self.gcs_ep.send(frame)
-
-    def update_rates(self, period_s: float) -> None:
-        ep = self.ep
-        self.rx_rate_hz = (ep.datagrams_in - self._rx_prev) / period_s
-        self.tx_rate_hz = (ep.datagrams_out - self._tx_prev) / period_s
-        self._rx_prev, self._tx_prev = ep.datagrams_in, ep.datagrams_out
 
     def summary(self) -> dict:
         return {

@@ -61,8 +61,8 @@ class PlantStatus:
     elevator_deg = property(lambda self: self._node.sim.elevator_rad * DEG)
     failsafe = property(lambda self: self._node.failsafe.state if self._node.failsafe is not None else 0)
     latency_us = property(lambda self: self._node.link.last_latency_ns / 1000.0)
-    rx_rate_hz = property(lambda self: self._node.link.rx_rate_hz)
-    tx_rate_hz = property(lambda self: self._node.link.tx_rate_hz)
+    rx_rate_hz = property(lambda self: self._node.link.rates.rx_hz)
+    tx_rate_hz = property(lambda self: self._node.link.rates.tx_hz)
     resends = property(lambda self: self._node.link.resends)
     late_commands = property(lambda self: self._node.late_commands)
 
@@ -195,7 +195,7 @@ class PlantNode:
         critical = self.failsafe is not None and self.failsafe.state != 0
         self.link.send_message(heartbeat(self.link.d, critical=critical), to_gcs=True)
         self.link.ep.refresh_clock_offset()
-        self.link.update_rates(1.0)
+        self.link.rates.update(1.0)
         self._events.report_rejects()
 
     def finish(self, flags: int) -> None:

@@ -7,21 +7,15 @@ pass, so a bad option is refused before either process starts.
 from __future__ import annotations
 
 import argparse
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
-from fcs.runtime.process.options import StartupError, add_common_arguments, check_common, in_range
+from fcs.runtime.process.options import CommonOptions, StartupError, add_common_arguments, parse_typed
 
 
 @dataclass(frozen=True)
-class PlantOptions:
+class PlantOptions(CommonOptions):
     """What the plant process was asked to do (units in the names)."""
 
-    scenario: str
-    key_file: str
-    mode: str = "lockstep"
-    run_dir: str = "."
-    ready_file: str | None = None
-    duration: float | None = None
     port: int = 14600
     no_tlog: bool = False
     gcs_port: int = 0
@@ -31,13 +25,6 @@ class PlantOptions:
     lockstep_timeout_s: float = 10.0
     failsafe_timeout_ms: float = 50.0
     failsafe_grace_ms: float = 200.0
-    spin_margin_us: float = 300.0
-    spin_wait_us: float = 2000.0
-    pin_cpu: int = -1
-    rt_priority: bool = False
-    telemetry: str = "off"
-    telemetry_rate: int = 100
-    recording_id: str = ""
 
 
 def build_parser(description: str = "") -> argparse.ArgumentParser:
@@ -66,20 +53,14 @@ def build_parser(description: str = "") -> argparse.ArgumentParser:
     return p
 
 
+RANGES = {"port": (0, 65535), "gcs_port": (0, 65535), "gcs_rate_hz": (1, 100), "connect_timeout_s": (0.1, 3600.0),
+          "resend_ms": (0.1, 10_000.0), "lockstep_timeout_s": (0.1, 3600.0), "failsafe_timeout_ms": (1.0, 60_000.0),
+          "failsafe_grace_ms": (0.0, 60_000.0)}
+
+
 def parse_options(argv: list[str] | None, description: str = "") -> PlantOptions:
     """PlantOptions from a command line; argparse exits 2 on syntax, StartupError on a bad value."""
-    args = build_parser(description).parse_args(argv)
-    check_common(args)
-    in_range(args, "port", 0, 65535)
-    in_range(args, "gcs_port", 0, 65535)
-    in_range(args, "gcs_rate_hz", 1, 100)
-    in_range(args, "connect_timeout_s", 0.1, 3600.0)
-    in_range(args, "resend_ms", 0.1, 10_000.0)
-    in_range(args, "lockstep_timeout_s", 0.1, 3600.0)
-    in_range(args, "failsafe_timeout_ms", 1.0, 60_000.0)
-    in_range(args, "failsafe_grace_ms", 0.0, 60_000.0)
-    names = {f.name for f in fields(PlantOptions)}
-    return PlantOptions(**{k: v for k, v in vars(args).items() if k in names})
+    return parse_typed(PlantOptions, build_parser(description), argv, RANGES)
 
 
 __all__ = ["PlantOptions", "StartupError", "build_parser", "parse_options"]

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from fcs.app.node import FcsNode
+from fcs.icd.reasons import N_REASONS
 from fcs.icd.wire_units import quantise_command, quantise_sensor
 from fcs.law.records import ActuatorCommand, SensorSample
 from fcs.runtime.executive.clock import MonotonicClock
@@ -21,7 +22,16 @@ from sim_bridge.app.history import merge_histories
 from sim_bridge.app.node import PlantNode
 from sim_bridge.tools.scenario import Scenario
 
-_NO_REJECTS = np.zeros(17, dtype=np.uint64)
+_NO_REJECTS = np.zeros(N_REASONS, dtype=np.uint64)
+
+
+class _NoRates:
+    """Datagram rates of a link that has no datagrams."""
+
+    rx_hz = tx_hz = 0.0
+
+    def update(self, period_s: float) -> None:
+        pass
 
 
 @dataclass
@@ -41,7 +51,7 @@ class _FcsEnd:
 
     counts = _NO_REJECTS
     foreign_in = 0
-    rx_rate_hz = tx_rate_hz = 0.0
+    rates = _NoRates()
     last_rx_ns = 0
     end_seen = False
 
@@ -59,9 +69,6 @@ class _FcsEnd:
         p.on_command(p.cmd, 0)
         return True
 
-    def update_rates(self, period_s: float) -> None:
-        pass
-
     def housekeeping(self, safe_mode: bool, now_ns: int) -> None:
         pass
 
@@ -73,7 +80,7 @@ class _PlantEnd:
     d = None
     last_latency_ns = 0
     resends = 0
-    rx_rate_hz = tx_rate_hz = 0.0
+    rates = _NoRates()
 
     def __init__(self) -> None:
         self.cmd = ActuatorCommand()

@@ -11,16 +11,11 @@ before anything runs; errors name the key.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-
-from fcs.law.config import FcsConfig
-from fcs.law.control.commands import CommandSchedule
 from fcs.law.mission import Mission, mission_from_dict
 from fcs.law.values import ScenarioError, read_toml
-from sim_bridge.plant.params import PlantParams
 from sim_bridge.plant.scenario import PlantScenario, builtin_names, plant_scenario_from_dict, scenario_path
 from sim_bridge.tools.toml_write import dumps
 
@@ -30,47 +25,24 @@ __all__ = ["Scenario", "ScenarioError", "builtin_names", "load_scenario", "scena
 
 @dataclass(frozen=True)
 class Scenario:
-    """Both sides of a scenario: the plant's fields (PlantScenario) plus the mission's schedule and config."""
+    """Both sides of a scenario: what the plant reads (`plant_side`) and what the flight computer reads
+    (`mission`). Their fields read through (sc.dt_s, sc.plant, sc.fcs, sc.schedule, sc.sensor_preset, ...)."""
 
-    name: str
-    description: str = ""
-    duration_s: float = 60.0
-    dt_s: float = 0.001
-    plant_substeps: int = 1
-    plant: PlantParams = field(default_factory=PlantParams)
-    plant_preset: str = "nominal"
-    initial_offsets: dict = field(default_factory=dict)
-    schedule: CommandSchedule = field(default_factory=CommandSchedule)
-    fcs: FcsConfig = field(default_factory=FcsConfig)
-    sensor_suite: str = "full"
-    sensor_preset: str = "ideal"
-    sensor_seed: int = 1
+    plant_side: PlantScenario
+    mission: Mission
     source: str = ""  # the TOML file it was read from
 
-    @property
-    def n_steps(self) -> int:
-        return int(round(self.duration_s / self.dt_s))
+    def __getattr__(self, name: str):
+        if name.startswith("__") or name in ("plant_side", "mission", "source"):
+            raise AttributeError(name)
+        for part in (self.plant_side, self.mission):
+            if hasattr(part, name):
+                return getattr(part, name)
+        raise AttributeError(f"Scenario has no field {name!r}")
 
     @property
     def uses_observer(self) -> bool:
-        return self.fcs.estimator != "truth"
-
-    @property
-    def plant_side(self) -> PlantScenario:
-        """What the plant process reads of this scenario."""
-        names = {f.name for f in fields(PlantScenario)}
-        return PlantScenario(**{k: getattr(self, k) for k in names})
-
-    @property
-    def mission(self) -> Mission:
-        """What the flight computer reads of this scenario."""
-        return Mission(self.name, self.duration_s, self.dt_s, self.schedule, self.fcs)
-
-    def initial_inputs(self) -> np.ndarray:
-        return self.plant_side.initial_inputs()
-
-    def initial_state(self) -> np.ndarray:
-        return self.plant_side.initial_state()
+        return self.mission.fcs.estimator != "truth"
 
 
 def scenario_from_dict(d: dict, source: str = "") -> Scenario:
@@ -79,8 +51,7 @@ def scenario_from_dict(d: dict, source: str = "") -> Scenario:
     plant = plant_scenario_from_dict(d)
     if mission.fcs.estimator == "truth" and plant.sensor_suite != "full":
         raise ScenarioError("sensors.suite must be 'full' for estimator 'truth' (gamma and alpha measured)")
-    side = {f.name: getattr(plant, f.name) for f in fields(PlantScenario)}
-    return Scenario(**side, schedule=mission.schedule, fcs=mission.fcs, source=source)
+    return Scenario(plant, mission, source)
 
 
 def scenario_data(name_or_path: str, **overrides) -> tuple[Path, dict]:

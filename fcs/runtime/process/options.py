@@ -4,6 +4,7 @@ from __future__ import annotations
 import argparse
 import math
 import uuid
+from dataclasses import dataclass, fields
 from pathlib import Path
 
 from fcs.runtime.executive import realtime as rt
@@ -12,6 +13,36 @@ from fcs.runtime.telemetry.sink import TelemetrySinkError, parse_telemetry_spec
 
 class StartupError(ValueError):
     """Bad command-line input found before the loop starts (the process exits 2)."""
+
+
+@dataclass(frozen=True)
+class CommonOptions:
+    """The options both processes have (add_common_arguments); each process's record extends it."""
+
+    scenario: str = ""
+    key_file: str = ""
+    mode: str = "lockstep"                  # lockstep | realtime
+    run_dir: str = "."
+    ready_file: str | None = None
+    duration: float | None = None
+    spin_margin_us: float = 300.0
+    spin_wait_us: float = 2000.0
+    pin_cpu: int = -1
+    rt_priority: bool = False
+    telemetry: str = "off"
+    telemetry_rate: int = 100
+    recording_id: str = ""
+
+
+def parse_typed(cls, parser: argparse.ArgumentParser, argv, ranges: dict):
+    """`cls` (a CommonOptions record) from a command line: argparse exits 2 on syntax; a value outside
+    its range (`ranges`: option -> (lo, hi), plus the common ones) raises StartupError naming it."""
+    args = parser.parse_args(argv)
+    check_common(args)
+    for name, (lo, hi) in ranges.items():
+        in_range(args, name, lo, hi)
+    names = {f.name for f in fields(cls)}
+    return cls(**{k: v for k, v in vars(args).items() if k in names})
 
 
 def add_common_arguments(p: argparse.ArgumentParser, peer: str, rrd_name: str,

@@ -1,4 +1,4 @@
-"""Clocks: fake clock arithmetic, lockstep rejection, sleep-then-spin logic, real clock sanity."""
+"""Clocks: fake clock arithmetic, sleep-then-spin logic, real clock sanity."""
 import time
 
 import pytest
@@ -34,6 +34,25 @@ def test_fake_clock_advance_set_and_wait():
     assert c.now_ns() == 6070     # one-shot late wake
     c.wait_until_ns(7000)
     assert c.now_ns() == 7000
+
+
+class _ScriptedTime:
+    """now() advances by read_cost_ns per read; sleep() advances by the slept time."""
+
+    def __init__(self, read_cost_ns):
+        self.t = 0
+        self.read_cost_ns = read_cost_ns
+        self.sleeps = []
+        self.reads = 0
+
+    def now(self):
+        self.reads += 1
+        self.t += self.read_cost_ns
+        return self.t
+
+    def sleep(self, s):
+        self.sleeps.append(s)
+        self.t += int(round(s * 1e9))
 
 
 def test_sleep_then_spin_sleeps_all_but_margin_then_spins():

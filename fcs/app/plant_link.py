@@ -36,11 +36,7 @@ class PlantLink:
         self.commands_sent = 0
         self.duplicates_answered = 0
         self.rates = DatagramRates(self.ep)     # rx/tx rates, updated by the node's periodic task
-
-    @property
-    def counts(self):
-        """Datagrams by reason code (fcs.icd.reasons)."""
-        return self.rx.counts
+        self.counts = self.rx.counts            # datagrams by reason code (fcs.icd.reasons)
 
     @property
     def foreign_in(self) -> int:

@@ -35,11 +35,7 @@ class FcsLink:
         self.last_latency_ns = 0
         self.resends = 0
         self.rates = DatagramRates(self.ep)     # rx/tx rates, updated by the node's periodic task
-
-    @property
-    def counts(self):
-        """Datagrams by reason code (fcs.icd.reasons)."""
-        return self.rx.counts
+        self.counts = self.rx.counts            # datagrams by reason code (fcs.icd.reasons)
 
     def handle(self, n: int) -> int:
         """Decode one datagram of length n; authentic ones adopt the peer, go to the tlog and are handled."""

@@ -70,11 +70,7 @@ class PlantLink:
 
     def drain(self) -> None:
         """Handle every datagram pending now."""
-        while True:
-            n = self.ep.recv_nowait()
-            if n < 0:
-                return
-            self.handle(n)
+        self.ep.drain(self.handle)
 
     def send_command(self, cmd: ActuatorCommand) -> bool:
         self.last_command = cmd

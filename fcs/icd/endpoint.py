@@ -151,6 +151,17 @@ class UdpEndpoint:
             self.bytes_in += n
             return n
 
+    def drain(self, handle, budget: int = 0) -> int:
+        """handle(n) for each datagram pending now, at most `budget` of them (0: all); returns how many."""
+        done = 0
+        while budget <= 0 or done < budget:
+            n = self.recv_nowait()
+            if n < 0:
+                break
+            handle(n)
+            done += 1
+        return done
+
     def recv_wait(self, timeout_s: float, spin_s: float = 0.0) -> int:
         """Like recv_nowait, but waits up to timeout_s [s] for a datagram; -1 on timeout.
 

@@ -59,11 +59,7 @@ class FcsLink:
 
     def drain(self) -> None:
         """Handle every datagram pending now."""
-        while True:
-            n = self.ep.recv_nowait()
-            if n < 0:
-                return
-            self.handle(n)
+        self.ep.drain(self.handle)
 
     def record_latency(self, cmd: ActuatorCommand, rx_mono_ns: int) -> None:
         """Sensor-to-actuator latency of `cmd`: its arrival minus the stamp of the sample it answers."""

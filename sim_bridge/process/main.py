@@ -3,6 +3,9 @@
 Listens on a UDP port on 127.0.0.1, waits for the flight computer to speak first (a signed
 HEARTBEAT), then publishes HSV_SENSOR at the sensor rate and applies HSV_ACTUATOR commands.
 Writes plant_history.npz, plant_summary.json and the run's .tlog into --run-dir; logs to stdout.
+With --gcs-port it is also a vehicle for a ground station (MAVProxy, QGroundControl) on its own
+socket: unsigned by default (--gcs-signing), read-only parameters, every command refused, all
+traffic of that port in gcs.tlog (sim_bridge/process/gcs_port.py).
 Exit codes: 0 done or stopped by SIGINT/SIGTERM, 1 link failure, 2 bad input, 3 vehicle diverged.
 """
 from __future__ import annotations
@@ -17,6 +20,7 @@ os.environ.setdefault("MAVLINK20", "1")
 from fcs.link.key_file import KeyFileError, load_key_file  # noqa: E402
 from fcs.process.process_args import (StartupError, add_common_arguments, apply_realtime_settings,  # noqa: E402
                                       check_positive, telemetry_sinks)
+from sim_bridge.process.gcs_port import add_gcs_arguments, check_gcs_arguments  # noqa: E402
 from fcs.process.lifecycle import (EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_FAILED, EXIT_OK, Log,  # noqa: E402
                                    StopFlag, write_json_atomic)
 
@@ -30,10 +34,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_common_arguments(p, peer="fcs", rrd_name="plant.rrd")
     p.add_argument("--port", type=int, default=14600, help="UDP port to listen on, 127.0.0.1 (0: any free port)")
     p.add_argument("--no-tlog", action="store_true", help="do not write traffic.tlog")
-    p.add_argument("--gcs-port", type=int, default=0,
-                   help="also send HEARTBEAT/ATTITUDE/VFR_HUD/GLOBAL_POSITION_INT (unsigned, send-only) to "
-                        "127.0.0.1:PORT for a ground station, e.g. 14550 (default: off)")
-    p.add_argument("--gcs-rate-hz", type=int, default=10, help="rate of the ground-station messages (default 10)")
+    add_gcs_arguments(p)
     p.add_argument("--connect-timeout-s", type=float, default=30.0,
                    help="give up if the flight computer has not spoken within this time (default 30)")
     p.add_argument("--resend-ms", type=float, default=5.0,
@@ -62,6 +63,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         check_positive(args, ("resend_ms", "lockstep_timeout_s", "failsafe_timeout_ms", "connect_timeout_s"))
         sinks, rid = telemetry_sinks(args, run_dir, "plant.rrd")
+        check_gcs_arguments(args, key)
     except StartupError as exc:
         print(f"sim-bridge: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -82,6 +84,9 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_FAILED
     log(f"scenario {sc.name} ({sc.plant_preset}, {sc.sensor_suite} sensors {sc.sensor_preset}), "
         f"mode {args.mode}, {sc.n_steps} steps of {sc.dt_s * 1e3:g} ms, listening on 127.0.0.1:{app.ep.port}")
+    if app.gcs_port is not None:
+        log(f"ground-station port 127.0.0.1:{app.gcs_port.port} -> 127.0.0.1:{args.gcs_port} "
+            f"(signing {args.gcs_signing})")
     apply_realtime_settings(args, log)
     if app.tlm is not None:
         app.tlm.start()

@@ -7,8 +7,9 @@ reordered datagrams cannot desynchronise the pair; the run is deterministic.
 Real time: step on the wall clock at the fixed rate whatever the controller does; apply the newest
 command (zero-order hold), count commands that arrive after their interval started as late, and
 fall back to the command failsafe when commands stop (sim_bridge.process.failsafe).
-Both: HEARTBEAT at 1 Hz, ATTITUDE / VFR_HUD / GLOBAL_POSITION_INT at 10 Hz (also to a ground
-station port when given), TIMESYNC answers, every frame into the run's .tlog.
+Both: HEARTBEAT at 1 Hz, ATTITUDE / VFR_HUD / GLOBAL_POSITION_INT at 10 Hz on the HIL link, TIMESYNC
+answers, every frame into the run's .tlog; with --gcs-port, a ground-station port
+(sim_bridge/process/gcs_port.py) served once per step from a VehicleStatus the plant fills.
 """
 from __future__ import annotations
 
@@ -28,6 +29,8 @@ from sim_bridge.params import PlantParams
 from fcs.io_types import PLANT_END_OF_RUN as FLAG_END_OF_RUN
 from sim_bridge.process.failsafe import TRIM, CommandFailsafe
 from sim_bridge.process.gcs_messages import GcsMessages
+from sim_bridge.process.gcs_port import port_from_options
+from sim_bridge.process.gcs_status import VehicleStatus
 from sim_bridge.runner import make_plant
 from sim_bridge.trim import trim
 
@@ -49,12 +52,14 @@ class PlantApp:
         self.enc, self.rx = plant_codec(key)
         self.d = self.rx.dialect
         self.ep = UdpEndpoint(opts.port, rx_timestamps=True)
-        self.gcs_ep = UdpEndpoint(0, peer=("127.0.0.1", opts.gcs_port)) if opts.gcs_port else None
+        self.gcs_port = port_from_options(opts, scenario, self.d)  # None without --gcs-port
+        self.gcs_status = VehicleStatus(self.n, self.rx.counts)
         self.tlog = TlogWriter(opts.tlog) if opts.tlog else None
         self.gcs = GcsMessages(self.d)
         self.sample = SensorSample()
         self.cmd = ActuatorCommand()
         self.latency = LatencyHistogram(n_bins=5000, bin_ns=1000)
+        self.period_error = LatencyHistogram(n_bins=5000, bin_ns=1000)  # real time: wake-up after each tick
         nominal = trim(PlantParams())
         self.trim_throttle, self.trim_elevator = nominal.beta, nominal.elevator_rad
         self.failsafe = CommandFailsafe(opts.failsafe_timeout_ms, opts.failsafe_grace_ms)
@@ -99,23 +104,33 @@ class PlantApp:
         msg = self.rx.other_message()
         if msg is not None and msg.get_type() == "TIMESYNC" and msg.tc1 == 0:
             self._send(self.enc.encode_message(timesync_reply(self.d, msg, monotonic_ns())))
+        elif msg is not None and msg.get_type() == "HEARTBEAT":  # the flight computer's mode, for the GCS
+            self.gcs_status.fcs_mode = msg.custom_mode
+            self.gcs_status.fcs_heartbeat_ns = monotonic_ns()
+
+    def _gcs_status(self) -> VehicleStatus:
+        """The ground-station port's view of this cycle (attribute writes only)."""
+        s, x = self.gcs_status, self.plant.integ.x
+        s.t_us, s.V_fps, s.h_ft, s.gamma_rad, s.alpha_rad, s.q_radps = self.plant.t_us, x[0], x[1], x[2], x[3], x[4]
+        s.elevator_rad, s.throttle = self.plant.elevator_rad, self.plant.beta_c
+        s.failsafe, s.sensors_valid, s.fcs_restarts = self.failsafe.state, self.sample.valid, self.ep.peer_changes
+        s.link_datagrams_in, s.late_commands, s.missing_at_deadline = (self.ep.datagrams_in, self.late_commands,
+                                                                       self.missing_at_deadline)
+        s.step, s.diverged = self.steps_done, self.diverged
+        return s
 
     def _periodic(self, k: int) -> None:
         """Decimated standard messages on the plant's step count (sim time)."""
         steps_per_s = max(1, int(round(1.0 / self.sc.dt_s)))
         x = self.plant.integ.x
         if k % steps_per_s == 0:
-            hb = self.enc.encode_message(heartbeat(self.d, critical=self.failsafe.state != 0))
-            self._send(hb)
-            if self.gcs_ep is not None:
-                self.gcs_ep.send(hb)
+            self._send(self.enc.encode_message(heartbeat(self.d, critical=self.failsafe.state != 0)))
             self.ep.refresh_clock_offset()
         if k % max(1, steps_per_s // self.opts.gcs_rate_hz) == 0:
             for msg in self.gcs.messages(self.plant.t_us, x, self.plant.beta_c):
-                frame = self.enc.encode_message(msg)
-                self._send(frame)
-                if self.gcs_ep is not None:
-                    self.gcs_ep.send(frame)
+                self._send(self.enc.encode_message(msg))
+        if self.gcs_port is not None:
+            self.gcs_port.service(self._gcs_status())
 
     def _wait_for_fcs(self) -> None:
         """Until the first authentic message from the flight computer (it speaks first)."""
@@ -225,6 +240,7 @@ class PlantApp:
         k = 0  # the last sample sent; its interval [t_k, t_k+1] is integrated at the next tick
         while k < self.n and not self.stop.is_set():
             tick = ticker.wait_next()
+            self.period_error.record(monotonic_ns() - ticker.deadline_ns)
             while True:  # everything that arrived since the last tick
                 n = self.ep.recv_nowait()
                 if n < 0:
@@ -268,6 +284,8 @@ class PlantApp:
         """Tell the flight computer the run is over (a few times: it may be lost)."""
         for _ in range(3):
             self._send_sample(FLAG_END_OF_RUN)
+        if self.gcs_port is not None:
+            self.gcs_port.finish(f"end of run: {self.steps_done} steps, {self.late_commands} late commands")
 
     # -- results ----------------------------------------------------------------------------------
     def summary(self) -> dict:
@@ -295,7 +313,10 @@ class PlantApp:
             "tlog_frames": self.tlog.frames_appended if self.tlog else 0,
             "tlog_dropped": self.tlog.frames_dropped if self.tlog else 0,
             "telemetry": self.tlm.rec.summary() if self.tlm is not None else None,
+            "gcs": self.gcs_port.summary() if self.gcs_port is not None else None,
         }
+        if self.period_error.count:
+            out["period_error_us"] = self.period_error.summary_us()
         if hasattr(self, "slips"):
             out["slips"] = self.slips
             out["ticks_skipped"] = self.ticks_skipped
@@ -305,6 +326,6 @@ class PlantApp:
         if self.tlog is not None:
             self.tlog.close()
         self.ep.close()
-        if self.gcs_ep is not None:
-            self.gcs_ep.close()
+        if self.gcs_port is not None:
+            self.gcs_port.close()
 

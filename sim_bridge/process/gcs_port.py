@@ -1,0 +1,548 @@
+"""The plant's ground-station port: a vehicle for MAVProxy / QGroundControl that cannot be commanded.
+
+One UDP socket on 127.0.0.1 (its own, any free port by default) sending to 127.0.0.1:--gcs-port,
+where a ground station listens (`mavproxy.py --master=udpin:127.0.0.1:14550`, QGroundControl's
+default). The plant calls `service(status)` once per step with a VehicleStatus it filled
+(gcs_status.py) and `finish()` at the end of the run; nothing else of the plant is touched, and the
+port holds no reference to anything that flies the vehicle.
+
+Sent (gcs_vehicle_messages.py): HEARTBEAT of system 2 component 1 (the bench as one vehicle, mode
+table in gcs_status.py; also at once on a mode change), the flight computer's HEARTBEAT forwarded
+as component 191 whenever the plant receives one, SYS_STATUS at 1 Hz, ATTITUDE, VFR_HUD,
+LOCAL_POSITION_NED, ALTITUDE, GLOBAL_POSITION_INT at --gcs-rate-hz, STATUSTEXT for events (flight
+computer online / safe mode on and off / restarted, plant failsafe hold / trim / cleared, divergence,
+end of run). Each component is its own stream with its own sequence numbers (gcs_frames.py).
+
+Read and answered (read-only): PARAM_REQUEST_LIST / PARAM_REQUEST_READ -> PARAM_VALUE of the flight
+computer's gains (gcs_params.py); PARAM_SET -> refused: PARAM_ERROR (MAV_PARAM_ERROR_READ_ONLY, or
+DOES_NOT_EXIST) and the unchanged PARAM_VALUE; COMMAND_LONG / COMMAND_INT -> COMMAND_ACK: ACCEPTED
+only for MAV_CMD_REQUEST_MESSAGE of HEARTBEAT or AUTOPILOT_VERSION and for
+MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES (answered with the message), UNSUPPORTED for other requests
+(MAV_CMD_REQUEST_* / MAV_CMD_GET_*) and unknown command numbers, DENIED for every other command;
+MISSION_REQUEST_LIST -> MISSION_COUNT 0; FILE_TRANSFER_PROTOCOL -> NAK (no files; MAVProxy then
+fetches parameters with PARAM_REQUEST_LIST at once); TIMESYNC requests -> answered. Everything else
+is counted by message type and ignored. Answers go to the datagram's source address.
+
+Bounded: at most --gcs-rx-per-step datagrams per call and --gcs-rx-per-s per second (token bucket);
+the rest waits in the kernel (64 KiB receive buffer), whose drops are read with SO_RXQ_OVFL; at most
+3 frames sent per call and 64 answers queued (more are counted as dropped). At finish() what is still
+queued in the kernel is read and counted (not answered). So every datagram that reached the socket is
+in the summary: by kind (reject reason or message type) or as a kernel drop.
+"""
+from __future__ import annotations
+
+import os
+import select
+import socket
+import struct
+import time
+from collections import deque
+from pathlib import Path
+
+from fcs.executive.clock import monotonic_ns
+from fcs.link.signing import SigningClock
+from fcs.link.tlog_writer import TlogWriter
+from fcs.process.process_args import StartupError
+from sim_bridge.process.gcs_frames import OK, REJECT_NAMES, SIGNING_POLICIES, GcsFrameReader, GcsStream
+from sim_bridge.process.gcs_params import ParamTable
+from sim_bridge.process.gcs_status import (FAILSAFE_HOLD, FAILSAFE_NORMAL, FAILSAFE_TRIM, FCS_COMPONENT_ID,
+                                           FCS_MODE_SAFE, FCS_MODE_UNKNOWN, GCS_SYSTEM_ID, MODE_ENDED,
+                                           MODE_NAMES, VEHICLE_COMPONENT_ID, VehicleStatus, vehicle_mode)
+from sim_bridge.process.gcs_vehicle_messages import VehicleMessages
+
+SO_RXQ_OVFL = getattr(socket, "SO_RXQ_OVFL", 40)  # Linux value
+_U32 = struct.Struct("I")
+RCVBUF_BYTES = 64 * 1024
+TX_PER_CALL = 3
+MAX_ANSWERS_QUEUED = 64
+MAX_EVENTS_KEPT = 200
+FTP_NO_FILE_OPS = frozenset({3, 4, 6, 11, 14, 15})  # list, open RO, create, open WO, CRC32, create dir
+FTP_ERR_UNKNOWN_COMMAND, FTP_ERR_FILE_NOT_FOUND = 7, 10
+
+
+class GcsPort:
+    def __init__(self, dialect, fcs_config, peer_port: int, bind_port: int = 0, rate_hz: int = 10,
+                 signing: str = "off", key: bytes | None = None, rx_per_step: int = 8, rx_per_s: int = 400,
+                 tlog_path: str | os.PathLike | None = None, title: str = "", clock_ns=monotonic_ns) -> None:
+        d = self.d = dialect
+        self.params = ParamTable(fcs_config)
+        self.msgs = VehicleMessages(d)
+        self.peer = ("127.0.0.1", int(peer_port))
+        self.signing = signing
+        self.title = title
+        self._now = clock_ns
+        self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        try:
+            self._sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, RCVBUF_BYTES)
+            self._sock.setsockopt(socket.SOL_SOCKET, SO_RXQ_OVFL, 1)
+            self._ovfl = True
+        except OSError:
+            self._ovfl = False
+        try:
+            self._sock.bind(("127.0.0.1", int(bind_port)))
+        except OSError as exc:
+            self._sock.close()
+            raise OSError(exc.errno, f"ground-station port: cannot bind UDP 127.0.0.1:{bind_port}: "
+                                     f"{exc.strerror}") from None
+        self._sock.setblocking(False)
+        self._poll = select.poll()
+        self._poll.register(self._sock.fileno(), select.POLLIN)
+        self.port = self._sock.getsockname()[1]
+        self._buf = bytearray(65536)
+        self._bufs = [self._buf]
+        self._anc = socket.CMSG_SPACE(4)
+        clock = SigningClock()
+        self.reader = GcsFrameReader(d, signing, key, clock)
+        out_key = key if signing != "off" else None
+        self.vehicle = GcsStream(d, GCS_SYSTEM_ID, VEHICLE_COMPONENT_ID, out_key, clock)
+        self.fcs = GcsStream(d, GCS_SYSTEM_ID, FCS_COMPONENT_ID, out_key, clock)
+        self.tlog = TlogWriter(tlog_path) if tlog_path else None
+        self.rx_per_step = int(rx_per_step)
+        self.rx_per_s = int(rx_per_s)
+        self._burst = float(max(self.rx_per_step, self.rx_per_s // 10))
+        self._tokens = self._burst
+        self._t_tokens = 0
+        period = 1_000_000_000 // max(1, int(rate_hz))
+        b = self.msgs
+        streams = [(1_000_000_000, self._heartbeat), (1_000_000_000, self._sys_status),
+                   (period, b.attitude), (period, b.vfr_hud), (period, b.local_position_ned),
+                   (period, b.altitude), (period, b.global_position_int)]
+        # spread the streams over the period so that one call sends at most one of them
+        self._streams = [[p, i * period // len(streams), fn] for i, (p, fn) in enumerate(streams)]
+        self._jobs: deque = deque()
+        self._texts: deque = deque()
+        self._list_cursor = -1
+        self._list_dest = self.peer
+        self._handlers = {d.MAVLINK_MSG_ID_PARAM_REQUEST_LIST: self._on_param_list,
+                          d.MAVLINK_MSG_ID_PARAM_REQUEST_READ: self._on_param_read,
+                          d.MAVLINK_MSG_ID_PARAM_SET: self._on_param_set,
+                          d.MAVLINK_MSG_ID_COMMAND_LONG: self._on_command,
+                          d.MAVLINK_MSG_ID_COMMAND_INT: self._on_command,
+                          d.MAVLINK_MSG_ID_MISSION_REQUEST_LIST: self._on_mission_list,
+                          d.MAVLINK_MSG_ID_FILE_TRANSFER_PROTOCOL: self._on_ftp,
+                          d.MAVLINK_MSG_ID_TIMESYNC: self._on_timesync}
+        self._cmd_names = {k: v.name for k, v in d.enums["MAV_CMD"].items()}
+        self._result_names = {k: v.name[len("MAV_RESULT_"):] for k, v in d.enums["MAV_RESULT"].items()}
+        # state seen in the status record
+        self._started = False
+        self._ended = False
+        self._mode = -1
+        self._failsafe = FAILSAFE_NORMAL
+        self._fcs_mode = FCS_MODE_UNKNOWN
+        self._fcs_hb_ns = 0
+        self._restarts = 0
+        self._diverged_told = False
+        self._hb_now = False
+        self._forward_fcs = False
+        self._status: VehicleStatus | None = None
+        self._load_prev = (0.0, 0)
+        self._link_prev = (0, 0)
+        # counters
+        self.rx_by_kind: dict[str, int] = {}
+        self.rx_datagrams = 0
+        self.rx_rejected = 0
+        self.rx_not_for_us = 0
+        self.read_at_end = 0
+        self.kernel_dropped = 0
+        self.budget_deferrals = 0
+        self.recv_errors = 0
+        self.tx_by_type: dict[str, int] = {}
+        self.send_errors = 0
+        self.answers_dropped = 0
+        self.events_dropped = 0
+        self.param_values_sent = 0
+        self.param_sets_refused = 0
+        self.commands: dict[str, int] = {}
+        self.events: list[dict] = []
+
+    # -- the plant's calls --------------------------------------------------------------------------
+    def service(self, s: VehicleStatus) -> None:
+        """One call per plant step: track the status, read a bounded number of datagrams, send <= 3 frames."""
+        now = self._now()
+        self._status = s
+        if not self._started:
+            self._started = True
+            self._t_tokens = now
+            self._load_prev = (_cpu_s(), now)
+            for st in self._streams:
+                st[1] += now
+            self._event(s, self.d.MAV_SEVERITY_INFO, f"hsv-hil: {self.title}" if self.title else "hsv-hil bench")
+        self.msgs.update(s)
+        self._track(s)
+        self._receive(now)
+        self._transmit(s, now)
+
+    def finish(self, text: str = "") -> None:
+        """End of the run: say so (STATUSTEXT, HEARTBEAT ENDED), send what is queued, and read and count
+        (without answering) what is still waiting in the kernel."""
+        if self._ended or not self._started:
+            self._ended = True
+            return
+        self._ended = True
+        s = self._status
+        self._event(s, self.d.MAV_SEVERITY_INFO, text or f"end of run: {s.step} steps")
+        self._mode = MODE_ENDED
+        while self._texts:
+            self._send(self.vehicle, self._texts.popleft(), self.peer)
+        while self._jobs:
+            msg, dest = self._jobs.popleft()
+            self._send(self.vehicle, msg, dest)
+        self._send(self.vehicle, self.msgs.heartbeat(MODE_ENDED), self.peer)
+        for _ in range(1_000_000):  # bounded: the kernel holds at most RCVBUF_BYTES of datagrams
+            n, src = self._recv()
+            if n < 0:
+                break
+            self.read_at_end += 1
+            self._handle(n, src, answer=False)
+
+    # -- status tracking (events) -------------------------------------------------------------------
+    def _event(self, s, severity: int, text: str) -> None:
+        if len(self.events) < MAX_EVENTS_KEPT:
+            self.events.append({"t_s": round(s.t_us / 1e6, 3) if s is not None else None,
+                                "severity": self.d.enums["MAV_SEVERITY"][severity].name[len("MAV_SEVERITY_"):],
+                                "text": text})
+        for msg in self.msgs.statustext(severity, text):
+            if len(self._texts) < 32:
+                self._texts.append(msg)
+            else:
+                self.events_dropped += 1
+
+    def _track(self, s: VehicleStatus) -> None:
+        d = self.d
+        mode = vehicle_mode(s)
+        if mode != self._mode:
+            self._mode = mode
+            self._hb_now = True
+        if s.failsafe != self._failsafe:
+            if s.failsafe == FAILSAFE_HOLD:
+                self._event(s, d.MAV_SEVERITY_WARNING, "plant failsafe HOLD: no valid command, last one held")
+            elif s.failsafe == FAILSAFE_TRIM:
+                self._event(s, d.MAV_SEVERITY_CRITICAL, "plant failsafe TRIM: trim throttle and elevator")
+            else:
+                self._event(s, d.MAV_SEVERITY_NOTICE, "plant failsafe cleared: commands back")
+            self._failsafe = s.failsafe
+        if s.fcs_mode != self._fcs_mode:
+            if self._fcs_mode == FCS_MODE_UNKNOWN:
+                self._event(s, d.MAV_SEVERITY_INFO, "flight computer online" +
+                            (" in safe mode" if s.fcs_mode == FCS_MODE_SAFE else ""))
+            elif s.fcs_mode == FCS_MODE_SAFE:
+                self._event(s, d.MAV_SEVERITY_WARNING, "flight computer: safe mode on")
+            else:
+                self._event(s, d.MAV_SEVERITY_NOTICE, "flight computer: safe mode off")
+            self._fcs_mode = s.fcs_mode
+        if s.fcs_heartbeat_ns != self._fcs_hb_ns:
+            self._fcs_hb_ns = s.fcs_heartbeat_ns
+            self._forward_fcs = True
+        if s.fcs_restarts != self._restarts:
+            self._restarts = s.fcs_restarts
+            self._event(s, d.MAV_SEVERITY_NOTICE, "flight computer restarted (new address)")
+        if s.diverged and not self._diverged_told:
+            self._diverged_told = True
+            self._event(s, d.MAV_SEVERITY_EMERGENCY, f"vehicle left the envelope: {s.diverged}")
+
+    # -- receiving ------------------------------------------------------------------------------------
+    def _recv(self) -> tuple[int, tuple | None]:
+        for _ in range(8):
+            try:
+                n, anc, _flags, src = self._sock.recvmsg_into(self._bufs, self._anc)
+            except BlockingIOError:
+                return -1, None
+            except OSError:  # e.g. ECONNREFUSED: nobody listens at the peer address
+                self.recv_errors += 1
+                continue
+            for level, kind, data in anc:
+                if level == socket.SOL_SOCKET and kind == SO_RXQ_OVFL and len(data) >= 4:
+                    self.kernel_dropped = _U32.unpack_from(data)[0]
+            self.rx_datagrams += 1
+            return n, src
+        return -1, None
+
+    def _receive(self, now: int) -> None:
+        self._tokens = min(self._burst, self._tokens + (now - self._t_tokens) * self.rx_per_s * 1e-9)
+        self._t_tokens = now
+        for _ in range(self.rx_per_step):
+            if self._tokens < 1.0:
+                if self._poll.poll(0):
+                    self.budget_deferrals += 1
+                return
+            n, src = self._recv()
+            if n < 0:
+                return
+            self._tokens -= 1.0
+            self._handle(n, src, answer=True)
+
+    def _count(self, kind: str) -> None:
+        self.rx_by_kind[kind] = self.rx_by_kind.get(kind, 0) + 1
+
+    def _handle(self, n: int, src, answer: bool) -> None:
+        r = self.reader.check(self._buf, n)
+        if r != OK:
+            self.rx_rejected += 1
+            self._count(REJECT_NAMES[r])
+            return
+        self._count(self.reader.cls.msgname)
+        if self.tlog is not None:
+            self.tlog.append(memoryview(self._buf)[:n])
+        handler = self._handlers.get(self.reader.msgid)
+        if handler is not None and answer:
+            handler(src)
+
+    def _for_us(self, f: dict) -> bool:
+        ok = f.get("target_system", 0) in (0, GCS_SYSTEM_ID) and \
+            f.get("target_component", 0) in (0, VEHICLE_COMPONENT_ID, FCS_COMPONENT_ID)
+        if not ok:
+            self.rx_not_for_us += 1
+        return ok
+
+    def _queue(self, msg, dest) -> None:
+        if len(self._jobs) < MAX_ANSWERS_QUEUED:
+            self._jobs.append((msg, dest))
+        else:
+            self.answers_dropped += 1
+
+    def _param_id(self, raw: bytes) -> str:
+        return raw.split(b"\0", 1)[0].decode("ascii", "replace")
+
+    def _on_param_list(self, src) -> None:
+        if self._for_us(self.reader.fields(self._buf)):
+            self._list_cursor, self._list_dest = 0, src
+
+    def _on_param_read(self, src) -> None:
+        f = self.reader.fields(self._buf)
+        if not self._for_us(f):
+            return
+        t = self.params
+        name = self._param_id(f["param_id"])
+        i = f["param_index"] if 0 <= f["param_index"] < len(t) else t.index_of(name)
+        if i < 0:
+            self._queue(self.msgs.param_error(self.reader.sysid, self.reader.compid, f["param_id"],
+                                              f["param_index"], self.d.MAV_PARAM_ERROR_DOES_NOT_EXIST), src)
+        else:
+            self._queue(self.msgs.param_value(t.ids[i], t.values[i], len(t), i), src)
+
+    def _on_param_set(self, src) -> None:
+        f = self.reader.fields(self._buf)
+        if not self._for_us(f):
+            return
+        self.param_sets_refused += 1
+        t = self.params
+        i = t.index_of(self._param_id(f["param_id"]))
+        err = self.d.MAV_PARAM_ERROR_READ_ONLY if i >= 0 else self.d.MAV_PARAM_ERROR_DOES_NOT_EXIST
+        self._queue(self.msgs.param_error(self.reader.sysid, self.reader.compid, f["param_id"], i, err), src)
+        if i >= 0:  # the parameter protocol's answer to a set: the value in force, unchanged
+            self._queue(self.msgs.param_value(t.ids[i], t.values[i], len(t), i), src)
+
+    def _command_result(self, command: int, p1: float):
+        d = self.d
+        name = self._cmd_names.get(command)
+        if name is None:
+            return d.MAV_RESULT_UNSUPPORTED, None
+        if command == d.MAV_CMD_REQUEST_MESSAGE:
+            if int(p1) == d.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
+                return d.MAV_RESULT_ACCEPTED, self.msgs.autopilot_version()
+            if int(p1) == d.MAVLINK_MSG_ID_HEARTBEAT:
+                return d.MAV_RESULT_ACCEPTED, self.msgs.heartbeat(self._mode)
+            return d.MAV_RESULT_UNSUPPORTED, None
+        if command == d.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
+            return d.MAV_RESULT_ACCEPTED, self.msgs.autopilot_version()
+        if name.startswith(("MAV_CMD_REQUEST_", "MAV_CMD_GET_")):
+            return d.MAV_RESULT_UNSUPPORTED, None
+        return d.MAV_RESULT_DENIED, None  # nothing outside the bench may command it
+
+    def _on_command(self, src) -> None:
+        f = self.reader.fields(self._buf)
+        if not self._for_us(f):
+            return
+        result, reply = self._command_result(f["command"], f["param1"])
+        key = f"{self._cmd_names.get(f['command'], 'MAV_CMD_UNKNOWN')[len('MAV_CMD_'):]}:{self._result_names[result]}"
+        self.commands[key] = self.commands.get(key, 0) + 1
+        self._queue(self.msgs.command_ack(f["command"], result, self.reader.sysid, self.reader.compid), src)
+        if reply is not None:
+            self._queue(reply, src)
+
+    def _on_mission_list(self, src) -> None:
+        f = self.reader.fields(self._buf)
+        if self._for_us(f):
+            self._queue(self.msgs.mission_count(self.reader.sysid, self.reader.compid, f.get("mission_type", 0)), src)
+
+    def _on_ftp(self, src) -> None:
+        p = self.reader.payload(self._buf)
+        if p[1] not in (0, GCS_SYSTEM_ID):
+            self.rx_not_for_us += 1
+            return
+        op = p[3 + 3]  # payload[3] of the FTP payload (after target_network/system/component)
+        ack = op in (1, 2)  # terminate session / reset sessions: nothing to do, acknowledged
+        err = FTP_ERR_FILE_NOT_FOUND if op in FTP_NO_FILE_OPS else FTP_ERR_UNKNOWN_COMMAND
+        self._queue(self.msgs.ftp_reply(p[3:], self.reader.sysid, self.reader.compid, ack, err), src)
+
+    def _on_timesync(self, src) -> None:
+        f = self.reader.fields(self._buf)
+        if f["tc1"] == 0:
+            self._queue(self.msgs.timesync_reply(f["ts1"], time.monotonic_ns()), src)
+
+    # -- sending ---------------------------------------------------------------------------------------
+    def _send(self, stream: GcsStream, msg, dest) -> None:
+        frame = stream.encode(msg)
+        name = msg.msgname
+        self.tx_by_type[name] = self.tx_by_type.get(name, 0) + 1
+        try:
+            self._sock.sendto(frame, dest)
+        except OSError:
+            self.send_errors += 1
+        if self.tlog is not None:
+            self.tlog.append(frame)
+        if name == "PARAM_VALUE":
+            self.param_values_sent += 1
+
+    def _heartbeat(self, s):
+        return self.msgs.heartbeat(self._mode)
+
+    def _sys_status(self, s):
+        now = self._now()
+        cpu, t = _cpu_s(), now
+        load = 1000.0 * (cpu - self._load_prev[0]) / max(1e-9, (t - self._load_prev[1]) * 1e-9)
+        self._load_prev = (cpu, t)
+        rejected = int(s.link_counts[2:].sum()) if s.link_counts is not None else 0
+        d_in = s.link_datagrams_in - self._link_prev[0]
+        d_rej = rejected - self._link_prev[1]
+        self._link_prev = (s.link_datagrams_in, rejected)
+        drop = 10000.0 * d_rej / d_in if d_in > 0 else 0.0
+        return self.msgs.sys_status(s, self._mode, int(load), int(drop), rejected, self.rx_rejected)
+
+    def _transmit(self, s: VehicleStatus, now: int) -> None:
+        budget = TX_PER_CALL
+        if self._forward_fcs:
+            self._forward_fcs = False
+            self._send(self.fcs, self.msgs.fcs_heartbeat(s.fcs_mode), self.peer)
+            budget -= 1
+        if self._hb_now:
+            self._hb_now = False
+            self._send(self.vehicle, self.msgs.heartbeat(self._mode), self.peer)
+            self._streams[0][1] = now + self._streams[0][0]
+            budget -= 1
+        while budget > 0 and self._texts:
+            self._send(self.vehicle, self._texts.popleft(), self.peer)
+            budget -= 1
+        while budget > 0 and self._jobs:
+            msg, dest = self._jobs.popleft()
+            self._send(self.vehicle, msg, dest)
+            budget -= 1
+        t = self.params
+        while budget > 0 and self._list_cursor >= 0:
+            i = self._list_cursor
+            self._send(self.vehicle, self.msgs.param_value(t.ids[i], t.values[i], len(t), i), self._list_dest)
+            self._list_cursor = i + 1 if i + 1 < len(t) else -1
+            budget -= 1
+        if budget > 0:
+            for st in self._streams:
+                if now >= st[1]:
+                    period = st[0]
+                    st[1] = st[1] + period if now - st[1] < period else now + period
+                    self._send(self.vehicle, st[2](s), self.peer)
+                    break
+
+    # -- results ---------------------------------------------------------------------------------------
+    def summary(self) -> dict:
+        return {
+            "port": self.port, "peer": f"{self.peer[0]}:{self.peer[1]}", "signing": self.signing,
+            "mode_names": list(MODE_NAMES),
+            "rx": {"datagrams": self.rx_datagrams, "by_kind": dict(sorted(self.rx_by_kind.items())),
+                   "rejected": self.rx_rejected, "not_for_us": self.rx_not_for_us,
+                   "read_at_end_unanswered": self.read_at_end,
+                   "kernel_dropped": self.kernel_dropped if self._ovfl else None,
+                   "budget_deferrals": self.budget_deferrals, "recv_errors": self.recv_errors,
+                   "budget_per_step": self.rx_per_step, "budget_per_s": self.rx_per_s},
+            "tx": {"frames": sum(self.tx_by_type.values()), "by_type": dict(sorted(self.tx_by_type.items())),
+                   "streams": {f"{GCS_SYSTEM_ID}:{VEHICLE_COMPONENT_ID}": self.vehicle.frames,
+                               f"{GCS_SYSTEM_ID}:{FCS_COMPONENT_ID}": self.fcs.frames},
+                   "send_errors": self.send_errors, "answers_dropped": self.answers_dropped,
+                   "events_dropped": self.events_dropped},
+            "param_values_sent": self.param_values_sent,
+            "param_sets_refused": self.param_sets_refused,
+            "commands": dict(sorted(self.commands.items())),
+            "events": self.events,
+            "tlog_frames": self.tlog.frames_appended if self.tlog else 0,
+            "tlog_dropped": self.tlog.frames_dropped if self.tlog else 0,
+        }
+
+    def close(self) -> None:
+        if self.tlog is not None:
+            self.tlog.close()
+        if self._sock.fileno() >= 0:
+            self._sock.close()
+
+
+def _cpu_s() -> float:
+    t = os.times()
+    return t.user + t.system
+
+
+# -- command-line options of sim-bridge ------------------------------------------------------------------
+def add_gcs_arguments(p) -> None:
+    p.add_argument("--gcs-port", type=int, default=0,
+                   help="ground-station port: behave as a vehicle towards 127.0.0.1:PORT (MAVProxy "
+                        "--master=udpin:127.0.0.1:PORT, QGroundControl: 14550): HEARTBEAT, SYS_STATUS, "
+                        "position streams, STATUSTEXT events; read-only parameters; commands refused "
+                        "(default 0: off). Unsigned unless --gcs-signing says otherwise")
+    p.add_argument("--gcs-rate-hz", type=int, default=10,
+                   help="rate of the ground-station position/attitude streams (default 10)")
+    p.add_argument("--gcs-bind-port", type=int, default=0,
+                   help="local UDP port of the ground-station socket (default 0: any free port; the ground "
+                        "station learns it from the first datagram)")
+    p.add_argument("--gcs-signing", choices=SIGNING_POLICIES, default="off",
+                   help="off (default): frames to the ground station unsigned, its frames read signed or "
+                        "not (signatures not checked); sign: frames signed with --gcs-key-file, its signed "
+                        "frames checked (bad ones refused), unsigned ones still read; require: as sign, and "
+                        "unsigned frames refused. Never the HIL link's key")
+    p.add_argument("--gcs-key-file", help="32-byte signing key of the ground-station port (mode 0600, "
+                                          "`hsv keygen`); must differ from --key-file")
+    p.add_argument("--gcs-rx-per-step", type=int, default=8,
+                   help="read at most this many ground-station datagrams per plant step (default 8)")
+    p.add_argument("--gcs-rx-per-s", type=int, default=400,
+                   help="and at most this many per second; the rest waits in (or is dropped by) the "
+                        "kernel and is counted (default 400)")
+
+
+def check_gcs_arguments(args, link_key: bytes) -> None:
+    """Validate the ground-station options; loads args.gcs_key. Raises StartupError (exit 2)."""
+    try:
+        _check_gcs_arguments(args, link_key)
+    except ValueError as exc:
+        raise StartupError(str(exc)) from None
+
+
+def _check_gcs_arguments(args, link_key: bytes) -> None:
+    from fcs.link.key_file import KeyFileError, load_key_file
+    args.gcs_key = None
+    if not args.gcs_port:
+        return
+    for name in ("gcs_port", "gcs_bind_port"):
+        v = getattr(args, name)
+        if not 0 <= v <= 65535:
+            raise ValueError(f"--{name.replace('_', '-')} must be a UDP port 0..65535, got {v}")
+    for name, lo in (("gcs_rate_hz", 1), ("gcs_rx_per_step", 1), ("gcs_rx_per_s", 1)):
+        if getattr(args, name) < lo:
+            raise ValueError(f"--{name.replace('_', '-')} must be at least {lo}")
+    if args.gcs_rate_hz > 100:
+        raise ValueError("--gcs-rate-hz must be at most 100")
+    if args.gcs_signing == "off":
+        return
+    if not args.gcs_key_file:
+        raise ValueError(f"--gcs-signing {args.gcs_signing} needs --gcs-key-file (its own key)")
+    try:
+        args.gcs_key = load_key_file(args.gcs_key_file)
+    except KeyFileError as exc:
+        raise ValueError(f"--gcs-key-file: {exc}") from None
+    if args.gcs_key == link_key:
+        raise ValueError("--gcs-key-file holds the HIL link's key: a ground station with it could forge "
+                         "flight-computer commands; make another with `hsv keygen`")
+
+
+def port_from_options(opts, scenario, dialect) -> GcsPort | None:
+    """The ground-station port the options ask for (None without --gcs-port)."""
+    if not getattr(opts, "gcs_port", 0):
+        return None
+    tlog = Path(opts.tlog).with_name("gcs.tlog") if getattr(opts, "tlog", None) else None
+    return GcsPort(dialect, scenario.fcs, opts.gcs_port, opts.gcs_bind_port, opts.gcs_rate_hz, opts.gcs_signing,
+                   getattr(opts, "gcs_key", None), opts.gcs_rx_per_step, opts.gcs_rx_per_s, tlog,
+                   f"{scenario.name} {opts.mode}, {scenario.duration_s:g} s")

@@ -128,6 +128,7 @@ class FcsApp:
             if self.tlm is not None:
                 self.tlm.event(EV_SAFE_MODE_OFF, s.step)
             self.log(f"sensor samples back at step {s.step}: safe mode off, observer re-seeded")
+            self._send_heartbeat()  # a mode change is announced at once, not at the next 1 Hz beat
         cmd = self.fc.step(s, s.step)
         self.rec.record(s.step, self.fc)
         if self.ep.send(self.enc.encode_command(cmd)):
@@ -153,6 +154,7 @@ class FcsApp:
         if not self.fc.safe_mode and silence_ns > self.opts.sensor_timeout_ms * 1e6:
             self.fc.enter_safe_mode()
             self.safe_entries += 1
+            self._send_heartbeat()
             if self.tlm is not None:
                 self.tlm.event(EV_SAFE_MODE_ON, silence_ns / 1e6)
             if len(self.safe_enter_delays_ms) < 100:
@@ -171,9 +173,12 @@ class FcsApp:
             if self.tlm is not None:
                 self.tlm.event(EV_ESTIMATOR_RESET, self.estimator_resets)
 
-    def _housekeeping(self, tick: int, now_ns: int) -> None:
+    def _send_heartbeat(self) -> None:
         self._send_msg(heartbeat(self.d, critical=self.fc.safe_mode,
                                  custom_mode=CUSTOM_MODE_SAFE if self.fc.safe_mode else CUSTOM_MODE_NORMAL))
+
+    def _housekeeping(self, tick: int, now_ns: int) -> None:
+        self._send_heartbeat()
         self._send_msg(timesync_request(self.d, monotonic_ns()))
         self.ep.send(self.enc.encode_link_status(now_ns // 1000, self.ep.datagrams_in, self.ep.datagrams_out,
                                                  self.rx.steps_skipped, 0, self.rx.counts))

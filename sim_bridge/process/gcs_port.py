@@ -7,8 +7,9 @@ default). The plant calls `service(status)` once per step with a VehicleStatus i
 port holds no reference to anything that flies the vehicle.
 
 Sent (gcs_vehicle_messages.py): HEARTBEAT of system 2 component 1 (the bench as one vehicle, mode
-table in gcs_status.py; also at once on a mode change), the flight computer's HEARTBEAT forwarded
-as component 191 whenever the plant receives one, SYS_STATUS at 1 Hz, ATTITUDE, VFR_HUD,
+table in gcs_status.py; 1 Hz and at once on a mode change), each followed by the flight computer's
+last HEARTBEAT (custom_mode 0 normal, 1 safe) as component 191 while the plant has received one
+within 3 s, SYS_STATUS at 1 Hz, ATTITUDE, VFR_HUD,
 LOCAL_POSITION_NED, ALTITUDE, GLOBAL_POSITION_INT at --gcs-rate-hz, STATUSTEXT for events (flight
 computer online / safe mode on and off / restarted, plant failsafe hold / trim / cleared, divergence,
 end of run). Each component is its own stream with its own sequence numbers (gcs_frames.py).
@@ -56,6 +57,7 @@ RCVBUF_BYTES = 64 * 1024
 TX_PER_CALL = 3
 MAX_ANSWERS_QUEUED = 64
 MAX_EVENTS_KEPT = 200
+FCS_HEARTBEAT_FRESH_NS = 3_000_000_000
 FTP_NO_FILE_OPS = frozenset({3, 4, 6, 11, 14, 15})  # list, open RO, create, open WO, CRC32, create dir
 FTP_ERR_UNKNOWN_COMMAND, FTP_ERR_FILE_NOT_FOUND = 7, 10
 
@@ -104,7 +106,7 @@ class GcsPort:
         self._t_tokens = 0
         period = 1_000_000_000 // max(1, int(rate_hz))
         b = self.msgs
-        streams = [(1_000_000_000, self._heartbeat), (1_000_000_000, self._sys_status),
+        streams = [(1_000_000_000, None), (1_000_000_000, self._sys_status),
                    (period, b.attitude), (period, b.vfr_hud), (period, b.local_position_ned),
                    (period, b.altitude), (period, b.global_position_int)]
         # spread the streams over the period so that one call sends at most one of them
@@ -129,11 +131,9 @@ class GcsPort:
         self._mode = -1
         self._failsafe = FAILSAFE_NORMAL
         self._fcs_mode = FCS_MODE_UNKNOWN
-        self._fcs_hb_ns = 0
         self._restarts = 0
         self._diverged_told = False
         self._hb_now = False
-        self._forward_fcs = False
         self._status: VehicleStatus | None = None
         self._load_prev = (0.0, 0)
         self._link_prev = (0, 0)
@@ -230,9 +230,6 @@ class GcsPort:
             else:
                 self._event(s, d.MAV_SEVERITY_NOTICE, "flight computer: safe mode off")
             self._fcs_mode = s.fcs_mode
-        if s.fcs_heartbeat_ns != self._fcs_hb_ns:
-            self._fcs_hb_ns = s.fcs_heartbeat_ns
-            self._forward_fcs = True
         if s.fcs_restarts != self._restarts:
             self._restarts = s.fcs_restarts
             self._event(s, d.MAV_SEVERITY_NOTICE, "flight computer restarted (new address)")
@@ -394,8 +391,13 @@ class GcsPort:
         if name == "PARAM_VALUE":
             self.param_values_sent += 1
 
-    def _heartbeat(self, s):
-        return self.msgs.heartbeat(self._mode)
+    def _send_heartbeats(self, s: VehicleStatus, now: int) -> None:
+        """The vehicle's HEARTBEAT, then the flight computer's (if it sent one within 3 s): in this
+        order, so that a ground station locks onto component 1 as the autopilot (MAVProxy takes the
+        first HEARTBEAT it sees)."""
+        self._send(self.vehicle, self.msgs.heartbeat(self._mode), self.peer)
+        if s.fcs_heartbeat_ns and now - s.fcs_heartbeat_ns < FCS_HEARTBEAT_FRESH_NS:
+            self._send(self.fcs, self.msgs.fcs_heartbeat(s.fcs_mode), self.peer)
 
     def _sys_status(self, s):
         now = self._now()
@@ -411,14 +413,10 @@ class GcsPort:
 
     def _transmit(self, s: VehicleStatus, now: int) -> None:
         budget = TX_PER_CALL
-        if self._forward_fcs:
-            self._forward_fcs = False
-            self._send(self.fcs, self.msgs.fcs_heartbeat(s.fcs_mode), self.peer)
-            budget -= 1
         if self._hb_now:
             self._hb_now = False
-            self._send(self.vehicle, self.msgs.heartbeat(self._mode), self.peer)
             self._streams[0][1] = now + self._streams[0][0]
+            self._send_heartbeats(s, now)
             budget -= 1
         while budget > 0 and self._texts:
             self._send(self.vehicle, self._texts.popleft(), self.peer)
@@ -438,7 +436,10 @@ class GcsPort:
                 if now >= st[1]:
                     period = st[0]
                     st[1] = st[1] + period if now - st[1] < period else now + period
-                    self._send(self.vehicle, st[2](s), self.peer)
+                    if st[2] is None:
+                        self._send_heartbeats(s, now)
+                    else:
+                        self._send(self.vehicle, st[2](s), self.peer)
                     break
 
     # -- results ---------------------------------------------------------------------------------------

@@ -12,7 +12,8 @@ SYS_STATUS: sensors present = the sensor suite's channels (V -> DIFFERENTIAL_PRE
 ABSOLUTE_PRESSURE, q -> 3D_GYRO, theta -> AHRS, gamma/alpha of the paper's full-state suite ->
 EXTERNAL_GROUND_TRUTH) plus the flight computer's loops (ANGULAR_RATE_CONTROL, ATTITUDE_STABILIZATION,
 Z_ALTITUDE_CONTROL: healthy in mode NORMAL only) and the actuators (MOTOR_OUTPUTS: unhealthy in a plant
-failsafe). load: the plant process's CPU use over the last second [0.1 %]. drop_rate_comm: datagrams
+failsafe); GEOFENCE only in health (there is no fence, so none is breached). load: the plant
+process's CPU use over the last second [0.1 %]. drop_rate_comm: datagrams
 refused on the HIL link over the last second [0.01 %]; errors_comm: refused HIL datagrams in total;
 errors_count1: late commands; errors_count2: intervals without their own command; errors_count3:
 datagrams refused on this port; errors_count4: flight-computer restarts (all saturate at 65535).
@@ -90,7 +91,7 @@ class VehicleMessages:
         for valid_bits, bit in self._sensor_bits:
             if s.sensors_valid & valid_bits:
                 present |= bit
-        health = present
+        health = present | d.MAV_SYS_STATUS_GEOFENCE  # no fence, none breached (MAVProxy reads this bit)
         if mode != MODE_NORMAL:
             health &= ~self._control_bits
         if mode in (MODE_HOLD, MODE_TRIM):

@@ -160,4 +160,5 @@ class GcsStream:
         unsigned = msg.pack(self._mav)
         plen = unsigned[1]
         self._signer.buf[PAYLOAD_OFFSET:PAYLOAD_OFFSET + plen] = unsigned[PAYLOAD_OFFSET:PAYLOAD_OFFSET + plen]
-        return self._signer.finish(msg.id, msg.crc_extra, plen)
+        cls = type(msg)  # not msg.id: STATUSTEXT has a field called "id"
+        return self._signer.finish(cls.id, cls.crc_extra, plen)

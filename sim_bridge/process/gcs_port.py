@@ -25,7 +25,8 @@ fetches parameters with PARAM_REQUEST_LIST at once); TIMESYNC requests -> answer
 is counted by message type and ignored. Answers go to the datagram's source address.
 
 Bounded: at most --gcs-rx-per-step datagrams per call and --gcs-rx-per-s per second (token bucket);
-the rest waits in the kernel (64 KiB receive buffer), whose drops are read with SO_RXQ_OVFL; at most
+the rest waits in the kernel (64 KiB receive buffer), whose drops are read with SO_RXQ_OVFL and, at
+the end, from the socket's drop counter in /proc/net/udp; at most
 3 frames sent per call and 64 answers queued (more are counted as dropped). At finish() what is still
 queued in the kernel is read and counted (not answered). So every datagram that reached the socket is
 in the summary: by kind (reject reason or message type) or as a kernel drop.
@@ -194,6 +195,22 @@ class GcsPort:
                 break
             self.read_at_end += 1
             self._handle(n, src, answer=False)
+        self._read_kernel_drops()
+
+    def _read_kernel_drops(self) -> None:
+        """The socket's drop counter from /proc/net/udp (SO_RXQ_OVFL only reports drops on datagrams
+        queued after them, so drops while the queue stayed full would be missed)."""
+        try:
+            inode = str(os.fstat(self._sock.fileno()).st_ino)
+            with open("/proc/net/udp") as fh:
+                for line in fh:
+                    cols = line.split()
+                    if len(cols) > 12 and cols[9] == inode:
+                        self.kernel_dropped = max(self.kernel_dropped, int(cols[-1]))
+                        self._ovfl = True
+                        return
+        except (OSError, ValueError):
+            pass
 
     # -- status tracking (events) -------------------------------------------------------------------
     def _event(self, s, severity: int, text: str) -> None:

@@ -42,6 +42,7 @@ from collections import deque
 from pathlib import Path
 
 from fcs.executive.clock import monotonic_ns
+from fcs.executive.histogram import LatencyHistogram
 from fcs.link.signing import SigningClock
 from fcs.link.tlog_writer import TlogWriter
 from fcs.process.process_args import StartupError
@@ -155,10 +156,12 @@ class GcsPort:
         self.param_sets_refused = 0
         self.commands: dict[str, int] = {}
         self.events: list[dict] = []
+        self.service_cost = LatencyHistogram(n_bins=2000, bin_ns=1000)  # wall time of one service() call
 
     # -- the plant's calls --------------------------------------------------------------------------
     def service(self, s: VehicleStatus) -> None:
         """One call per plant step: track the status, read a bounded number of datagrams, send <= 3 frames."""
+        t_cost = monotonic_ns()
         now = self._now()
         self._status = s
         if not self._started:
@@ -172,6 +175,7 @@ class GcsPort:
         self._track(s)
         self._receive(now)
         self._transmit(s, now)
+        self.service_cost.record(monotonic_ns() - t_cost)
 
     def finish(self, text: str = "") -> None:
         """End of the run: say so (STATUSTEXT, HEARTBEAT ENDED), send what is queued, and read and count
@@ -475,6 +479,7 @@ class GcsPort:
                                f"{GCS_SYSTEM_ID}:{FCS_COMPONENT_ID}": self.fcs.frames},
                    "send_errors": self.send_errors, "answers_dropped": self.answers_dropped,
                    "events_dropped": self.events_dropped},
+            "service_us": self.service_cost.summary_us(),
             "param_values_sent": self.param_values_sent,
             "param_sets_refused": self.param_sets_refused,
             "commands": dict(sorted(self.commands.items())),

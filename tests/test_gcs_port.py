@@ -14,7 +14,8 @@ from fcs.link.dialect_loader import load_dialect  # noqa: E402
 from fcs.link.signing import SigningClock, key_hash, signature  # noqa: E402
 from fcs.process.process_args import StartupError  # noqa: E402
 from sim_bridge.process.gcs_params import PARAMS, ParamTable  # noqa: E402
-from sim_bridge.process.gcs_port import GcsPort, check_gcs_arguments  # noqa: E402
+from sim_bridge.process.gcs_options import check_gcs_arguments  # noqa: E402
+from sim_bridge.process.gcs_port import GcsPort  # noqa: E402
 from sim_bridge.process.gcs_status import MODE_NAMES, VehicleStatus  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -280,7 +281,7 @@ def test_ground_station_options_are_checked(tmp_path):
     import argparse
 
     from fcs.link.key_file import generate_key_file
-    from sim_bridge.process.gcs_port import add_gcs_arguments
+    from sim_bridge.process.gcs_options import add_gcs_arguments
     p = argparse.ArgumentParser()
     add_gcs_arguments(p)
     link = generate_key_file(tmp_path / "link.key").read_bytes()

@@ -27,7 +27,7 @@ is counted by message type and ignored. Answers go to the datagram's source addr
 Bounded: at most --gcs-rx-per-step datagrams per call and --gcs-rx-per-s per second (token bucket);
 the rest waits in the kernel (64 KiB receive buffer), whose drops are read with SO_RXQ_OVFL and, at
 the end, from the socket's drop counter in /proc/net/udp; at most
-3 frames sent per call and 64 answers queued (more are counted as dropped). At finish() what is still
+3 frames sent per call and 64 answers queued (gcs_requests.py; more are counted as dropped). At finish() what is still
 queued in the kernel is read and counted (not answered). So every datagram that reached the socket is
 in the summary: by kind (reject reason or message type) or as a kernel drop.
 """
@@ -37,17 +37,15 @@ import os
 import select
 import socket
 import struct
-import time
 from collections import deque
-from pathlib import Path
 
 from fcs.executive.clock import monotonic_ns
 from fcs.executive.histogram import LatencyHistogram
 from fcs.link.signing import SigningClock
 from fcs.link.tlog_writer import TlogWriter
-from fcs.process.process_args import StartupError
-from sim_bridge.process.gcs_frames import OK, REJECT_NAMES, SIGNING_POLICIES, GcsFrameReader, GcsStream
+from sim_bridge.process.gcs_frames import OK, REJECT_NAMES, GcsFrameReader, GcsStream
 from sim_bridge.process.gcs_params import ParamTable
+from sim_bridge.process.gcs_requests import GcsRequests
 from sim_bridge.process.gcs_status import (FAILSAFE_HOLD, FAILSAFE_NORMAL, FAILSAFE_TRIM, FCS_COMPONENT_ID,
                                            FCS_MODE_SAFE, FCS_MODE_UNKNOWN, GCS_SYSTEM_ID, MODE_ENDED,
                                            MODE_NAMES, VEHICLE_COMPONENT_ID, VehicleStatus, vehicle_mode)
@@ -57,11 +55,8 @@ SO_RXQ_OVFL = getattr(socket, "SO_RXQ_OVFL", 40)  # Linux value
 _U32 = struct.Struct("I")
 RCVBUF_BYTES = 64 * 1024
 TX_PER_CALL = 3
-MAX_ANSWERS_QUEUED = 64
 MAX_EVENTS_KEPT = 200
 FCS_HEARTBEAT_FRESH_NS = 3_000_000_000
-FTP_NO_FILE_OPS = frozenset({3, 4, 6, 11, 14, 15})  # list, open RO, create, open WO, CRC32, create dir
-FTP_ERR_UNKNOWN_COMMAND, FTP_ERR_FILE_NOT_FOUND = 7, 10
 
 
 class GcsPort:
@@ -69,8 +64,9 @@ class GcsPort:
                  signing: str = "off", key: bytes | None = None, rx_per_step: int = 8, rx_per_s: int = 400,
                  tlog_path: str | os.PathLike | None = None, title: str = "", clock_ns=monotonic_ns) -> None:
         d = self.d = dialect
-        self.params = ParamTable(fcs_config)
         self.msgs = VehicleMessages(d)
+        self.requests = GcsRequests(d, ParamTable(fcs_config), self.msgs, lambda: self._mode)
+        self.params = self.requests.params
         self.peer = ("127.0.0.1", int(peer_port))
         self.signing = signing
         self.title = title
@@ -113,20 +109,7 @@ class GcsPort:
                    (period, b.altitude), (period, b.global_position_int)]
         # spread the streams over the period so that one call sends at most one of them
         self._streams = [[p, i * period // len(streams), fn] for i, (p, fn) in enumerate(streams)]
-        self._jobs: deque = deque()
-        self._texts: deque = deque()
-        self._list_cursor = -1
-        self._list_dest = self.peer
-        self._handlers = {d.MAVLINK_MSG_ID_PARAM_REQUEST_LIST: self._on_param_list,
-                          d.MAVLINK_MSG_ID_PARAM_REQUEST_READ: self._on_param_read,
-                          d.MAVLINK_MSG_ID_PARAM_SET: self._on_param_set,
-                          d.MAVLINK_MSG_ID_COMMAND_LONG: self._on_command,
-                          d.MAVLINK_MSG_ID_COMMAND_INT: self._on_command,
-                          d.MAVLINK_MSG_ID_MISSION_REQUEST_LIST: self._on_mission_list,
-                          d.MAVLINK_MSG_ID_FILE_TRANSFER_PROTOCOL: self._on_ftp,
-                          d.MAVLINK_MSG_ID_TIMESYNC: self._on_timesync}
-        self._cmd_names = {k: v.name for k, v in d.enums["MAV_CMD"].items()}
-        self._result_names = {k: v.name[len("MAV_RESULT_"):] for k, v in d.enums["MAV_RESULT"].items()}
+        self._texts: deque = deque()  # STATUSTEXT frames waiting to be sent (at most 32)
         # state seen in the status record
         self._started = False
         self._ended = False
@@ -143,18 +126,14 @@ class GcsPort:
         self.rx_by_kind: dict[str, int] = {}
         self.rx_datagrams = 0
         self.rx_rejected = 0
-        self.rx_not_for_us = 0
         self.read_at_end = 0
         self.kernel_dropped = 0
         self.budget_deferrals = 0
         self.recv_errors = 0
         self.tx_by_type: dict[str, int] = {}
         self.send_errors = 0
-        self.answers_dropped = 0
         self.events_dropped = 0
         self.param_values_sent = 0
-        self.param_sets_refused = 0
-        self.commands: dict[str, int] = {}
         self.events: list[dict] = []
         self.service_cost = LatencyHistogram(n_bins=2000, bin_ns=1000)  # wall time of one service() call
 
@@ -189,9 +168,8 @@ class GcsPort:
         self._mode = MODE_ENDED
         while self._texts:
             self._send(self.vehicle, self._texts.popleft(), self.peer)
-        while self._jobs:
-            msg, dest = self._jobs.popleft()
-            self._send(self.vehicle, msg, dest)
+        while (job := self.requests.next_answer(with_list=False)) is not None:
+            self._send(self.vehicle, *job)
         self._send(self.vehicle, self.msgs.heartbeat(MODE_ENDED), self.peer)
         for _ in range(1_000_000):  # bounded: the kernel holds at most RCVBUF_BYTES of datagrams
             n, src = self._recv()
@@ -301,102 +279,8 @@ class GcsPort:
         self._count(self.reader.cls.msgname)
         if self.tlog is not None:
             self.tlog.append(memoryview(self._buf)[:n])
-        handler = self._handlers.get(self.reader.msgid)
-        if handler is not None and answer:
-            handler(src)
-
-    def _for_us(self, f: dict) -> bool:
-        ok = f.get("target_system", 0) in (0, GCS_SYSTEM_ID) and \
-            f.get("target_component", 0) in (0, VEHICLE_COMPONENT_ID, FCS_COMPONENT_ID)
-        if not ok:
-            self.rx_not_for_us += 1
-        return ok
-
-    def _queue(self, msg, dest) -> None:
-        if len(self._jobs) < MAX_ANSWERS_QUEUED:
-            self._jobs.append((msg, dest))
-        else:
-            self.answers_dropped += 1
-
-    def _param_id(self, raw: bytes) -> str:
-        return raw.split(b"\0", 1)[0].decode("ascii", "replace")
-
-    def _on_param_list(self, src) -> None:
-        if self._for_us(self.reader.fields(self._buf)):
-            self._list_cursor, self._list_dest = 0, src
-
-    def _on_param_read(self, src) -> None:
-        f = self.reader.fields(self._buf)
-        if not self._for_us(f):
-            return
-        t = self.params
-        name = self._param_id(f["param_id"])
-        i = f["param_index"] if 0 <= f["param_index"] < len(t) else t.index_of(name)
-        if i < 0:
-            self._queue(self.msgs.param_error(self.reader.sysid, self.reader.compid, f["param_id"],
-                                              f["param_index"], self.d.MAV_PARAM_ERROR_DOES_NOT_EXIST), src)
-        else:
-            self._queue(self.msgs.param_value(t.ids[i], t.values[i], len(t), i), src)
-
-    def _on_param_set(self, src) -> None:
-        f = self.reader.fields(self._buf)
-        if not self._for_us(f):
-            return
-        self.param_sets_refused += 1
-        t = self.params
-        i = t.index_of(self._param_id(f["param_id"]))
-        err = self.d.MAV_PARAM_ERROR_READ_ONLY if i >= 0 else self.d.MAV_PARAM_ERROR_DOES_NOT_EXIST
-        self._queue(self.msgs.param_error(self.reader.sysid, self.reader.compid, f["param_id"], i, err), src)
-        if i >= 0:  # the parameter protocol's answer to a set: the value in force, unchanged
-            self._queue(self.msgs.param_value(t.ids[i], t.values[i], len(t), i), src)
-
-    def _command_result(self, command: int, p1: float):
-        d = self.d
-        name = self._cmd_names.get(command)
-        if name is None:
-            return d.MAV_RESULT_UNSUPPORTED, None
-        if command == d.MAV_CMD_REQUEST_MESSAGE:
-            if int(p1) == d.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
-                return d.MAV_RESULT_ACCEPTED, self.msgs.autopilot_version()
-            if int(p1) == d.MAVLINK_MSG_ID_HEARTBEAT:
-                return d.MAV_RESULT_ACCEPTED, self.msgs.heartbeat(self._mode)
-            return d.MAV_RESULT_UNSUPPORTED, None
-        if command == d.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
-            return d.MAV_RESULT_ACCEPTED, self.msgs.autopilot_version()
-        if name.startswith(("MAV_CMD_REQUEST_", "MAV_CMD_GET_")):
-            return d.MAV_RESULT_UNSUPPORTED, None
-        return d.MAV_RESULT_DENIED, None  # nothing outside the bench may command it
-
-    def _on_command(self, src) -> None:
-        f = self.reader.fields(self._buf)
-        if not self._for_us(f):
-            return
-        result, reply = self._command_result(f["command"], f["param1"])
-        key = f"{self._cmd_names.get(f['command'], 'MAV_CMD_UNKNOWN')[len('MAV_CMD_'):]}:{self._result_names[result]}"
-        self.commands[key] = self.commands.get(key, 0) + 1
-        self._queue(self.msgs.command_ack(f["command"], result, self.reader.sysid, self.reader.compid), src)
-        if reply is not None:
-            self._queue(reply, src)
-
-    def _on_mission_list(self, src) -> None:
-        f = self.reader.fields(self._buf)
-        if self._for_us(f):
-            self._queue(self.msgs.mission_count(self.reader.sysid, self.reader.compid, f.get("mission_type", 0)), src)
-
-    def _on_ftp(self, src) -> None:
-        p = self.reader.payload(self._buf)
-        if p[1] not in (0, GCS_SYSTEM_ID):
-            self.rx_not_for_us += 1
-            return
-        op = p[3 + 3]  # payload[3] of the FTP payload (after target_network/system/component)
-        ack = op in (1, 2)  # terminate session / reset sessions: nothing to do, acknowledged
-        err = FTP_ERR_FILE_NOT_FOUND if op in FTP_NO_FILE_OPS else FTP_ERR_UNKNOWN_COMMAND
-        self._queue(self.msgs.ftp_reply(p[3:], self.reader.sysid, self.reader.compid, ack, err), src)
-
-    def _on_timesync(self, src) -> None:
-        f = self.reader.fields(self._buf)
-        if f["tc1"] == 0:
-            self._queue(self.msgs.timesync_reply(f["ts1"], time.monotonic_ns()), src)
+        if answer:
+            self.requests.handle(self.reader, self._buf, src)
 
     # -- sending ---------------------------------------------------------------------------------------
     def _send(self, stream: GcsStream, msg, dest) -> None:
@@ -442,15 +326,8 @@ class GcsPort:
         while budget > 0 and self._texts:
             self._send(self.vehicle, self._texts.popleft(), self.peer)
             budget -= 1
-        while budget > 0 and self._jobs:
-            msg, dest = self._jobs.popleft()
-            self._send(self.vehicle, msg, dest)
-            budget -= 1
-        t = self.params
-        while budget > 0 and self._list_cursor >= 0:
-            i = self._list_cursor
-            self._send(self.vehicle, self.msgs.param_value(t.ids[i], t.values[i], len(t), i), self._list_dest)
-            self._list_cursor = i + 1 if i + 1 < len(t) else -1
+        while budget > 0 and (job := self.requests.next_answer()) is not None:
+            self._send(self.vehicle, *job)
             budget -= 1
         if budget > 0:
             for st in self._streams:
@@ -469,7 +346,7 @@ class GcsPort:
             "port": self.port, "peer": f"{self.peer[0]}:{self.peer[1]}", "signing": self.signing,
             "mode_names": list(MODE_NAMES),
             "rx": {"datagrams": self.rx_datagrams, "by_kind": dict(sorted(self.rx_by_kind.items())),
-                   "rejected": self.rx_rejected, "not_for_us": self.rx_not_for_us,
+                   "rejected": self.rx_rejected, "not_for_us": self.requests.not_for_us,
                    "read_at_end_unanswered": self.read_at_end,
                    "kernel_dropped": self.kernel_dropped if self._ovfl else None,
                    "budget_deferrals": self.budget_deferrals, "recv_errors": self.recv_errors,
@@ -477,12 +354,12 @@ class GcsPort:
             "tx": {"frames": sum(self.tx_by_type.values()), "by_type": dict(sorted(self.tx_by_type.items())),
                    "streams": {f"{GCS_SYSTEM_ID}:{VEHICLE_COMPONENT_ID}": self.vehicle.frames,
                                f"{GCS_SYSTEM_ID}:{FCS_COMPONENT_ID}": self.fcs.frames},
-                   "send_errors": self.send_errors, "answers_dropped": self.answers_dropped,
+                   "send_errors": self.send_errors, "answers_dropped": self.requests.answers_dropped,
                    "events_dropped": self.events_dropped},
             "service_us": self.service_cost.summary_us(),
             "param_values_sent": self.param_values_sent,
-            "param_sets_refused": self.param_sets_refused,
-            "commands": dict(sorted(self.commands.items())),
+            "param_sets_refused": self.requests.param_sets_refused,
+            "commands": dict(sorted(self.requests.commands.items())),
             "events": self.events,
             "tlog_frames": self.tlog.frames_appended if self.tlog else 0,
             "tlog_dropped": self.tlog.frames_dropped if self.tlog else 0,
@@ -500,72 +377,3 @@ def _cpu_s() -> float:
     return t.user + t.system
 
 
-# -- command-line options of sim-bridge ------------------------------------------------------------------
-def add_gcs_arguments(p) -> None:
-    p.add_argument("--gcs-port", type=int, default=0,
-                   help="ground-station port: behave as a vehicle towards 127.0.0.1:PORT (MAVProxy "
-                        "--master=udpin:127.0.0.1:PORT, QGroundControl: 14550): HEARTBEAT, SYS_STATUS, "
-                        "position streams, STATUSTEXT events; read-only parameters; commands refused "
-                        "(default 0: off). Unsigned unless --gcs-signing says otherwise")
-    p.add_argument("--gcs-rate-hz", type=int, default=10,
-                   help="rate of the ground-station position/attitude streams (default 10)")
-    p.add_argument("--gcs-bind-port", type=int, default=0,
-                   help="local UDP port of the ground-station socket (default 0: any free port; the ground "
-                        "station learns it from the first datagram)")
-    p.add_argument("--gcs-signing", choices=SIGNING_POLICIES, default="off",
-                   help="off (default): frames to the ground station unsigned, its frames read signed or "
-                        "not (signatures not checked); sign: frames signed with --gcs-key-file, its signed "
-                        "frames checked (bad ones refused), unsigned ones still read; require: as sign, and "
-                        "unsigned frames refused. Never the HIL link's key")
-    p.add_argument("--gcs-key-file", help="32-byte signing key of the ground-station port (mode 0600, "
-                                          "`hsv keygen`); must differ from --key-file")
-    p.add_argument("--gcs-rx-per-step", type=int, default=8,
-                   help="read at most this many ground-station datagrams per plant step (default 8)")
-    p.add_argument("--gcs-rx-per-s", type=int, default=400,
-                   help="and at most this many per second; the rest waits in (or is dropped by) the "
-                        "kernel and is counted (default 400)")
-
-
-def check_gcs_arguments(args, link_key: bytes) -> None:
-    """Validate the ground-station options; loads args.gcs_key. Raises StartupError (exit 2)."""
-    try:
-        _check_gcs_arguments(args, link_key)
-    except ValueError as exc:
-        raise StartupError(str(exc)) from None
-
-
-def _check_gcs_arguments(args, link_key: bytes) -> None:
-    from fcs.link.key_file import KeyFileError, load_key_file
-    args.gcs_key = None
-    if not args.gcs_port:
-        return
-    for name in ("gcs_port", "gcs_bind_port"):
-        v = getattr(args, name)
-        if not 0 <= v <= 65535:
-            raise ValueError(f"--{name.replace('_', '-')} must be a UDP port 0..65535, got {v}")
-    for name, lo in (("gcs_rate_hz", 1), ("gcs_rx_per_step", 1), ("gcs_rx_per_s", 1)):
-        if getattr(args, name) < lo:
-            raise ValueError(f"--{name.replace('_', '-')} must be at least {lo}")
-    if args.gcs_rate_hz > 100:
-        raise ValueError("--gcs-rate-hz must be at most 100")
-    if args.gcs_signing == "off":
-        return
-    if not args.gcs_key_file:
-        raise ValueError(f"--gcs-signing {args.gcs_signing} needs --gcs-key-file (its own key)")
-    try:
-        args.gcs_key = load_key_file(args.gcs_key_file)
-    except KeyFileError as exc:
-        raise ValueError(f"--gcs-key-file: {exc}") from None
-    if args.gcs_key == link_key:
-        raise ValueError("--gcs-key-file holds the HIL link's key: a ground station with it could forge "
-                         "flight-computer commands; make another with `hsv keygen`")
-
-
-def port_from_options(opts, scenario, dialect) -> GcsPort | None:
-    """The ground-station port the options ask for (None without --gcs-port)."""
-    if not getattr(opts, "gcs_port", 0):
-        return None
-    tlog = Path(opts.tlog).with_name("gcs.tlog") if getattr(opts, "tlog", None) else None
-    return GcsPort(dialect, scenario.fcs, opts.gcs_port, opts.gcs_bind_port, opts.gcs_rate_hz, opts.gcs_signing,
-                   getattr(opts, "gcs_key", None), opts.gcs_rx_per_step, opts.gcs_rx_per_s, tlog,
-                   f"{scenario.name} {opts.mode}, {scenario.duration_s:g} s")

@@ -20,7 +20,7 @@ os.environ.setdefault("MAVLINK20", "1")
 from fcs.link.key_file import KeyFileError, load_key_file  # noqa: E402
 from fcs.process.process_args import (StartupError, add_common_arguments, apply_realtime_settings,  # noqa: E402
                                       check_positive, telemetry_sinks)
-from sim_bridge.process.gcs_port import add_gcs_arguments, check_gcs_arguments  # noqa: E402
+from sim_bridge.process.gcs_options import add_gcs_arguments, check_gcs_arguments  # noqa: E402
 from fcs.process.lifecycle import (EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_FAILED, EXIT_OK, Log,  # noqa: E402
                                    StopFlag, write_json_atomic)
 

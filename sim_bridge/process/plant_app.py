@@ -29,7 +29,7 @@ from sim_bridge.params import PlantParams
 from fcs.io_types import PLANT_END_OF_RUN as FLAG_END_OF_RUN
 from sim_bridge.process.failsafe import TRIM, CommandFailsafe
 from sim_bridge.process.gcs_messages import GcsMessages
-from sim_bridge.process.gcs_port import port_from_options
+from sim_bridge.process.gcs_options import port_from_options
 from sim_bridge.process.gcs_status import VehicleStatus
 from sim_bridge.runner import make_plant
 from sim_bridge.trim import trim

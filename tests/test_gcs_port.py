@@ -310,3 +310,17 @@ def test_the_readme_documents_every_parameter_mode_and_the_signing_of_the_port()
     from sim_bridge.process.main import build_parser
     help_text = build_parser().format_help()
     assert "--gcs-signing" in help_text and "unsigned" in help_text.lower()
+
+
+def test_keygen_from_a_passphrase_gives_mavproxys_signing_key(tmp_path):
+    import hashlib
+    import subprocess
+    import sys
+    r = subprocess.run([sys.executable, "-m", "sim_bridge.cli.main", "keygen", "--from-passphrase",
+                        str(tmp_path / "gcs.key")], input="a-long-gcs-passphrase\n", capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    from fcs.link.key_file import load_key_file
+    assert load_key_file(tmp_path / "gcs.key") == hashlib.sha256(b"a-long-gcs-passphrase").digest()
+    r = subprocess.run([sys.executable, "-m", "sim_bridge.cli.main", "keygen", "--from-passphrase",
+                        str(tmp_path / "short.key")], input="short\n", capture_output=True, text=True)
+    assert r.returncode == 2 and "at least 8" in r.stderr and not (tmp_path / "short.key").exists()

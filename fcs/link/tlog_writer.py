@@ -2,8 +2,8 @@
 
 Format (what pymavlink's mavlogfile reads and what QGroundControl / MAVProxy write): a sequence
 of records, each an 8-byte big-endian timestamp [us since the Unix epoch] followed by one raw
-MAVLink frame. Read it back with
-    register_with_mavutil(); mavutil.mavlink_connection(path, dialect="hsv")
+MAVLink frame. Read it back with `hsv tlog RUN_DIR`, or after `hsv dialect install` with any stock
+tool / mavutil.mavlink_connection(path, dialect="hsv") (in-process: register_with_mavutil() first)
 
 Hot path: `append(frame)` copies the timestamp and the frame into a preallocated byte ring and
 returns; it never blocks and never touches the file (only a record that wraps around the end

@@ -9,6 +9,10 @@ HELP = "Write a new 32-byte MAVLink 2 signing key to PATH (mode 0600); both proc
 def add_arguments(p) -> None:
     p.add_argument("path", help="key file to create")
     p.add_argument("--force", action="store_true", help="overwrite an existing file")
+    p.add_argument("--from-passphrase", action="store_true",
+                   help="read a passphrase from standard input and write SHA-256(passphrase), the key MAVProxy's "
+                        "`signing key PASSPHRASE` uses (for the ground-station port's --gcs-key-file; weaker than "
+                        "a random key: use a long passphrase, never for the HIL link)")
 
 
 def main(args) -> int:
@@ -20,9 +24,35 @@ def main(args) -> int:
         return 2
     try:
         os.makedirs(os.path.dirname(os.path.abspath(args.path)), exist_ok=True)
-        path = generate_key_file(args.path, overwrite=args.force)
+        if args.from_passphrase:
+            path = _passphrase_key_file(args.path, args.force)
+        else:
+            path = generate_key_file(args.path, overwrite=args.force)
     except (KeyFileError, OSError) as exc:
         print(f"hsv: error: {exc}", file=sys.stderr)
         return 2
-    print(f"wrote a 32-byte signing key to {path} (mode 0600); pass it to both processes with --key-file")
+    print(f"wrote a 32-byte signing key to {path} (mode 0600); pass it to both processes with --key-file"
+          if not args.from_passphrase else
+          f"wrote SHA-256 of the passphrase to {path} (mode 0600): sim-bridge --gcs-key-file {path}, "
+          f"MAVProxy: signing key PASSPHRASE")
     return 0
+
+
+def _passphrase_key_file(path: str, overwrite: bool):
+    """SHA-256 of the first line of standard input, mode 0600 (as MAVProxy's signing module derives it)."""
+    import hashlib
+    import os
+    from pathlib import Path
+
+    from fcs.link.key_file import KeyFileError
+    phrase = sys.stdin.readline().rstrip("\n")
+    if len(phrase) < 8 or not phrase.isascii():
+        raise KeyFileError("the passphrase must be at least 8 ASCII characters (read from standard input)")
+    p = Path(path)
+    fd = os.open(p, os.O_WRONLY | os.O_CREAT | (os.O_TRUNC if overwrite else os.O_EXCL), 0o600)
+    try:
+        os.fchmod(fd, 0o600)
+        os.write(fd, hashlib.sha256(phrase.encode("ascii")).digest())
+    finally:
+        os.close(fd)
+    return p

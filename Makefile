@@ -15,6 +15,7 @@ $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
 	$(BIN)/pip install --quiet -e '.[test]'
+	$(BIN)/pip install --quiet --no-deps MAVProxy==1.8.75   # headless: its vtk/opencv (map, camera) not needed
 	touch $(STAMP)
 
 venv: $(STAMP)

@@ -32,6 +32,7 @@ def hello_until_first_sample(link, stop, idle_timeout_s: float, plant_port: int)
         n = link.ep.recv_wait(0.05)
         if n >= 0:
             link.handle(n)
+    link.send_parameters()  # the plant knows our address now: our gains for its ground-station port
 
 
 def run_lockstep(node, link, stop, opts) -> None:

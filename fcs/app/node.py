@@ -148,6 +148,7 @@ class FcsNode:
             fc.leave_safe_mode(s)
             self._events.event(EV_SAFE_MODE_OFF, s.step)
             self.log(f"sensor samples back at step {s.step}: safe mode off, observer re-seeded")
+            self.link.announce_mode(False)  # a mode change is announced at once, not at the next 1 Hz beat
         cmd = fc.step(s, s.step)
         self.rec.record(s.step, fc.signals)
         self.link.send_command(cmd)
@@ -158,6 +159,7 @@ class FcsNode:
         if not self.fc.safe_mode and silence_ns > self.sensor_timeout_ns:
             self.fc.enter_safe_mode()
             self.safe_entries += 1
+            self.link.announce_mode(True)
             self._events.event(EV_SAFE_MODE_ON, silence_ns / 1e6)
             if len(self.safe_enter_delays_ms) < 100:
                 self.safe_enter_delays_ms.append(silence_ns / 1e6)

@@ -4,7 +4,9 @@
 and sets `have_new`; in lockstep a duplicate of the last sample (the plant resent it: our command
 was lost) is answered with the same command, re-signed; TIMESYNC requests are answered and replies
 measured. `drain()` handles what is pending (real time). `send_command`, `housekeeping` (HEARTBEAT,
-TIMESYNC, HSV_LINK_STATUS at 1 Hz) and `rates` (updated at 10 Hz) are the node's outputs. The in-process
+TIMESYNC, HSV_LINK_STATUS and one of the flight computer's parameters at 1 Hz), `announce_mode` (a
+HEARTBEAT at once when safe mode starts or ends) and `rates` (updated at 10 Hz) are the node's
+outputs; `send_parameters` sends every parameter once the link is up (fcs.app.parameters). The in-process
 closed loop has an in-memory link with the same attributes (sim_bridge.tools.closed_loop).
 """
 from __future__ import annotations
@@ -21,7 +23,7 @@ from fcs.runtime.executive.clock import monotonic_ns
 class PlantLink:
     """UDP to the plant at 127.0.0.1:plant_port (the peer is fixed: foreign sources are dropped)."""
 
-    def __init__(self, key: bytes, port: int, plant_port: int, lockstep: bool) -> None:
+    def __init__(self, key: bytes, port: int, plant_port: int, lockstep: bool, parameters=()) -> None:
         self.enc, self.rx = fcs_codec(key)
         self.d = self.rx.dialect
         self.ep = UdpEndpoint(port, peer=("127.0.0.1", plant_port), lock_peer=True, rx_timestamps=not lockstep)
@@ -37,6 +39,8 @@ class PlantLink:
         self.duplicates_answered = 0
         self.rates = DatagramRates(self.ep)     # rx/tx rates, updated by the node's periodic task
         self.counts = self.rx.counts            # datagrams by reason code (fcs.icd.reasons)
+        self.parameters = list(parameters)      # PARAM_VALUE messages of the flight computer's gains
+        self._next_param = 0
 
     @property
     def foreign_in(self) -> int:
@@ -86,13 +90,25 @@ class PlantLink:
         """A signed HEARTBEAT: the plant learns our address from it (we speak first)."""
         self.send_message(heartbeat(self.d))
 
-    def housekeeping(self, safe_mode: bool, now_ns: int) -> None:
-        """1 Hz: HEARTBEAT (custom mode normal / safe), TIMESYNC request, HSV_LINK_STATUS."""
+    def announce_mode(self, safe_mode: bool) -> None:
+        """HEARTBEAT with the custom mode normal / safe (at 1 Hz, and at once on a change)."""
         self.send_message(heartbeat(self.d, critical=safe_mode,
                                     custom_mode=CUSTOM_MODE_SAFE if safe_mode else CUSTOM_MODE_NORMAL))
+
+    def send_parameters(self) -> None:
+        """Every parameter once (when the link is up: the plant forwards them to a ground station)."""
+        for msg in self.parameters:
+            self.send_message(msg)
+
+    def housekeeping(self, safe_mode: bool, now_ns: int) -> None:
+        """1 Hz: HEARTBEAT, TIMESYNC request, HSV_LINK_STATUS, and the next parameter in turn."""
+        self.announce_mode(safe_mode)
         self.send_message(timesync_request(self.d, monotonic_ns()))
         self.ep.send(self.enc.encode_link_status(now_ns // 1000, self.ep.datagrams_in, self.ep.datagrams_out,
                                                  self.rx.steps_skipped, 0, self.rx.counts))
+        if self.parameters:
+            self.send_message(self.parameters[self._next_param % len(self.parameters)])
+            self._next_param += 1
 
     def summary(self) -> dict:
         return {

@@ -3,8 +3,9 @@
 The plant listens on its port and learns the flight computer's address from the first authentic
 message (it speaks first). `handle(n)` decodes one received datagram (in `ep.rx_buf`): an accepted
 HSV_ACTUATOR lands in `cmd` and is passed to `on_command(cmd, rx_mono_ns)` (the node decides what to
-do with it); authentic frames go to the .tlog; TIMESYNC requests are answered. `publish(sample)` sends
-a sensor sample; `send_message` any standard message (also to a ground station's port when asked).
+do with it); authentic frames go to the .tlog; TIMESYNC requests are answered; the flight computer's
+HEARTBEAT (its mode) and PARAM_VALUEs (its gains) are kept for the ground-station port.
+`publish(sample)` sends a sensor sample; `send_message` any standard message.
 The in-process closed loop has an in-memory link with the same attributes (sim_bridge.tools.closed_loop).
 """
 from __future__ import annotations
@@ -17,16 +18,16 @@ from fcs.icd.tlog_writer import TlogWriter
 from fcs.law.records import ActuatorCommand
 from fcs.runtime.executive.clock import monotonic_ns
 from fcs.runtime.executive.histogram import LatencyHistogram
+from sim_bridge.app.gcs_params import ParamTable
 
 
 class FcsLink:
     """UDP from/to the flight computer; every frame sent or accepted into the tlog (if any)."""
 
-    def __init__(self, key: bytes, port: int, tlog_path: str | None = None, gcs_port: int = 0) -> None:
+    def __init__(self, key: bytes, port: int, tlog_path: str | None = None) -> None:
         self.enc, self.rx = plant_codec(key)
         self.d = self.rx.dialect
         self.ep = UdpEndpoint(port, rx_timestamps=True)
-        self.gcs_ep = UdpEndpoint(0, peer=("127.0.0.1", gcs_port)) if gcs_port else None
         self.tlog = TlogWriter(tlog_path) if tlog_path else None
         self.cmd = ActuatorCommand()
         self.on_command = None          # callback(cmd, rx_mono_ns) for each accepted command
@@ -34,6 +35,9 @@ class FcsLink:
         self.latency = LatencyHistogram(n_bins=5000, bin_ns=1000)
         self.last_latency_ns = 0
         self.resends = 0
+        self.fcs_mode = -1              # custom_mode of the flight computer's last HEARTBEAT (-1: none yet)
+        self.fcs_heartbeat_ns = 0       # when it came [ns, CLOCK_MONOTONIC]
+        self.params = ParamTable()      # the flight computer's gains, as it sent them (PARAM_VALUE)
         self.rates = DatagramRates(self.ep)     # rx/tx rates, updated by the node's periodic task
         self.counts = self.rx.counts            # datagrams by reason code (fcs.icd.reasons)
 
@@ -54,8 +58,13 @@ class FcsLink:
 
     def _other(self) -> None:
         msg = self.rx.other_message()
-        if msg is not None and msg.get_type() == "TIMESYNC" and msg.tc1 == 0:
+        kind = msg.get_type() if msg is not None else ""
+        if kind == "TIMESYNC" and msg.tc1 == 0:
             self._send(self.enc.encode_message(timesync_reply(self.d, msg, monotonic_ns())))
+        elif kind == "HEARTBEAT":
+            self.fcs_mode, self.fcs_heartbeat_ns = msg.custom_mode, monotonic_ns()
+        elif kind == "PARAM_VALUE":
+            self.params.set_value(msg.param_id, msg.param_value)
 
     def drain(self) -> None:
         """Handle every datagram pending now."""
@@ -81,11 +90,8 @@ class FcsLink:
         self.resends += 1
         self._send(self.enc.encode_sensor(sample))
 
-    def send_message(self, msg, to_gcs: bool = False) -> None:
-        frame = self.enc.encode_message(msg)
-        self._send(frame)
-        if to_gcs and self.gcs_ep is not None:
-            self.gcs_ep.send(frame)
+    def send_message(self, msg) -> None:
+        self._send(self.enc.encode_message(msg))
 
     def summary(self) -> dict:
         return {
@@ -104,5 +110,3 @@ class FcsLink:
         if self.tlog is not None:
             self.tlog.close()
         self.ep.close()
-        if self.gcs_ep is not None:
-            self.gcs_ep.close()

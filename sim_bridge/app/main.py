@@ -3,6 +3,9 @@
 Listens on a UDP port on 127.0.0.1, waits for the flight computer to speak first (a signed
 HEARTBEAT), then publishes HSV_SENSOR at the sensor rate and applies HSV_ACTUATOR commands.
 Writes plant_history.npz, plant_summary.json and the run's .tlog into --run-dir; logs to stdout.
+With --gcs-port it is also a vehicle for a ground station (MAVProxy, QGroundControl) on its own
+socket: unsigned by default (--gcs-signing), read-only parameters (the flight computer's, as it sends
+them), every command refused, all traffic of that port in gcs.tlog (sim_bridge/app/gcs_port.py).
 Exit codes: 0 done or stopped by SIGINT/SIGTERM, 1 link failure, 2 bad input, 3 vehicle diverged.
 """
 from __future__ import annotations
@@ -21,6 +24,7 @@ from fcs.runtime.process.lifecycle import EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_FA
 from fcs.runtime.process.options import apply_realtime_settings, telemetry_sinks
 from sim_bridge.app.failsafe import CommandFailsafe
 from sim_bridge.app.fcs_link import FcsLink
+from sim_bridge.app.gcs_options import gcs_key, port_from_options
 from sim_bridge.app.history import save_history
 from sim_bridge.app.loops import LinkGaveUp, run_lockstep, run_realtime
 from sim_bridge.app.node import PlantNode
@@ -28,10 +32,12 @@ from sim_bridge.app.options import PlantOptions, StartupError, parse_options
 from sim_bridge.plant.scenario import load_plant_scenario
 
 
-def build_node(sc, opts: PlantOptions, key: bytes, log, telemetry) -> PlantNode:
+def build_node(sc, opts: PlantOptions, key: bytes, log, telemetry, ground_key: bytes | None = None) -> PlantNode:
     """The link and the node the options ask for (telemetry: (sinks, recording id) or None)."""
     run_dir = Path(opts.run_dir)
-    link = FcsLink(key, opts.port, None if opts.no_tlog else str(run_dir / "traffic.tlog"), opts.gcs_port)
+    link = FcsLink(key, opts.port, None if opts.no_tlog else str(run_dir / "traffic.tlog"))
+    ground = port_from_options(opts, ground_key, link.params, link.d, run_dir,
+                               f"{sc.name} {opts.mode}, {sc.duration_s:g} s")
     factory = None
     if telemetry is not None:
         from sim_bridge.app.telemetry import PlantTelemetry  # loads rerun: only when telemetry is on
@@ -41,7 +47,7 @@ def build_node(sc, opts: PlantOptions, key: bytes, log, telemetry) -> PlantNode:
                 if opts.mode == "realtime" else None)
     return PlantNode(sc, link, MonotonicClock(), features=("link",), failsafe=failsafe,
                      telemetry_rate_hz=opts.telemetry_rate, gcs_rate_hz=opts.gcs_rate_hz,
-                     telemetry_factory=factory, log=log)
+                     telemetry_factory=factory, ground_port=ground, log=log)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -51,6 +57,7 @@ def main(argv: list[str] | None = None) -> int:
         opts = parse_options(argv, __doc__)
         sc = load_plant_scenario(opts.scenario, opts.duration)
         key = load_key_file(opts.key_file)
+        ground_key = gcs_key(opts, key)
         telemetry = telemetry_sinks(opts, Path(opts.run_dir), "plant.rrd")
         if not telemetry[0].enabled:
             telemetry = None
@@ -59,12 +66,15 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_BAD_INPUT
     Path(opts.run_dir).mkdir(parents=True, exist_ok=True)
     try:
-        node = build_node(sc, opts, key, log, telemetry)
+        node = build_node(sc, opts, key, log, telemetry, ground_key)
     except OSError as exc:
         print(f"sim-bridge: error: {exc}", file=sys.stderr)
         return EXIT_FAILED
     log(f"scenario {sc.name} ({sc.plant_preset}, {sc.sensor_suite} sensors {sc.sensor_preset}), "
         f"mode {opts.mode}, {sc.n_steps} steps of {sc.dt_s * 1e3:g} ms, listening on 127.0.0.1:{node.link.ep.port}")
+    if node.ground is not None:
+        log(f"ground-station port 127.0.0.1:{node.ground.port} -> 127.0.0.1:{opts.gcs_port} "
+            f"(signing {opts.gcs_signing})")
     apply_realtime_settings(opts, log)
     if node.tlm is not None:
         node.tlm.start()
@@ -98,6 +108,8 @@ def _fly(node: PlantNode, opts: PlantOptions, stop: StopFlag, log) -> int:
         summary["exit_reason"] = (f"stopped by {stop.signal_name}" if stop.signal_name else
                                   "link gave up" if code == EXIT_FAILED else "done")
         link.close()
+        if node.ground is not None:
+            node.ground.close()
         run_dir = Path(opts.run_dir)
         save_history(run_dir / "plant_history.npz", node.hist.result())
         save_histogram(run_dir / "plant_latency.npz", link.latency)

@@ -11,7 +11,9 @@ command for the last sample. The task table (checked at start-up):
   task          rate              does
   vehicle       loop (1 kHz)      integrate, record, publish the sample
   telemetry     --telemetry-rate  one row of the vehicle's status into the shared-memory ring
-  gcs           --gcs-rate-hz     ATTITUDE / VFR_HUD / GLOBAL_POSITION_INT (also to a ground station)
+  gcs           --gcs-rate-hz     ATTITUDE / VFR_HUD / GLOBAL_POSITION_INT on the HIL link
+  ground        loop (1 kHz)      the ground-station port (sim_bridge.app.gcs_port): its reads within their
+                                  budget, its streams and answers, from the vehicle's status record
   housekeeping  1 Hz              HEARTBEAT, clock offset for kernel stamps, link rates, reject events
 """
 from __future__ import annotations
@@ -22,6 +24,7 @@ from fcs.runtime.executive.executive import Executive
 from fcs.runtime.executive.schedule import LOOP_RATE, TaskRow, task_table
 from sim_bridge.app.failsafe import TRIM
 from sim_bridge.app.gcs_messages import GcsMessages
+from sim_bridge.app.gcs_status import VehicleStatus
 from sim_bridge.app.history import History
 from sim_bridge.plant.params import PlantParams
 from sim_bridge.plant.plant_sim import make_plant
@@ -31,6 +34,7 @@ PLANT_TASKS = (
     TaskRow("vehicle", LOOP_RATE, 0, 300.0),
     TaskRow("telemetry", "telemetry_rate_hz", 0, 100.0, needs="telemetry"),
     TaskRow("gcs", "gcs_rate_hz", 0, 200.0, needs="link"),
+    TaskRow("ground", LOOP_RATE, 0, 150.0, needs="ground"),
     TaskRow("housekeeping", 1, 0, 300.0, needs="link"),
 )
 
@@ -82,7 +86,7 @@ class PlantNode:
     tasks ("link"; "telemetry" follows from telemetry_factory)."""
 
     def __init__(self, sc, link, clock, *, features=(), failsafe=None, telemetry_rate_hz: int = 100,
-                 gcs_rate_hz: int = 10, telemetry_factory=None, log=None) -> None:
+                 gcs_rate_hz: int = 10, telemetry_factory=None, ground_port=None, log=None) -> None:
         self.sc = sc
         self.link = link
         self.sim = make_plant(sc)
@@ -104,14 +108,17 @@ class PlantNode:
         self._fs_state = 0
         self.gcs = GcsMessages(link.d) if "link" in features else None
         link.on_command = self._on_command
+        self.ground = ground_port
+        self.vehicle = VehicleStatus(self.n, link.counts) if ground_port is not None else None
         rate_hz = int(round(1.0 / sc.dt_s))
-        feats = set(features)
+        feats = set(features) | ({"ground"} if ground_port is not None else set())
         self.tlm = telemetry_factory(self) if telemetry_factory is not None else None
         if self.tlm is not None:
             feats.add("telemetry")
         self.tasks = task_table(PLANT_TASKS, rate_hz, {"telemetry_rate_hz": telemetry_rate_hz,
                                                        "gcs_rate_hz": gcs_rate_hz}, feats)
-        callbacks = {"vehicle": self._vehicle, "gcs": self._gcs, "housekeeping": self._housekeeping,
+        callbacks = {"vehicle": self._vehicle, "gcs": self._gcs, "ground": self._ground,
+                     "housekeeping": self._housekeeping,
                      "telemetry": self.tlm.task if self.tlm is not None else None}
         self.exec = Executive(rate_hz, self.tasks, {t.name: callbacks[t.name] for t in self.tasks}, clock)
         self._events = self.tlm if self.tlm is not None else _Quiet()
@@ -189,11 +196,24 @@ class PlantNode:
 
     def _gcs(self, tick: int, now_ns: int) -> None:
         for msg in self.gcs.messages(self.sim.t_us, self.sim.integ.x, self.sim.beta_c):
-            self.link.send_message(msg, to_gcs=True)
+            self.link.send_message(msg)
+
+    def _ground(self, tick: int, now_ns: int) -> None:
+        """The ground-station port's cycle, from the vehicle's status (attribute writes only)."""
+        s, x, sim, link = self.vehicle, self.sim.integ.x, self.sim, self.link
+        s.t_us, s.V_fps, s.h_ft, s.gamma_rad, s.alpha_rad, s.q_radps = sim.t_us, x[0], x[1], x[2], x[3], x[4]
+        s.elevator_rad, s.throttle = sim.elevator_rad, sim.beta_c
+        s.failsafe = self.failsafe.state if self.failsafe is not None else 0
+        s.sensors_valid, s.fcs_restarts = self.sample.valid, link.ep.peer_changes
+        s.fcs_mode, s.fcs_heartbeat_ns = link.fcs_mode, link.fcs_heartbeat_ns
+        s.link_datagrams_in, s.late_commands, s.missing_at_deadline = (link.ep.datagrams_in, self.late_commands,
+                                                                       self.missing_at_deadline)
+        s.step, s.diverged = self.k, self.diverged
+        self.ground.service(s)
 
     def _housekeeping(self, tick: int, now_ns: int) -> None:
         critical = self.failsafe is not None and self.failsafe.state != 0
-        self.link.send_message(heartbeat(self.link.d, critical=critical), to_gcs=True)
+        self.link.send_message(heartbeat(self.link.d, critical=critical))
         self.link.ep.refresh_clock_offset()
         self.link.rates.update(1.0)
         self._events.report_rejects()
@@ -205,6 +225,8 @@ class PlantNode:
             self.sim.sample(s)
             s.plant_flags = flags | (self.failsafe.flags() if self.failsafe is not None else 0)
             self.link.publish(s)
+        if self.ground is not None:
+            self.ground.finish(f"end of run: {self.k} steps, {self.late_commands} late commands")
 
     def summary(self) -> dict:
         out = {
@@ -217,6 +239,8 @@ class PlantNode:
             "missing_at_deadline": self.missing_at_deadline,
             "executive": self.exec.summary(),
             "telemetry": self.tlm.rec.summary() if self.tlm is not None else None,
+            "gcs": self.ground.summary() if self.ground is not None else None,
+            "period_error_us": self.exec.perf.period_error.summary_us(),
         }
         if self.failsafe is not None:
             out["failsafe"] = self.failsafe.summary()

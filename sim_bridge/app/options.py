@@ -10,6 +10,7 @@ import argparse
 from dataclasses import dataclass
 
 from fcs.runtime.process.options import CommonOptions, StartupError, add_common_arguments, parse_typed
+from sim_bridge.app.gcs_options import GCS_RANGES, add_gcs_arguments
 
 
 @dataclass(frozen=True)
@@ -20,6 +21,11 @@ class PlantOptions(CommonOptions):
     no_tlog: bool = False
     gcs_port: int = 0
     gcs_rate_hz: int = 10
+    gcs_bind_port: int = 0
+    gcs_signing: str = "off"
+    gcs_key_file: str | None = None
+    gcs_rx_per_step: int = 8
+    gcs_rx_per_s: int = 400
     connect_timeout_s: float = 30.0
     resend_ms: float = 5.0
     lockstep_timeout_s: float = 10.0
@@ -36,10 +42,7 @@ def build_parser(description: str = "") -> argparse.ArgumentParser:
     add_common_arguments(p, peer="fcs", rrd_name="plant.rrd")
     p.add_argument("--port", type=int, default=14600, help="UDP port to listen on, 127.0.0.1 (0: any free port)")
     p.add_argument("--no-tlog", action="store_true", help="do not write traffic.tlog")
-    p.add_argument("--gcs-port", type=int, default=0,
-                   help="also send HEARTBEAT/ATTITUDE/VFR_HUD/GLOBAL_POSITION_INT (signed with the link key, "
-                        "send-only) to 127.0.0.1:PORT for a ground station, e.g. 14550 (default: off)")
-    p.add_argument("--gcs-rate-hz", type=int, default=10, help="rate of the ground-station messages (default 10)")
+    add_gcs_arguments(p)
     p.add_argument("--connect-timeout-s", type=float, default=30.0,
                    help="give up if the flight computer has not spoken within this time (default 30)")
     p.add_argument("--resend-ms", type=float, default=5.0,
@@ -53,7 +56,7 @@ def build_parser(description: str = "") -> argparse.ArgumentParser:
     return p
 
 
-RANGES = {"port": (0, 65535), "gcs_port": (0, 65535), "gcs_rate_hz": (1, 100), "connect_timeout_s": (0.1, 3600.0),
+RANGES = {"port": (0, 65535), **GCS_RANGES, "connect_timeout_s": (0.1, 3600.0),
           "resend_ms": (0.1, 10_000.0), "lockstep_timeout_s": (0.1, 3600.0), "failsafe_timeout_ms": (1.0, 60_000.0),
           "failsafe_grace_ms": (0.0, 60_000.0)}
 

@@ -72,6 +72,9 @@ class _FcsEnd:
     def housekeeping(self, safe_mode: bool, now_ns: int) -> None:
         pass
 
+    def announce_mode(self, safe_mode: bool) -> None:
+        pass
+
 
 class _PlantEnd:
     """The plant's end of the in-memory link (the attributes PlantNode uses of a link)."""

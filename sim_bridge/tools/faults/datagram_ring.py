@@ -30,7 +30,6 @@ class DatagramRing:
         self.tail = 0
         self.count = 0
 
-    @property
     def tail_view(self) -> memoryview:
         """Receive buffer for the next datagram (valid until the next ``push``)."""
         return self.views[self.tail]

@@ -36,6 +36,25 @@ def test_fake_clock_advance_set_and_wait():
     assert c.now_ns() == 7000
 
 
+class _ScriptedTime:
+    """now() advances by read_cost_ns per read; sleep() advances by the slept time."""
+
+    def __init__(self, read_cost_ns):
+        self.t = 0
+        self.read_cost_ns = read_cost_ns
+        self.sleeps = []
+        self.reads = 0
+
+    def now(self):
+        self.reads += 1
+        self.t += self.read_cost_ns
+        return self.t
+
+    def sleep(self, s):
+        self.sleeps.append(s)
+        self.t += int(round(s * 1e9))
+
+
 def test_sleep_then_spin_sleeps_all_but_margin_then_spins():
     st = _ScriptedTime(read_cost_ns=1000)
     sleep_then_spin_until_ns(1_000_000, 300_000, st.now, st.sleep)

@@ -26,6 +26,7 @@ from fcs.runtime.telemetry.schema import TelemetrySchema
 from fcs.runtime.telemetry.shm_segment import SegmentLayout
 from fcs.runtime.telemetry.sink import SinkConfig
 
+STDIN_FD = 0                 # the drain reads its config, then end-of-file, here
 MAX_CONFIG_BYTES = 64 << 20
 MAX_PROBLEMS = 64            # distinct problems a drain process reports, then one "suppressed"
 MAX_PROBLEM_CHARS = 1000
@@ -42,6 +43,8 @@ class DrainConfig:
 
     blueprint: True = build the dashboard from `schema` in the drain; False = none; or a
         ready `rerun.blueprint.Blueprint`. Periods and timeouts in seconds.
+    shm_name, layout, parent_pid: the block of this run and its creator, filled in by
+        `TelemetryRecorder.start()` (the recorder keeps the rest from its construction).
     """
 
     application_id: str
@@ -51,12 +54,12 @@ class DrainConfig:
     sinks: SinkConfig
     blueprint: object
     event_table: EventTable
-    shm_name: str
-    layout: SegmentLayout
     drain_period_s: float
     flush_period_s: float
     flush_timeout_s: float
-    parent_pid: int
+    shm_name: str = ""
+    layout: SegmentLayout | None = None
+    parent_pid: int = 0
 
 
 def encode_config(cfg: DrainConfig) -> bytes:

@@ -25,6 +25,35 @@ _HEALTH_COLOR = (255, 80, 80)
 _EVENT_DROP_COLOR = (255, 160, 60)
 
 
+class _RowBlock:
+    """Where one drain copies rows to: values [capacity, 1 + n_channels], times [ns]."""
+
+    __slots__ = ("values", "t_sim_ns", "t_wall_ns")
+
+    def __init__(self, capacity: int, width: int) -> None:
+        self.values = np.zeros((capacity, width), dtype=np.float64)
+        self.t_sim_ns = np.zeros(capacity, dtype=np.int64)
+        self.t_wall_ns = np.zeros(capacity, dtype=np.int64)
+
+    def fill(self, ring: TelemetryRing) -> int:
+        return ring.drain(self.values, self.t_sim_ns, self.t_wall_ns)
+
+
+class _EventBlock:
+    """Where one drain copies events to: codes, values, times [ns] ([capacity] each)."""
+
+    __slots__ = ("code", "value", "t_sim_ns", "t_wall_ns")
+
+    def __init__(self, capacity: int) -> None:
+        self.code = np.zeros(capacity, dtype=np.int32)
+        self.value = np.zeros(capacity, dtype=np.float64)
+        self.t_sim_ns = np.zeros(capacity, dtype=np.int64)
+        self.t_wall_ns = np.zeros(capacity, dtype=np.int64)
+
+    def fill(self, ring: EventRing) -> int:
+        return ring.drain(self.code, self.value, self.t_sim_ns, self.t_wall_ns)
+
+
 class RerunDrainer:
     """Consumer side of one recorder's rings, sending to `rec` (see module docstring)."""
 
@@ -37,16 +66,10 @@ class RerunDrainer:
         self._ring = rows
         self._event_rings = events
         self._report = report
-        cap = rows.capacity
-        self._blk_values = np.zeros((cap, 1 + len(schema)), dtype=np.float64)
-        self._blk_t_sim = np.zeros(cap, dtype=np.int64)
-        self._blk_t_wall = np.zeros(cap, dtype=np.int64)
+        self._rows = _RowBlock(rows.capacity, 1 + len(schema))
         ecap = events[0].capacity if events else 1
-        self._ev_code = np.zeros(ecap, dtype=np.int32)
-        self._ev_value = np.zeros(ecap, dtype=np.float64)
-        self._ev_t_sim = np.zeros(ecap, dtype=np.int64)
-        self._ev_t_wall = np.zeros(ecap, dtype=np.int64)
-        self._builder = ScalarBlockBuilder(max(cap, ecap))
+        self._events = _EventBlock(ecap)
+        self._builder = ScalarBlockBuilder(max(rows.capacity, ecap))
         self._entity_paths = (DROPPED_ROWS_PATH,) + schema.paths  # ring column order
         self.rows_sent = 0
         self.events_sent = 0
@@ -75,23 +98,31 @@ class RerunDrainer:
     def events_torn(self) -> int:
         return sum(r.torn for r in self._event_rings)
 
+    def counts(self) -> dict[str, int]:
+        """The drain's own counters, by their `shm_segment.DRAIN_WORDS` names."""
+        table = self.event_table
+        return {"rows_sent": self.rows_sent, "events_sent": self.events_sent,
+                "send_errors": self.send_errors, "flush_failures": self.flush_failures,
+                "unknown_codes": table.unknown_codes, "format_errors": table.format_errors,
+                "rows_torn": self.rows_torn, "events_torn": self.events_torn}
+
     # ---- draining ------------------------------------------------------------------------
 
     def drain_all(self) -> None:
         """Send everything published so far (rows, events, a changed event-drop count)."""
-        cap = self._blk_values.shape[0]
+        rows, events = self._rows, self._events
         while True:
-            n = self._ring.drain(self._blk_values, self._blk_t_sim, self._blk_t_wall)
+            n = rows.fill(self._ring)
             if n:
                 self._send_rows(n)
-            if n < cap:
+            if n < rows.values.shape[0]:
                 break
         for ring in self._event_rings:
             while True:
-                n = ring.drain(self._ev_code, self._ev_value, self._ev_t_sim, self._ev_t_wall)
+                n = events.fill(ring)
                 if n:
                     self._send_events(n)
-                if n < self._ev_code.shape[0]:
+                if n < events.code.shape[0]:
                     break
         drops = self.event_drops()
         if drops != self._logged_event_drops:
@@ -139,21 +170,23 @@ class RerunDrainer:
     # ---- sending -------------------------------------------------------------------------
 
     def _send_rows(self, n: int) -> None:
-        index = self._builder.time_columns(self._blk_t_sim[:n], self._blk_t_wall[:n])
-        columns = np.array(self._blk_values[:n].T, dtype=np.float64, order="C", copy=True)
+        block = self._rows
+        index = self._builder.time_columns(block.t_sim_ns[:n], block.t_wall_ns[:n])
+        columns = np.array(block.values[:n].T, dtype=np.float64, order="C", copy=True)
         for k, path in enumerate(self._entity_paths):
             self._send(path, index, [self._builder.scalar_column(columns[k])])
         self.rows_sent += n
-        self.last_sent_t_sim_ns = int(self._blk_t_sim[n - 1])
+        self.last_sent_t_sim_ns = int(block.t_sim_ns[n - 1])
         self._logged_row_drops = int(columns[0, n - 1])
 
     def _send_events(self, n: int) -> None:
+        block = self._events
         texts, levels = [], []
         for k in range(n):
-            text, level = self.event_table.render(int(self._ev_code[k]), float(self._ev_value[k]))
+            text, level = self.event_table.render(int(block.code[k]), float(block.value[k]))
             texts.append(text)
             levels.append(level)
-        index = self._builder.time_columns(self._ev_t_sim[:n], self._ev_t_wall[:n])
+        index = self._builder.time_columns(block.t_sim_ns[:n], block.t_wall_ns[:n])
         self._send(EVENTS_PATH, index, rr.TextLog.columns(text=texts, level=levels))
         self.events_sent += n
 

@@ -21,9 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fcs.runtime.telemetry.ring_storage import (C_DROPPED, C_HEAD, C_REJECTED, C_TAIL, EventStorage,
-                                        copy_storage, int64_words, private_event_storage,
-                                        round_up_pow2)
+from fcs.runtime.telemetry.ring_storage import C_HEAD, C_TAIL, EventStorage, private_event_storage
+from fcs.runtime.telemetry.spsc import SpscRing
 
 # Levels understood by the rerun viewer's TextLog view.
 LEVELS = ("TRACE", "DEBUG", "INFO", "WARN", "ERROR", "CRITICAL")
@@ -106,53 +105,36 @@ def default_event_table() -> EventTable:
     })
 
 
-class EventRing:
+class EventRing(SpscRing):
     """SPSC ring of (code, value, t_sim_ns, t_wall_ns); push never blocks or allocates.
 
     Same storage rules as `fcs.runtime.telemetry.ring.TelemetryRing` (control words, per-event stamp,
-    process-local or shared-memory storage, `bind` to move it).
+    process-local or shared-memory storage, `bind` to move it; the index state is `SpscRing`'s).
     """
 
     def __init__(self, capacity: int = 1024, storage: EventStorage | None = None) -> None:
         if int(capacity) < 2:
             raise ValueError(f"event capacity must be >= 2, got {capacity}")
-        self.capacity = round_up_pow2(int(capacity))
-        self._mask = self.capacity - 1
-        self._storage: EventStorage | None = None
-        self._suspect = -1   # consumer: event whose stamp was wrong at the previous drain
-        self.torn = 0        # consumer: events skipped because their stamp stayed wrong
-        self.bind(storage if storage is not None else private_event_storage(self.capacity),
-                  copy=False)
+        super().__init__(capacity, storage)
 
-    def bind(self, storage: EventStorage, copy: bool = True) -> None:
-        """Move the ring onto `storage` (copying slots and counters if copy); not hot path."""
+    def _private_storage(self) -> EventStorage:
+        return private_event_storage(self.capacity)
+
+    def _check_fits(self, storage: EventStorage) -> None:
         if storage.capacity != self.capacity:
             raise ValueError(f"event storage of {storage.capacity} does not fit {self.capacity}")
-        if copy and self._storage is not None:
-            copy_storage(self._storage, storage)
-        ctl = storage.ctl
+
+    def _bind_slots(self, storage: EventStorage) -> None:
         self.code = storage.code
         self.value = storage.value
         self.t_sim_ns = storage.t_sim_ns
         self.t_wall_ns = storage.t_wall_ns
-        self._seq = storage.seq
-        self._seq_words = int64_words(storage.seq)   # stamp stores via memoryview: cheaper
-        self._ctl = ctl
-        self._head = ctl[C_HEAD]          # producer shadow
-        self._tail_seen = ctl[C_TAIL]
-        self.dropped = ctl[C_DROPPED]     # producer-owned: refused because full
-        self.rejected = ctl[C_REJECTED]   # producer-owned: refused because malformed
-        self._storage = storage
 
     def push(self, code: int, value: float, t_sim_ns: int, t_wall_ns: int) -> bool:
         """Record one event; False (and counted) when full or malformed."""
         head = self._head
-        if head - self._tail_seen >= self.capacity:
-            self._tail_seen = self._ctl[C_TAIL]
-            if head - self._tail_seen >= self.capacity:
-                self.dropped += 1
-                self._ctl[C_DROPPED] = self.dropped
-                return False
+        if head - self._tail_seen >= self.capacity and self._full(head):
+            return False
         slot = head & self._mask
         try:
             self.code[slot] = code
@@ -160,22 +142,12 @@ class EventRing:
             self.t_sim_ns[slot] = t_sim_ns
             self.t_wall_ns[slot] = t_wall_ns
         except (ValueError, TypeError, OverflowError):
-            self.rejected += 1
-            self._ctl[C_REJECTED] = self.rejected
-            return False
+            return self._reject()
         head += 1
         self._seq_words[slot] = head
         self._head = head
         self._ctl[C_HEAD] = head  # publish last
         return True
-
-    def pending(self) -> int:
-        return self._ctl[C_HEAD] - self._ctl[C_TAIL]
-
-    def counts(self) -> tuple[int, int, int]:
-        """(published, dropped, rejected) as the shared words say (for the consumer side)."""
-        ctl = self._ctl
-        return ctl[C_HEAD], ctl[C_DROPPED], ctl[C_REJECTED]
 
     def drain(self, out_code: np.ndarray, out_value: np.ndarray, out_t_sim_ns: np.ndarray,
               out_t_wall_ns: np.ndarray) -> int:
@@ -192,13 +164,8 @@ class EventRing:
             out_t_sim_ns[k] = self.t_sim_ns[slot]
             out_t_wall_ns[k] = self.t_wall_ns[slot]
             if int(self._seq[slot]) != tail + k + 1:  # stamp guard (see fcs.runtime.telemetry.ring)
-                n = consumed = k
-                if tail + k == self._suspect:
-                    self.torn += 1
-                    consumed += 1
-                    self._suspect = -1
-                else:
-                    self._suspect = tail + k
+                n = k
+                consumed = k + self._stamp_wrong(tail + k)
                 break
         if consumed > 0:
             ctl[C_TAIL] = tail + consumed  # release only after copying out

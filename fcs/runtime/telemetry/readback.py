@@ -15,6 +15,11 @@ import numpy as np
 import pyarrow as pa
 from rerun.chunk import RrdReader
 
+try:   # a private binding of rerun (0.41): without it, footers are reported missing
+    from rerun_bindings import check_for_rrd_footer
+except ImportError:
+    check_for_rrd_footer = None
+
 from fcs.runtime.telemetry.columns import SIM_TIMELINE, WALL_TIMELINE
 
 _SCALAR = "Scalars:scalars"
@@ -119,8 +124,7 @@ def read_rrd(path: str | Path) -> RrdContents:
         recordings = reader.recordings()
         blueprints = reader.blueprints()
         try:
-            from rerun_bindings import check_for_rrd_footer  # heavy (rerun): only when reading back
-            has_footer = bool(check_for_rrd_footer(str(path)))
+            has_footer = bool(check_for_rrd_footer(str(path))) if check_for_rrd_footer else False
         except Exception:
             has_footer = False
         views = _blueprint_views(reader, blueprints[0]) if blueprints else []

@@ -31,6 +31,7 @@ recording_id; each writes its own .rrd (merge with `fcs.runtime.telemetry.merge.
 """
 from __future__ import annotations
 
+import dataclasses
 import logging
 import os
 import threading
@@ -38,21 +39,14 @@ import time
 
 from fcs.runtime.telemetry import shm_segment as S
 from fcs.runtime.telemetry.drain_protocol import DrainConfig, encode_config
-from fcs.runtime.telemetry.drain_supervisor import DrainSupervisor
+from fcs.runtime.telemetry.drain_supervisor import DrainSupervisor, ReadyInfo
 from fcs.runtime.telemetry.events import EventRing, EventTable, default_event_table
 from fcs.runtime.telemetry.ring import Decimator, TelemetryRing
-from fcs.runtime.telemetry.ring_storage import private_event_storage, private_row_storage
 from fcs.runtime.telemetry.schema import TelemetrySchema
 from fcs.runtime.telemetry.sink import SinkConfig, check_rrd_target
 
 log = logging.getLogger("fcs.runtime.telemetry")
 
-_STAT_KEYS = {"rows_sent": S.H_ROWS_SENT, "events_sent": S.H_EVENTS_SENT, "drains": S.H_DRAINS,
-              "max_drain_ns": S.H_MAX_DRAIN_NS, "send_errors": S.H_SEND_ERRORS,
-              "flush_failures": S.H_FLUSH_FAILURES, "unknown_codes": S.H_UNKNOWN_CODES,
-              "format_errors": S.H_FORMAT_ERRORS, "rows_torn": S.H_ROWS_TORN,
-              "events_torn": S.H_EVENTS_TORN, "cpu_ns": S.H_CPU_NS,
-              "heartbeat_ns": S.H_HEARTBEAT_NS}
 _unclosed: list[S.TelemetrySegment] = []   # blocks whose views were still in use at close()
 
 
@@ -94,16 +88,13 @@ class TelemetryRecorder:
                             ("flush_timeout_s", flush_timeout_s)):
             if not float(value) > 0.0:
                 raise ValueError(f"{name} must be > 0, got {value!r}")
-        self.application_id = application_id
-        self.recording_id = recording_id
-        self.schema = schema
-        self.sink_config = sinks if sinks is not None else SinkConfig()
-        self.drain_period_s = float(drain_period_s)
-        self.flush_period_s = float(flush_period_s)
-        self.flush_timeout_s = float(flush_timeout_s)
-        self.event_table = event_table if event_table is not None else default_event_table()
-        self._blueprint = blueprint
-        self._recording_name = recording_name
+        sinks = sinks if sinks is not None else SinkConfig()
+        self._config = DrainConfig(   # the drain's configuration; start() adds the block
+            application_id=application_id, recording_id=recording_id,
+            recording_name=recording_name, schema=schema, sinks=sinks, blueprint=blueprint,
+            event_table=event_table if event_table is not None else default_event_table(),
+            drain_period_s=float(drain_period_s), flush_period_s=float(flush_period_s),
+            flush_timeout_s=float(flush_timeout_s))
 
         self._decimator = Decimator(telemetry_rate_hz)
         self._ring = TelemetryRing(len(schema), ring_capacity)   # process-local until start()
@@ -113,18 +104,43 @@ class TelemetryRecorder:
         self._enabled = False          # read by the hot path
         self._started = False
         self._closed = False
+        self._live = False             # the drain process opened at least one sink
         self._segment: S.TelemetrySegment | None = None
         self._drain: DrainSupervisor | None = None
-        self._live = False             # the drain process opened at least one sink
+        self._ready = ReadyInfo(enabled=False)   # the drain process's "ready" answer (none yet)
         self._final: dict[str, int] | None = None
         self._problem_lock = threading.Lock()
         self.problems: list[str] = []
-        self._sink_names: list[str] = []
-        self.serve_uri: str | None = None
-        self.viewer_pid: int | None = None
-        self.drain_pid: int | None = None   # pid of the drain process (None: none running)
         self.shm_name: str | None = None    # name of the shared-memory block (/dev/shm/...)
-        self.drain_scheduling = ""          # policy, nice and CPUs the drain process runs with
+
+    @property
+    def schema(self) -> TelemetrySchema:
+        return self._config.schema
+
+    @property
+    def event_table(self) -> EventTable:
+        """Rendering of event codes (register codes before start(): the drain gets a copy)."""
+        return self._config.event_table
+
+    @property
+    def serve_uri(self) -> str | None:
+        """URI of the gRPC server the drain process serves (--serve), else None."""
+        return self._ready.serve_uri
+
+    @property
+    def viewer_pid(self) -> int | None:
+        """pid of the viewer the drain process spawned (--viewer), else None."""
+        return self._ready.viewer_pid
+
+    @property
+    def drain_scheduling(self) -> str:
+        """Policy, nice and CPUs the drain process runs with ("" before it answered)."""
+        return self._ready.scheduling
+
+    @property
+    def drain_pid(self) -> int | None:
+        """pid of the drain process (None if none was started)."""
+        return self._drain.pid if self._drain is not None else None
 
     # ---- lifecycle -----------------------------------------------------------------------
 
@@ -133,10 +149,11 @@ class TelemetryRecorder:
         if self._started:
             raise RuntimeError("TelemetryRecorder.start() called twice")
         self._started = True
-        if not self.sink_config.enabled:
+        cfg = self._config
+        if not cfg.sinks.enabled:
             return self
-        check_rrd_target(self.sink_config)
-        layout = S.SegmentLayout(len(self.schema), self._ring.capacity, self._events.capacity,
+        check_rrd_target(cfg.sinks)
+        layout = S.SegmentLayout(len(cfg.schema), self._ring.capacity, self._events.capacity,
                                  self.max_event_sources)
         try:
             seg = S.TelemetrySegment.create(layout)
@@ -144,13 +161,8 @@ class TelemetryRecorder:
             self._report(f"telemetry disabled: {exc}")
             return self
         try:
-            frame = encode_config(DrainConfig(
-                application_id=self.application_id, recording_id=self.recording_id,
-                recording_name=self._recording_name, schema=self.schema, sinks=self.sink_config,
-                blueprint=self._blueprint, event_table=self.event_table, shm_name=seg.name,
-                layout=layout, drain_period_s=self.drain_period_s,
-                flush_period_s=self.flush_period_s, flush_timeout_s=self.flush_timeout_s,
-                parent_pid=os.getpid()))
+            frame = encode_config(dataclasses.replace(cfg, shm_name=seg.name, layout=layout,
+                                                      parent_pid=os.getpid()))
         except ValueError:
             seg.unlink()
             seg.close()
@@ -165,14 +177,10 @@ class TelemetryRecorder:
         except Exception:
             self._release_segment()
             raise
-        self.drain_pid = self._drain.pid
         if ready is None:            # could not start: the rings fill, then drop and count
             self._enabled = True
             return self
-        self._sink_names = ready.sinks
-        self.serve_uri = ready.serve_uri
-        self.viewer_pid = ready.viewer_pid
-        self.drain_scheduling = ready.scheduling
+        self._ready = ready
         for problem in ready.problems:
             self._report(problem)
         if not ready.enabled:
@@ -228,9 +236,9 @@ class TelemetryRecorder:
         if seg is None:
             return
         self._final = self._read_stats()
-        self._ring.bind(private_row_storage(self._ring.n_channels, self._ring.capacity))
+        self._ring.detach()   # slots and counters copied: the summary still reads them
         for ring in self._event_rings:
-            ring.bind(private_event_storage(ring.capacity))
+            ring.detach()
         self._segment = None
         seg.unlink()
         for old in [seg] + _unclosed:
@@ -286,7 +294,7 @@ class TelemetryRecorder:
     def _event_counts(self) -> tuple[int, int, int]:
         """(pushed, dropped, rejected) summed over all event rings."""
         rings = self._event_rings
-        return (sum(r._head for r in rings), sum(r.dropped for r in rings),
+        return (sum(r.pushed for r in rings), sum(r.dropped for r in rings),
                 sum(r.rejected for r in rings))
 
     @property
@@ -301,16 +309,16 @@ class TelemetryRecorder:
         seg = self._segment
         h = seg.header if seg is not None else None
         try:
-            return {key: h[index] for key, index in _STAT_KEYS.items()}
+            return {key: h[index] for key, index in S.DRAIN_WORDS.items()}
         except TypeError:  # no block (never started, or close() released it meanwhile)
-            return self._final or {key: 0 for key in _STAT_KEYS}
+            return self._final or {key: 0 for key in S.DRAIN_WORDS}
 
     def _check_stall(self, stats: dict[str, int]) -> None:
         drain = self._drain
         if not self._live or self._closed or drain is None or not drain.alive:
             return
         age_s = (time.monotonic_ns() - stats["heartbeat_ns"]) * 1e-9
-        if age_s > max(self.stall_after_s, 20 * self.drain_period_s):
+        if age_s > max(self.stall_after_s, 20 * self._config.drain_period_s):
             self._report(f"telemetry drain process (pid {drain.pid}) stalled: no drain for more "
                          f"than {self.stall_after_s:.0f} s (the rings fill, then drop)")
 
@@ -322,7 +330,7 @@ class TelemetryRecorder:
         drain = self._drain
         return {
             "enabled": self._live,
-            "sinks": list(self._sink_names),
+            "sinks": list(self._ready.sinks),
             "serve_uri": self.serve_uri,
             "telemetry_rate_hz": 1e9 / self._decimator.period_ns,
             "rows_pushed": self._ring.pushed,

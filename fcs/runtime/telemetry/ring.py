@@ -6,7 +6,8 @@ bookkeeping, takes no lock, makes no system call and never waits: when the ring 
 row is DROPPED and counted.
 
 Storage (`fcs.runtime.telemetry.ring_storage.RowStorage`, preallocated; process-local or a view into
-the recorder's shared-memory block, `fcs.runtime.telemetry.shm_segment`):
+the recorder's shared-memory block, `fcs.runtime.telemetry.shm_segment`; the index words and
+the stamp guard are shared with the event ring, `fcs.runtime.telemetry.spsc`):
   values[capacity, 1 + n_channels] float64 - column 0 holds the cumulative count of rows dropped
                                               before this row (logged as /telemetry/dropped_rows),
                                               columns 1.. hold the schema's channels in order;
@@ -47,15 +48,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from fcs.runtime.telemetry.ring_storage import (C_DROPPED, C_HEAD, C_REJECTED, C_TAIL, RowStorage,
-                                        copy_storage, int64_words, private_row_storage,
-                                        round_up_pow2)
+from fcs.runtime.telemetry.ring_storage import C_HEAD, C_TAIL, RowStorage, private_row_storage
+from fcs.runtime.telemetry.spsc import SpscRing
 
 
-class TelemetryRing:
+class TelemetryRing(SpscRing):
     """SPSC ring of rows; see the module docstring for the storage layout and ordering rules.
 
     storage: where the slots live (default: process-local arrays). `bind` moves the ring.
+    The index state (control words, producer shadows, stamp guard) is `SpscRing`'s; this class
+    adds the row slots and, per slot, a preallocated numpy view and memoryview of its row, so
+    that push() never builds a view.
     """
 
     def __init__(self, n_channels: int, capacity: int = 4096,
@@ -65,41 +68,28 @@ class TelemetryRing:
         if int(capacity) < 2:
             raise ValueError(f"capacity must be >= 2 rows, got {capacity}")
         self.n_channels = int(n_channels)
-        self.capacity = round_up_pow2(int(capacity))
-        self._mask = self.capacity - 1
         self._copyto = np.copyto
-        self._storage: RowStorage | None = None
         self._seq_out: np.ndarray | None = None   # consumer scratch, allocated on first drain
         self._iota: np.ndarray | None = None
-        self._suspect = -1   # consumer: row whose stamp was wrong at the previous drain
-        self.torn = 0        # consumer: rows skipped because their stamp stayed wrong
-        self.bind(storage if storage is not None
-                  else private_row_storage(self.n_channels, self.capacity), copy=False)
+        super().__init__(capacity, storage)
 
-    def bind(self, storage: RowStorage, copy: bool = True) -> None:
-        """Move the ring onto `storage` (copying slots and counters if copy); not hot path."""
+    def _private_storage(self) -> RowStorage:
+        return private_row_storage(self.n_channels, self.capacity)
+
+    def _check_fits(self, storage: RowStorage) -> None:
         if storage.capacity != self.capacity or storage.values.shape[1] != 1 + self.n_channels:
             raise ValueError(f"storage of {storage.values.shape} does not fit a ring of "
                              f"{self.capacity} x {1 + self.n_channels}")
-        if copy and self._storage is not None:
-            copy_storage(self._storage, storage)
-        ctl = storage.ctl
+
+    def _bind_slots(self, storage: RowStorage) -> None:
         self.values = storage.values
         self.t_sim_ns = storage.t_sim_ns
         self.t_wall_ns = storage.t_wall_ns
-        self._seq = storage.seq
-        self._seq_words = int64_words(storage.seq)   # stamp stores via memoryview: cheaper
         # Preallocated views so that push() never builds a view: numpy views for the general
         # copy, memoryviews for the fast raw copy of a float64 row (a third of the cost).
         self._rows = [storage.values[i, 1:] for i in range(self.capacity)]
         self._row_views = [memoryview(view) for view in self._rows]
         self._dropped_col = storage.values[:, 0]
-        self._ctl = ctl
-        self._head = ctl[C_HEAD]          # producer shadow of HEAD
-        self._tail_seen = ctl[C_TAIL]     # producer's last look at TAIL
-        self.dropped = ctl[C_DROPPED]     # producer-owned: refused because the ring was full
-        self.rejected = ctl[C_REJECTED]   # producer-owned: refused because malformed
-        self._storage = storage
 
     # ---- producer (hot path) -------------------------------------------------------------
 
@@ -111,12 +101,8 @@ class TelemetryRing:
         another dtype) goes through numpy's conversion, which is slower and may allocate.
         """
         head = self._head
-        if head - self._tail_seen >= self.capacity:
-            self._tail_seen = self._ctl[C_TAIL]  # look at the consumer only when it seems full
-            if head - self._tail_seen >= self.capacity:
-                self.dropped += 1
-                self._ctl[C_DROPPED] = self.dropped
-                return False
+        if head - self._tail_seen >= self.capacity and self._full(head):
+            return False   # (the consumer's TAIL is read only when the ring seems full)
         slot = head & self._mask
         try:
             self._row_views[slot][:] = values   # contiguous float64 [n_channels]: memcpy
@@ -124,38 +110,18 @@ class TelemetryRing:
             try:
                 self._copyto(self._rows[slot], values)
             except (ValueError, TypeError, OverflowError):
-                self.rejected += 1
-                self._ctl[C_REJECTED] = self.rejected
-                return False
+                return self._reject()
         try:
             self.t_sim_ns[slot] = t_sim_ns
             self.t_wall_ns[slot] = t_wall_ns
         except (ValueError, TypeError, OverflowError):
-            self.rejected += 1
-            self._ctl[C_REJECTED] = self.rejected
-            return False
+            return self._reject()
         self._dropped_col[slot] = self.dropped
         head += 1
         self._seq_words[slot] = head
         self._head = head
         self._ctl[C_HEAD] = head  # publish: must stay the last store
         return True
-
-    @property
-    def pushed(self) -> int:
-        """Rows accepted since construction (producer's count)."""
-        return self._head
-
-    # ---- either side ---------------------------------------------------------------------
-
-    def pending(self) -> int:
-        """Rows published but not yet drained (a snapshot of the shared words)."""
-        return self._ctl[C_HEAD] - self._ctl[C_TAIL]
-
-    def counts(self) -> tuple[int, int, int]:
-        """(published, dropped, rejected) as the shared words say (for the consumer side)."""
-        ctl = self._ctl
-        return ctl[C_HEAD], ctl[C_DROPPED], ctl[C_REJECTED]
 
     # ---- consumer ------------------------------------------------------------------------
 
@@ -192,13 +158,8 @@ class TelemetryRing:
         bad = np.flatnonzero(seq[:n] != self._iota[:n])
         consumed = n
         if bad.size:
-            n = consumed = int(bad[0])
-            if tail + n == self._suspect:   # wrong twice: give the row up, count it
-                self.torn += 1
-                consumed += 1
-                self._suspect = -1
-            else:
-                self._suspect = tail + n
+            n = int(bad[0])
+            consumed = n + self._stamp_wrong(tail + n)   # wrong twice: given up, counted
         ctl[C_TAIL] = tail + consumed  # release the slots only after copying them out
         return n
 

@@ -27,6 +27,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from fcs.runtime.telemetry.columns import SIM_TIMELINE
+from fcs.runtime.telemetry.merge import merge_rrd
 from fcs.runtime.telemetry.sink import bundled_rerun_executable
 
 _ICD_DIRS = ("/usr/share/vulkan/icd.d", "/etc/vulkan/icd.d", "/usr/local/share/vulkan/icd.d")
@@ -109,8 +110,6 @@ def render_screenshot(rrd_path: str | Path, png_path: str | Path, *, timeout_s: 
     with tempfile.TemporaryDirectory() as tmp:
         source = rrd_path
         if compact:
-            from fcs.runtime.telemetry.merge import merge_rrd
-
             source = Path(tmp) / "compact.rrd"
             merge_rrd([rrd_path], source, compact=True)
         with headless_viewer() as client:

@@ -49,6 +49,13 @@ H_STOP, H_LAST_T_SIM_NS, H_CLOSE_TIMEOUT_MS = 8, 9, 10
  H_FLUSH_FAILURES, H_UNKNOWN_CODES, H_FORMAT_ERRORS, H_ROWS_TORN, H_EVENTS_TORN,
  H_HEARTBEAT_NS, H_CPU_NS) = range(16, 29)
 STATE_STARTING, STATE_RUNNING, STATE_FINISHED = 0, 1, 2
+# The drain's counters by name (written by the drain in this order, heartbeat last; read back
+# by the recorder's summary).
+DRAIN_WORDS = {"rows_sent": H_ROWS_SENT, "events_sent": H_EVENTS_SENT, "drains": H_DRAINS,
+               "max_drain_ns": H_MAX_DRAIN_NS, "send_errors": H_SEND_ERRORS,
+               "flush_failures": H_FLUSH_FAILURES, "unknown_codes": H_UNKNOWN_CODES,
+               "format_errors": H_FORMAT_ERRORS, "rows_torn": H_ROWS_TORN,
+               "events_torn": H_EVENTS_TORN, "cpu_ns": H_CPU_NS, "heartbeat_ns": H_HEARTBEAT_NS}
 
 _ALIGN = 64
 _counter = itertools.count()

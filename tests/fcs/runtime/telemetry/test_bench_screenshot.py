@@ -33,6 +33,7 @@ def test_readback_of_a_missing_file_is_a_clear_error(tmp_path):
 
 
 @pytest.mark.slow
+@pytest.mark.process
 def test_render_screenshot_of_a_recorded_dashboard(tmp_path):
     rrd, png = tmp_path / "run.rrd", tmp_path / "dash.png"
     run_synthetic(str(rrd), "fcs", 2.0, app_id="hsv-hil-test", recording_id="rid-shot",

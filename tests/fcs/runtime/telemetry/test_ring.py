@@ -66,6 +66,23 @@ def test_capacity_rounds_up_to_power_of_two_and_rejects_nonsense():
         TelemetryRing(2, capacity=1)
 
 
+def _traced_push_bytes(ring, row, first, n_warm, n):
+    """(peak, lasting) bytes Python allocated over n pushes from row number first + n_warm, after
+    n_warm warm-up pushes under tracing."""
+    tracemalloc.start()
+    try:
+        for i in range(first, first + n_warm):
+            ring.push(i, i, row)
+        tracemalloc.reset_peak()
+        base, _ = tracemalloc.get_traced_memory()
+        for i in range(first + n_warm, first + n_warm + n):
+            ring.push(i, i, row)
+        current, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    return peak - base, current - base
+
+
 def test_push_retains_no_memory_and_builds_no_row_sized_temporaries():
     ring = TelemetryRing(64, capacity=1 << 15)
     row = np.ones(64)
@@ -79,18 +96,8 @@ def test_push_retains_no_memory_and_builds_no_row_sized_temporaries():
     assert grown < 100, f"push kept {grown} new memory blocks for 20000 rows"
     # Peak transient Python allocation over many pushes: only small ints, far below the
     # 512+ bytes a temporary copy of a 64-float row (or a slice view plus copy) would need.
-    tracemalloc.start()
-    try:
-        for i in range(20200, 20400):
-            ring.push(i, i, row)
-        tracemalloc.reset_peak()
-        base, _ = tracemalloc.get_traced_memory()
-        for i in range(20400, 30400):
-            ring.push(i, i, row)
-        _, peak = tracemalloc.get_traced_memory()
-    finally:
-        tracemalloc.stop()
-    assert peak - base < 400, f"push needed {peak - base} bytes of temporaries"
+    peak, _ = _traced_push_bytes(ring, row, 20200, 200, 10000)
+    assert peak < 400, f"push needed {peak} bytes of temporaries"
 
 
 @settings(max_examples=60, deadline=None)
@@ -177,14 +184,8 @@ def _segments(n_channels=2, cap=8, ecap=4):
 
 
 def _release(made, attached, *rings):
-    from fcs.runtime.telemetry.events import EventRing
-    from fcs.runtime.telemetry.ring_storage import private_event_storage, private_row_storage
-
     for ring in rings:
-        if isinstance(ring, EventRing):
-            ring.bind(private_event_storage(ring.capacity), copy=False)
-        else:
-            ring.bind(private_row_storage(ring.n_channels, ring.capacity), copy=False)
+        ring.detach(copy=False)
     assert attached.close() and made.close()
     assert made.unlink() and not made.unlink()  # second unlink: already gone, no error
 
@@ -250,20 +251,8 @@ def test_push_into_shared_memory_allocates_nothing_lasting():
     row = np.ones(64)
     for i in range(200):
         ring.push(i, i, row)
-    tracemalloc.start()
-    try:
-        for i in range(200, 400):
-            ring.push(i, i, row)
-        tracemalloc.reset_peak()
-        base, _ = tracemalloc.get_traced_memory()
-        for i in range(400, 20400):
-            ring.push(i, i, row)
-        current, peak = tracemalloc.get_traced_memory()
-    finally:
-        tracemalloc.stop()
+    peak, lasting = _traced_push_bytes(ring, row, 200, 200, 20000)
     assert ring.pushed == 20400 and ring.counts()[0] == 20400
-    assert peak - base < 400 and current - base < 200, (peak - base, current - base)
-    from fcs.runtime.telemetry.ring_storage import private_row_storage
-
-    ring.bind(private_row_storage(64, 1 << 15), copy=False)
+    assert peak < 400 and lasting < 200, (peak, lasting)
+    ring.detach(copy=False)
     assert seg.close() and seg.unlink()

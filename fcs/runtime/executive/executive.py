@@ -66,13 +66,11 @@ class Executive:
         self.perf = PerfCounters(tasks, self.schedule, max_seconds)
         self.events = EventRing(event_capacity)
         silence = self.base_rate_hz  # a persistent problem: one event per second
-        self._throttle_task = WarnThrottle(warn_penalty, 100 * warn_penalty, silence)
-        self._throttle_cycle = WarnThrottle(warn_penalty, 100 * warn_penalty, silence)
-        self._throttle_slip = WarnThrottle(warn_penalty, 100 * warn_penalty, silence)
-        self._throttle_fault = WarnThrottle(warn_penalty, 100 * warn_penalty, silence)
-        self._throttle_reject = WarnThrottle(warn_penalty, 100 * warn_penalty, silence)
-        self._throttles = (self._throttle_task, self._throttle_cycle, self._throttle_slip,
-                           self._throttle_fault, self._throttle_reject)
+        # One throttle per kind of problem, each its own attribute for the hot path.
+        self._throttles = tuple(WarnThrottle(warn_penalty, 100 * warn_penalty, silence)
+                                for _ in range(5))
+        (self._throttle_task, self._throttle_cycle, self._throttle_slip, self._throttle_fault,
+         self._throttle_reject) = self._throttles
         self.last_fault: list[BaseException | None] = [None] * len(tasks)
         # Per tick of the hyperperiod, the rows of the tasks due on it, in table order:
         # (index, fn, budget_us). The hot loop looks its tick up instead of testing every task.

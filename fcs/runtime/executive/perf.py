@@ -43,9 +43,22 @@ def interval_histogram(nominal_ns: int, span_ns: int = 5_000_000) -> LatencyHist
     return LatencyHistogram(n_bins=2 * half // _BIN_NS, bin_ns=_BIN_NS, lo_ns=nominal_ns - half)
 
 
+def _counter(index: int, doc: str) -> property:
+    """A read-only property: counters[index] as an int."""
+    return property(lambda self: int(self.counters[index]), doc=doc)
+
+
 class PerfCounters:
     """Counters for one executive (task order = table order). max_seconds: length of the
-    per-second arrays; later seconds accumulate in the last slot."""
+    per-second arrays; later seconds accumulate in the last slot.
+
+    One class of about 25 attributes on purpose: it is a record of preallocated arrays (per
+    task: runs, overruns, faults, last start, compute and interval histograms; per cycle:
+    three histograms, the counters, the per-second overruns and slips) plus, for each int64
+    array the hot path writes, a memoryview of it (`_k`, `_runs`, `_over`, ...: a store
+    through a memoryview is a plain int store, cheaper than numpy scalar indexing). Grouping
+    them behind sub-objects would add an attribute load to every update on the 1 kHz path.
+    """
 
     def __init__(self, tasks: list[TaskSpec], info: ScheduleInfo, max_seconds: int = 3600) -> None:
         if max_seconds < 1:
@@ -157,17 +170,12 @@ class PerfCounters:
     def counter(self, index: int) -> int:
         return int(self.counters[index])
 
-    @property
-    def cycles_run(self) -> int:
-        return self.counter(C_CYCLES_RUN)
-
-    @property
-    def ticks_skipped(self) -> int:
-        return self.counter(C_TICKS_SKIPPED)
-
-    @property
-    def slips(self) -> int:
-        return self.counter(C_SLIPS)
+    cycles_run = _counter(C_CYCLES_RUN, "Cycles run.")
+    ticks_skipped = _counter(C_TICKS_SKIPPED, "Ticks skipped by slips.")
+    slips = _counter(C_SLIPS, "Cycles that came after a gap of >= 1 tick.")
+    task_overruns_total = _counter(C_TASK_OVERRUNS, "Task runs over their budget, all tasks.")
+    cycle_overruns = _counter(C_CYCLE_OVERRUNS, "Cycles whose compute exceeded the base period.")
+    rejected_ticks = _counter(C_REJECTED_TICKS, "Ticks refused (not after the last one run).")
 
     @property
     def ticks_elapsed(self) -> int:
@@ -175,18 +183,6 @@ class PerfCounters:
         if not self._started:
             return 0
         return self.counter(C_LAST_TICK) - self.counter(C_FIRST_TICK) + 1
-
-    @property
-    def task_overruns_total(self) -> int:
-        return self.counter(C_TASK_OVERRUNS)
-
-    @property
-    def cycle_overruns(self) -> int:
-        return self.counter(C_CYCLE_OVERRUNS)
-
-    @property
-    def rejected_ticks(self) -> int:
-        return self.counter(C_REJECTED_TICKS)
 
     def span_s(self) -> float:
         """Wall span [s] from the first cycle start to one period after the last."""

@@ -141,7 +141,7 @@ def _hist_axes(ax, hist: LatencyHistogram | None, title: str) -> None:
 def write_timing_png(path, source, latency: LatencyHistogram | None = None) -> Path:
     """PNG with period-error, compute-time and latency histograms and overruns per second."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg  # heavy: only when a PNG is drawn
-    from matplotlib.figure import Figure
+    from matplotlib.figure import Figure  # (as above)
 
     perf = _perf_of(source)
     fig = Figure(figsize=(11, 7), dpi=100)

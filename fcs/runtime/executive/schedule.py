@@ -57,9 +57,14 @@ def period_ns_for_rate(rate_hz: int) -> int:
     return _NS_PER_S // int(rate_hz)
 
 
+def _positive_number(x) -> bool:
+    """A finite real number > 0 (a bool is not a number here)."""
+    return not isinstance(x, bool) and isinstance(x, Real) and math.isfinite(x) and x > 0
+
+
 def _divisor(base_rate_hz: int, task: TaskSpec) -> int:
     rate = task.rate_hz
-    if isinstance(rate, bool) or not isinstance(rate, Real) or not math.isfinite(rate) or rate <= 0:
+    if not _positive_number(rate):
         raise ScheduleError(f"task {task.name!r}: rate_hz must be a positive number, got {rate!r}")
     if rate > base_rate_hz:
         raise ScheduleError(
@@ -85,7 +90,7 @@ def _check_task(base_rate_hz: int, period_us: float, task: TaskSpec) -> int:
             f"task {task.name!r}: offset {off} out of range 0..{d - 1} "
             f"(rate {task.rate_hz} Hz runs every {d} base ticks)")
     b = task.budget_us
-    if isinstance(b, bool) or not isinstance(b, Real) or not math.isfinite(b) or b <= 0:
+    if not _positive_number(b):
         raise ScheduleError(f"task {task.name!r}: budget_us must be positive, got {b!r}")
     if b > period_us:
         raise ScheduleError(

@@ -13,7 +13,7 @@ direction's ``numpy.random.Generator``, whatever happens to it, so the random de
 n-th datagram depend only on (seed, direction, n). Only the outage window (arrival time) and the
 reorder hold bound are time-dependent.
 
-Counters (plain ints): see ``COUNTER_NAMES``. ``forwarded`` counts datagrams actually sent, each
+Counters (plain ints, in ``DirectionPipeline.stats``): see ``COUNTER_NAMES``. ``forwarded`` counts datagrams actually sent, each
 duplicate copy included. When nothing is pending:
   received + duplicated == forwarded + send_errors + dropped_* + rejected_oversize.
 """
@@ -49,19 +49,103 @@ def direction_rng(seed: int, direction: str) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(DIRECTIONS.index(direction),)))
 
 
-def _merge_windows_ns(outages: tuple[tuple[float, float], ...]) -> tuple[list[int], list[int]]:
-    """Outage windows (start_s, length_s) -> merged, sorted [start_ns, end_ns) lists."""
-    starts: list[int] = []
-    ends: list[int] = []
-    for start_s, length_s in sorted(outages):
-        start_ns = round(start_s * 1e9)
-        end_ns = round((start_s + length_s) * 1e9)
-        if ends and start_ns <= ends[-1]:
-            ends[-1] = max(ends[-1], end_ns)
-        else:
-            starts.append(start_ns)
-            ends.append(end_ns)
-    return starts, ends
+class DirectionStats:
+    """The counters of one direction (plain ints, named as in ``COUNTER_NAMES``).
+
+    received: datagrams read from the socket (every one, even rejected); forwarded: sent on,
+    each duplicate copy included; duplicated: marked to be sent twice; reordered: sent after
+    their successor; corrupted: bit-flipped or truncated (corrupted_truncated: the truncated
+    ones); delayed: given a release time later than arrival; reorder_timeouts: held datagrams
+    released alone after reorder_hold_ms; dropped_no_peer: destination not known yet (fcs
+    address not learned); rejected_oversize: longer than max_datagram_bytes; send_errors:
+    send() raised OSError; peer_unreachable: ICMP port-unreachable reported for this
+    destination (counted by the proxy); dropped_*: the stage that dropped it.
+    """
+
+    __slots__ = COUNTER_NAMES
+
+    def __init__(self) -> None:
+        for name in COUNTER_NAMES:
+            setattr(self, name, 0)
+
+    def as_dict(self) -> dict[str, int]:
+        return {name: getattr(self, name) for name in COUNTER_NAMES}
+
+
+class _DrawBlock:
+    """Uniform draws taken from the generator a block of datagrams at a time."""
+
+    __slots__ = ("_rng", "values", "_base")
+
+    def __init__(self, rng: np.random.Generator) -> None:
+        self._rng = rng
+        self.values = np.empty(_DRAW_BLOCK_DATAGRAMS * DRAWS_PER_DATAGRAM, dtype=np.float64)
+        self._base = len(self.values)  # forces a refill on the first datagram
+
+    def next_datagram(self) -> int:
+        """Index of the next datagram's ``DRAWS_PER_DATAGRAM`` uniforms in ``values``."""
+        base = self._base
+        if base >= len(self.values):
+            self._rng.random(out=self.values)
+            base = 0
+        self._base = base + DRAWS_PER_DATAGRAM
+        return base
+
+
+class _OutageWindows:
+    """Outage windows (start_s, length_s), merged into sorted [start_ns, end_ns) lists."""
+
+    __slots__ = ("_starts", "_ends", "_index")
+
+    def __init__(self, outages: tuple[tuple[float, float], ...]) -> None:
+        starts: list[int] = []
+        ends: list[int] = []
+        for start_s, length_s in sorted(outages):
+            start_ns = round(start_s * 1e9)
+            end_ns = round((start_s + length_s) * 1e9)
+            if ends and start_ns <= ends[-1]:
+                ends[-1] = max(ends[-1], end_ns)
+            else:
+                starts.append(start_ns)
+                ends.append(end_ns)
+        self._starts, self._ends, self._index = starts, ends, 0
+
+    def __bool__(self) -> bool:
+        return bool(self._ends)
+
+    def contains(self, since_origin_ns: int) -> bool:
+        """True inside a window; time only moves forward: passed windows are skipped for good."""
+        ends = self._ends
+        i = self._index
+        while i < len(ends) and since_origin_ns >= ends[i]:
+            i += 1
+        self._index = i
+        return i < len(ends) and since_origin_ns >= self._starts[i]
+
+
+class _ReorderHold:
+    """The one datagram held back to be sent after its successor (a copy in its own buffer)."""
+
+    __slots__ = ("_view", "held", "_length", "copies", "deadline_ns")
+
+    def __init__(self, max_datagram_bytes: int) -> None:
+        self._view = memoryview(bytearray(max_datagram_bytes))
+        self.held = False
+        self._length = 0
+        self.copies = 1
+        self.deadline_ns = 0
+
+    def hold(self, datagram: memoryview, copies: int, deadline_ns: int) -> None:
+        self._view[:len(datagram)] = datagram
+        self._length = len(datagram)
+        self.copies = copies
+        self.deadline_ns = deadline_ns
+        self.held = True
+
+    def take(self) -> memoryview:
+        """The held datagram (valid until the next ``hold``); the hold is empty afterwards."""
+        self.held = False
+        return self._view[:self._length]
 
 
 class DirectionPipeline:
@@ -80,11 +164,10 @@ class DirectionPipeline:
             raise ValueError(f"max_datagram_bytes must be >= 1, got {max_datagram_bytes}")
         self.faults = faults
         self.max_datagram_bytes = max_datagram_bytes
+        self.stats = DirectionStats()
         # +1 byte so a datagram longer than the limit is detectable (recv fills the whole slot).
         self._ring = DatagramRing(queue_capacity, max_datagram_bytes + 1)
-        self._rng = rng
-        self._draws = np.empty(_DRAW_BLOCK_DATAGRAMS * DRAWS_PER_DATAGRAM, dtype=np.float64)
-        self._draw_base = len(self._draws)  # forces a refill on the first datagram
+        self._draws = _DrawBlock(rng)
         self._send = send
         self._loss = faults.loss
         self._dup = faults.dup
@@ -93,31 +176,10 @@ class DirectionPipeline:
         self._delay_ns = round(faults.delay_ms * 1e6)
         self._jitter_ns = round(faults.jitter_ms * 1e6)
         self._hold_ns = round(faults.reorder_hold_ms * 1e6)
-        self._outage_start_ns, self._outage_end_ns = _merge_windows_ns(faults.outages)
-        self._outage_index = 0
+        self._outages = _OutageWindows(faults.outages)
         self._last_due_ns = -(2**62)
-        self._hold_buffer = bytearray(max_datagram_bytes)
-        self._hold_view = memoryview(self._hold_buffer)
-        self._held = False
-        self._held_length = 0
-        self._held_copies = 1
-        self._hold_deadline_ns = 0
+        self._hold = _ReorderHold(max_datagram_bytes)
         self.pending_copies = 0  # copies queued or held, not yet sent
-        self.received = 0  # datagrams read from the socket (every one, even rejected)
-        self.forwarded = 0  # datagrams sent on, each duplicate copy included
-        self.dropped_loss = 0
-        self.dropped_outage = 0
-        self.duplicated = 0  # datagrams marked to be sent twice
-        self.reordered = 0  # datagrams sent after their successor
-        self.corrupted = 0  # bit-flipped or truncated
-        self.delayed = 0  # datagrams given a release time later than arrival
-        self.corrupted_truncated = 0  # subset of corrupted
-        self.reorder_timeouts = 0  # held datagrams released alone after reorder_hold_ms
-        self.dropped_queue_full = 0
-        self.dropped_no_peer = 0  # destination not known yet (fcs address not learned)
-        self.rejected_oversize = 0  # longer than max_datagram_bytes
-        self.send_errors = 0  # send() raised OSError
-        self.peer_unreachable = 0  # ICMP port-unreachable reported for this destination
 
     # ----------------------------------------------------------------- ingress
     def set_sender(self, send: Sender | None) -> None:
@@ -128,47 +190,36 @@ class DirectionPipeline:
         """Buffer to receive the next datagram into (max_datagram_bytes + 1 bytes)."""
         return self._ring.tail_view()
 
-    def _in_outage(self, since_origin_ns: int) -> bool:
-        ends = self._outage_end_ns
-        i = self._outage_index
-        while i < len(ends) and since_origin_ns >= ends[i]:
-            i += 1
-        self._outage_index = i  # time only moves forward: passed windows are skipped for good
-        return i < len(ends) and since_origin_ns >= self._outage_start_ns[i]
-
     def on_datagram(self, nbytes: int, now_ns: int, since_origin_ns: int) -> None:
         """Apply ingress faults to the ``nbytes`` just received into ``rx_buffer()``."""
-        self.received += 1
-        base = self._draw_base
-        if base >= len(self._draws):
-            self._rng.random(out=self._draws)
-            base = 0
-        self._draw_base = base + DRAWS_PER_DATAGRAM
-        draws = self._draws
+        stats = self.stats
+        stats.received += 1
+        base = self._draws.next_datagram()
+        draws = self._draws.values
         if nbytes > self.max_datagram_bytes:
-            self.rejected_oversize += 1
+            stats.rejected_oversize += 1
             return
         if self._send is None:
-            self.dropped_no_peer += 1
+            stats.dropped_no_peer += 1
             return
-        if self._outage_end_ns and self._in_outage(since_origin_ns):
-            self.dropped_outage += 1
+        if self._outages and self._outages.contains(since_origin_ns):
+            stats.dropped_outage += 1
             return
         if draws.item(base + _U_LOSS) < self._loss:
-            self.dropped_loss += 1
+            stats.dropped_loss += 1
             return
         ring = self._ring
         if ring.count >= ring.capacity:
-            self.dropped_queue_full += 1
+            stats.dropped_queue_full += 1
             return
         length = nbytes
         if draws.item(base + _U_CORRUPT) < self._corrupt and nbytes > 0:
             length = self._apply_corruption(ring.buffers[ring.tail], nbytes, base)
-            self.corrupted += 1
+            stats.corrupted += 1
         copies = 1
         if draws.item(base + _U_DUP) < self._dup:
             copies = 2
-            self.duplicated += 1
+            stats.duplicated += 1
         hold = draws.item(base + _U_REORDER) < self._reorder
         due_ns = now_ns + self._delay_ns
         if self._jitter_ns:
@@ -177,16 +228,16 @@ class DirectionPipeline:
             due_ns = self._last_due_ns  # order-preserving jitter
         self._last_due_ns = due_ns
         if due_ns > now_ns:
-            self.delayed += 1
+            stats.delayed += 1
         ring.push(length, due_ns, copies, hold)
         self.pending_copies += copies
 
     def _apply_corruption(self, buffer: bytearray, nbytes: int, base: int) -> int:
         """Flip 1-3 distinct bits or truncate (>= 1 byte kept); return the new length."""
-        draws = self._draws
+        draws = self._draws.values
         amount = draws.item(base + _U_CORRUPT_AMOUNT)
         if nbytes >= 2 and draws.item(base + _U_CORRUPT_MODE) < TRUNCATE_SHARE:
-            self.corrupted_truncated += 1
+            self.stats.corrupted_truncated += 1
             return 1 + int(amount * (nbytes - 1))
         total_bits = nbytes * 8
         flips = 1 + int(amount * MAX_FLIPPED_BITS)
@@ -209,64 +260,63 @@ class DirectionPipeline:
         """Earliest clock time (ns) at which ``release_due`` has work, or None if idle."""
         ring = self._ring
         deadline = ring.due_ns[ring.head] if ring.count else None
-        if self._held and (deadline is None or self._hold_deadline_ns < deadline):
-            deadline = self._hold_deadline_ns
+        hold = self._hold
+        if hold.held and (deadline is None or hold.deadline_ns < deadline):
+            deadline = hold.deadline_ns
         return deadline
 
     def release_due(self, now_ns: int) -> None:
         """Send every datagram whose release time is <= ``now_ns``, applying reorder."""
         ring = self._ring
+        hold = self._hold
         while ring.count:
             h = ring.head
             due_ns = ring.due_ns[h]
             if due_ns > now_ns:
                 break
-            if self._held and self._hold_deadline_ns < due_ns:
+            if hold.held and hold.deadline_ns < due_ns:
                 self._release_held(timed_out=True)
-            length = ring.length[h]
-            if ring.reorder[h] and not self._held:
-                self._hold_view[:length] = ring.views[h][:length]
-                self._held = True
-                self._held_length = length
-                self._held_copies = ring.copies[h]
-                self._hold_deadline_ns = due_ns + self._hold_ns
+            datagram = ring.views[h][:ring.length[h]]
+            if ring.reorder[h] and not hold.held:
+                hold.hold(datagram, ring.copies[h], due_ns + self._hold_ns)
                 ring.pop()
                 continue
-            self._emit(ring.views[h][:length], ring.copies[h])
+            self._emit(datagram, ring.copies[h])
             ring.pop()
-            if self._held:
+            if hold.held:
                 self._release_held(timed_out=False)
-        if self._held and self._hold_deadline_ns <= now_ns:
+        if hold.held and hold.deadline_ns <= now_ns:
             self._release_held(timed_out=True)
 
     def _release_held(self, timed_out: bool) -> None:
-        self._held = False
         if timed_out:
-            self.reorder_timeouts += 1
+            self.stats.reorder_timeouts += 1
         else:
-            self.reordered += 1
-        self._emit(self._hold_view[: self._held_length], self._held_copies)
+            self.stats.reordered += 1
+        copies = self._hold.copies
+        self._emit(self._hold.take(), copies)
 
     def _emit(self, datagram: memoryview, copies: int) -> None:
         send = self._send
+        stats = self.stats
         while copies:
             copies -= 1
             self.pending_copies -= 1
             try:
                 send(datagram)
-                self.forwarded += 1
+                stats.forwarded += 1
             except OSError:
-                self.send_errors += 1
+                stats.send_errors += 1
 
     # ------------------------------------------------------------------- stats
     @property
     def queued(self) -> int:
         """Datagrams waiting in the delay queue or the reorder hold."""
-        return self._ring.count + (1 if self._held else 0)
+        return self._ring.count + (1 if self._hold.held else 0)
 
     def counters(self) -> dict[str, int]:
         """Snapshot of all counters plus ``queued`` and ``pending_copies``."""
-        snapshot = {name: getattr(self, name) for name in COUNTER_NAMES}
+        snapshot = self.stats.as_dict()
         snapshot["queued"] = self.queued
         snapshot["pending_copies"] = self.pending_copies
         return snapshot

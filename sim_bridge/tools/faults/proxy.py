@@ -152,9 +152,9 @@ class FaultProxy:
         readable, _, _ = select.select(self._rlist, (), (), timeout_s)
         for sock in readable:
             if sock is self._listen:
-                self._drain_fcs_side()
+                self._drain_side(sock, self.up, self.down)
             elif sock is self._plant:
-                self._drain_plant_side()
+                self._drain_side(sock, self.down, self.up)
             else:
                 self._drain_wakeups()
         now_ns = self._clock_ns()
@@ -179,22 +179,29 @@ class FaultProxy:
             self._origin_ns = now_ns
         return now_ns - self._origin_ns
 
-    def _drain_fcs_side(self) -> None:
-        pipe = self.up
-        sock = self._listen
+    def _drain_side(self, sock: socket.socket, pipe: DirectionPipeline,
+                    reverse: DirectionPipeline) -> None:
+        """Receive what ``sock`` holds (at most _DRAIN_MAX_DATAGRAMS) into ``pipe``.
+
+        An ICMP port-unreachable reported on ``sock`` is about the destination of the other
+        direction (``reverse``), which sends through the same socket: the fcs port was closed
+        when we sent to it (listen socket), or nothing listens on the plant port yet.
+        """
+        learn = sock is self._listen and self._fcs_addr is None
         budget = _DRAIN_MAX_DATAGRAMS
         while budget:
             budget -= 1
             try:
-                if self._fcs_addr is None:
+                if learn:
                     nbytes, addr = sock.recvfrom_into(pipe.rx_buffer(), 0, socket.MSG_DONTWAIT)
                     self._learn_fcs(addr)
+                    learn = False
                 else:
                     nbytes = sock.recv_into(pipe.rx_buffer(), 0, socket.MSG_DONTWAIT)
             except BlockingIOError:
                 return
             except ConnectionRefusedError:
-                self.down.peer_unreachable += 1  # the fcs port was closed when we sent to it
+                reverse.stats.peer_unreachable += 1
                 continue
             now_ns = self._clock_ns()
             pipe.on_datagram(nbytes, now_ns, self._since_origin_ns(now_ns))
@@ -204,23 +211,6 @@ class FaultProxy:
         self._fcs_addr = (addr[0], addr[1])
         self._listen.connect(self._fcs_addr)
         self.down.set_sender(self._listen.send)
-
-    def _drain_plant_side(self) -> None:
-        pipe = self.down
-        sock = self._plant
-        budget = _DRAIN_MAX_DATAGRAMS
-        while budget:
-            budget -= 1
-            try:
-                nbytes = sock.recv_into(pipe.rx_buffer(), 0, socket.MSG_DONTWAIT)
-            except BlockingIOError:
-                return
-            except ConnectionRefusedError:
-                self.up.peer_unreachable += 1  # nothing listening on the plant port yet
-                continue
-            now_ns = self._clock_ns()
-            pipe.on_datagram(nbytes, now_ns, self._since_origin_ns(now_ns))
-            pipe.release_due(now_ns)
 
     def _drain_wakeups(self) -> None:
         try:

@@ -29,9 +29,9 @@ def endpoints():
 
 
 def send_and_poll(proxy: FaultProxy, sender: ProbeEndpoint, dest, seq: int) -> None:
-    received_before = proxy.up.received + proxy.down.received
+    received_before = proxy.up.stats.received + proxy.down.stats.received
     sender.send_probe(dest, seq, t_send_ns=seq)
-    while proxy.up.received + proxy.down.received == received_before:
+    while proxy.up.stats.received + proxy.down.stats.received == received_before:
         proxy.poll_once(WAIT_S)
 
 
@@ -51,14 +51,14 @@ def test_outage_boundaries_exact_with_explicit_origin(endpoints):
             clock.now_ns = t
             send_and_poll(proxy, fcs, dest, seq)
         assert delivered_seqs(plant) == [0, 1, 4, 5, 7]
-        assert proxy.up.dropped_outage == 3
+        assert proxy.up.stats.dropped_outage == 3
         # Down direction has only the shared window: at 3.0 s it is open.
         plant_side = ("127.0.0.1", proxy.plant_side_port)
         for seq, t in enumerate((10 * S + S + 1, 10 * S + 3 * S + 1)):
             clock.now_ns = t
             send_and_poll(proxy, plant, plant_side, seq)
         assert delivered_seqs(fcs) == [1]
-        assert proxy.down.dropped_outage == 1
+        assert proxy.down.stats.dropped_outage == 1
         assert proxy.stats()["origin"] == "explicit"
 
 
@@ -82,7 +82,7 @@ def test_learns_fcs_address_and_ignores_other_senders(endpoints):
         plant_side = ("127.0.0.1", proxy.plant_side_port)
         # Plant talks before the fcs is known: nowhere to send it.
         send_and_poll(proxy, plant, plant_side, 100)
-        assert proxy.down.dropped_no_peer == 1
+        assert proxy.down.stats.dropped_no_peer == 1
         send_and_poll(proxy, fcs, dest, 1)
         assert proxy.fcs_addr == fcs.addr
         assert delivered_seqs(plant) == [1]
@@ -95,7 +95,7 @@ def test_learns_fcs_address_and_ignores_other_senders(endpoints):
         assert delivered_seqs(fcs) == [2]
         assert fcs.records[0].source == dest
         assert delivered_seqs(plant) == [1]
-        assert proxy.up.received == 1 and proxy.down.received == 2
+        assert proxy.up.stats.received == 1 and proxy.down.stats.received == 2
 
 
 def test_fixed_fcs_port_lets_the_plant_talk_first(endpoints):
@@ -103,7 +103,7 @@ def test_fixed_fcs_port_lets_the_plant_talk_first(endpoints):
     with FaultProxy(parse_fault_spec(""), 0, plant.addr, fcs_port=fcs.port) as proxy:
         send_and_poll(proxy, plant, ("127.0.0.1", proxy.plant_side_port), 5)
         assert delivered_seqs(fcs) == [5]
-        assert proxy.down.dropped_no_peer == 0 and proxy.fcs_addr == fcs.addr
+        assert proxy.down.stats.dropped_no_peer == 0 and proxy.fcs_addr == fcs.addr
 
 
 def test_oversize_rejected_and_unreachable_plant_counted(endpoints):
@@ -113,15 +113,15 @@ def test_oversize_rejected_and_unreachable_plant_counted(endpoints):
     with FaultProxy(parse_fault_spec(""), 0, ("127.0.0.1", dead_port), max_datagram_bytes=100) as proxy:
         dest = ("127.0.0.1", proxy.listen_port)
         fcs.send_raw(dest, bytes(101))
-        while proxy.up.received == 0:
+        while proxy.up.stats.received == 0:
             proxy.poll_once(WAIT_S)
-        assert proxy.up.rejected_oversize == 1 and proxy.up.forwarded == 0
+        assert proxy.up.stats.rejected_oversize == 1 and proxy.up.stats.forwarded == 0
         send_and_poll(proxy, fcs, dest, 1)  # forwarded to a closed port: ICMP port unreachable
         for _ in range(20):
-            if proxy.up.peer_unreachable:
+            if proxy.up.stats.peer_unreachable:
                 break
             proxy.poll_once(0.05)
-        assert proxy.up.peer_unreachable >= 1
+        assert proxy.up.stats.peer_unreachable >= 1
 
 
 def test_corruption_reaches_the_plant_and_is_detectable(endpoints):
@@ -133,7 +133,7 @@ def test_corruption_reaches_the_plant_and_is_detectable(endpoints):
         plant.collect(0.05)
         assert len(plant.records) == 50
         assert all(decode_probe(r.data) is None for r in plant.records)
-        assert proxy.up.corrupted == 50
+        assert proxy.up.stats.corrupted == 50
 
 
 def test_serve_until_stopped_returns_after_stop_from_another_thread(endpoints):

@@ -74,7 +74,7 @@ def test_outage_window_is_start_inclusive_end_exclusive_and_windows_merge():
     for seq, since_ns in probes.items():
         feed(pipe, payload(seq), now_ns=since_ns + 123, since_origin_ns=since_ns)
     assert [seq_of(d) for d in rec.sent] == [0, 3, 4, 7]
-    assert pipe.dropped_outage == 4
+    assert pipe.stats.dropped_outage == 4
 
 
 def test_loss_decisions_are_seeded_and_do_not_shift_when_other_faults_change():
@@ -105,7 +105,7 @@ def test_reorder_swaps_adjacent_datagrams():
         feed(pipe, payload(seq), now_ns=seq * MS)
     # 0 held, 1 sent then 0; 2 held, 3 then 2; 4 held, 5 then 4.
     assert [seq_of(d) for d in rec.sent] == [1, 0, 3, 2, 5, 4]
-    assert pipe.reordered == 3 and pipe.reorder_timeouts == 0
+    assert pipe.stats.reordered == 3 and pipe.stats.reorder_timeouts == 0
 
 
 def test_reorder_hold_is_bounded():
@@ -116,12 +116,12 @@ def test_reorder_hold_is_bounded():
     assert rec.sent == []
     pipe.release_due(105 * MS)
     assert [seq_of(d) for d in rec.sent] == [0]
-    assert pipe.reorder_timeouts == 1 and pipe.reordered == 0
+    assert pipe.stats.reorder_timeouts == 1 and pipe.stats.reordered == 0
     # A successor arriving after the bound does not overtake: the held one went first.
     feed(pipe, payload(1), now_ns=200 * MS)
     feed(pipe, payload(2), now_ns=211 * MS)  # 1 held at 200 ms, bound 205 ms passes before 2
     assert [seq_of(d) for d in rec.sent] == [0, 1]
-    assert pipe.reorder_timeouts == 2
+    assert pipe.stats.reorder_timeouts == 2
     assert_conserved(pipe)
 
 
@@ -137,7 +137,7 @@ def test_fixed_delay_holds_until_due_and_reports_deadline():
     assert [seq_of(d) for d in rec.sent] == [0]
     pipe.release_due(13 * MS)
     assert [seq_of(d) for d in rec.sent] == [0, 1]
-    assert pipe.delayed == 2 and pipe.next_deadline_ns() is None
+    assert pipe.stats.delayed == 2 and pipe.next_deadline_ns() is None
 
 
 def test_jitter_stays_in_range_and_preserves_order():
@@ -175,7 +175,7 @@ def test_corruption_flips_one_to_three_bits_or_truncates_to_a_prefix():
         else:
             diff = int.from_bytes(original, "little") ^ int.from_bytes(got, "little")
             assert 1 <= diff.bit_count() <= 3
-    assert pipe.corrupted == 2000 and pipe.corrupted_truncated == truncated
+    assert pipe.stats.corrupted == 2000 and pipe.stats.corrupted_truncated == truncated
     assert 0.25 * 2000 - 5 * 19.4 < truncated < 0.25 * 2000 + 5 * 19.4
 
 
@@ -185,7 +185,7 @@ def test_one_byte_datagram_is_bit_flipped_and_empty_datagram_passes():
         feed(pipe, b"\x5a", now_ns=seq * MS)
     assert all(len(d) == 1 and d != b"\x5a" for d in rec.sent)
     feed(pipe, b"", now_ns=60 * MS)
-    assert rec.sent[-1] == b"" and pipe.corrupted == 50
+    assert rec.sent[-1] == b"" and pipe.stats.corrupted == 50
 
 
 def test_duplicates_are_sent_back_to_back():
@@ -193,32 +193,32 @@ def test_duplicates_are_sent_back_to_back():
     for seq in range(1000):
         feed(pipe, payload(seq), now_ns=seq * MS)
     seqs = [seq_of(d) for d in rec.sent]
-    assert len(seqs) == 1000 + pipe.duplicated
+    assert len(seqs) == 1000 + pipe.stats.duplicated
     doubles = [s for i, s in enumerate(seqs[1:]) if s == seqs[i]]
-    assert len(doubles) == pipe.duplicated and 200 < pipe.duplicated < 400
+    assert len(doubles) == pipe.stats.duplicated and 200 < pipe.stats.duplicated < 400
 
 
 def test_queue_full_oversize_no_peer_and_send_errors_are_counted():
     pipe, rec = make(LinkFaults(delay_ms=100.0), queue_capacity=4, max_datagram_bytes=64)
     for seq in range(6):
         feed(pipe, payload(seq), now_ns=seq)
-    assert pipe.dropped_queue_full == 2 and pipe.queued == 4
+    assert pipe.stats.dropped_queue_full == 2 and pipe.queued == 4
     feed(pipe, bytes(65), now_ns=10)
-    assert pipe.rejected_oversize == 1
+    assert pipe.stats.rejected_oversize == 1
     pipe.release_due(200 * MS)
     assert [seq_of(d) for d in rec.sent] == [0, 1, 2, 3]
 
     orphan, _ = make(LinkFaults())
     orphan.set_sender(None)
     feed(orphan, payload(0), now_ns=0)
-    assert orphan.dropped_no_peer == 1 and orphan.forwarded == 0
+    assert orphan.stats.dropped_no_peer == 1 and orphan.stats.forwarded == 0
 
     closed = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     closed.close()
     broken, _ = make(LinkFaults(dup=1.0))
     broken.set_sender(closed.send)  # a real socket send that fails with EBADF
     feed(broken, payload(0), now_ns=0)
-    assert broken.send_errors == 2 and broken.forwarded == 0
+    assert broken.stats.send_errors == 2 and broken.stats.forwarded == 0
     for p in (pipe, orphan, broken):
         assert_conserved(p)
 
@@ -241,7 +241,7 @@ def test_every_datagram_is_accounted_for(loss, dup, reorder, corrupt, delay_ms, 
     pipe.release_due(now + 10**10)
     assert pipe.queued == 0 and pipe.pending_copies == 0
     assert_conserved(pipe)
-    assert len(rec.sent) == pipe.forwarded
+    assert len(rec.sent) == pipe.stats.forwarded
 
 
 def test_invalid_construction_is_refused():

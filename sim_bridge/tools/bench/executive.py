@@ -3,7 +3,8 @@
 Measures the empty-loop floor, then runs the executive on the real ticker with a ~50 us
 dummy task (numpy work into preallocated buffers, then a spin to 50 us) at `rate_hz`, and
 prints the timing table. `--rt` first tries SCHED_FIFO (else nice) for the loop thread and
-prints what took effect; the floor and the run then both use it. Figures depend on the machine's load; nothing here asserts them.
+prints what took effect; the floor and the run then both use it. Figures depend on the
+machine's load; nothing here asserts them.
 """
 from __future__ import annotations
 
@@ -14,7 +15,8 @@ import numpy as np
 from fcs.runtime.executive.clock import MonotonicClock, monotonic_ns
 from fcs.runtime.executive.executive import Executive
 from fcs.runtime.executive.floor import measure_spin_floor
-from fcs.runtime.executive.realtime import LoopGc, collect_since_freeze, raise_priority, restore_priority
+from fcs.runtime.executive.realtime import (LoopGc, PriorityResult, collect_since_freeze, raise_priority,
+                                            restore_priority)
 from fcs.runtime.executive.report import format_timing_table, timing_report
 from fcs.runtime.executive.schedule import TaskSpec
 from fcs.runtime.executive.ticker import Ticker
@@ -50,7 +52,8 @@ def run_bench(duration_s: float = 5.0, rate_hz: int = 1000, work_us: int = 50,
             restore_priority(prio)
 
 
-def _run(duration_s, rate_hz, work_us, floor_s, spin_margin_us, prio):
+def _run(duration_s: float, rate_hz: int, work_us: int, floor_s: float, spin_margin_us: int,
+         prio: PriorityResult | None) -> tuple[dict, str]:
     floor = measure_spin_floor(rate_hz, floor_s, spin_margin_us)
     clock = MonotonicClock()
     ticker = Ticker.for_rate(rate_hz, clock, spin_margin_us * 1000)

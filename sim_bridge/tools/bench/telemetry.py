@@ -28,6 +28,8 @@ Figures are wall-clock measurements on a shared machine: compare on vs off from 
 """
 from __future__ import annotations
 
+import argparse
+import json
 import os
 import tempfile
 import threading
@@ -159,6 +161,56 @@ def _pct(on: float, off: float) -> float:
     return float(100.0 * (on - off) / off) if off > 0 else float("nan")
 
 
+def _alternating_segments(rec: TelemetryRecorder, segments: int, steps: int, period_ns: int,
+                          n_channels: int) -> dict[str, np.ndarray]:
+    """Run `segments` paced segments of `steps`, telemetry off (even) and on (odd).
+
+    Per-step samples [ns], all segments of a mode joined: compute_off / compute_on (step
+    time), late_off / late_on (wake-up lateness), call_off (the no-op call) / call_on (push).
+    """
+    parts: dict[str, list[np.ndarray]] = {f"{what}_{mode}": [] for what in ("compute", "late", "call")
+                                          for mode in ("off", "on")}
+    for seg in range(segments):
+        on = seg % 2 == 1
+        compute, late, call = (np.zeros(steps, np.int64) for _ in range(3))
+        _run_segment(steps, period_ns, rec if on else None, compute, late, call,
+                     seg * steps * period_ns, n_channels)
+        mode = "on" if on else "off"
+        parts[f"compute_{mode}"].append(compute)
+        parts[f"late_{mode}"].append(late)
+        parts[f"call_{mode}"].append(call)
+    return {key: np.concatenate(arrays) for key, arrays in parts.items()}
+
+
+def _figures(samples: dict[str, np.ndarray], hot: tuple[float, float]) -> dict:
+    """The cost and overhead figures of the module docstring from the segments' samples."""
+    off_c, on_c = samples["compute_off"] / 1e3, samples["compute_on"] / 1e3
+    push, noop = samples["call_on"], samples["call_off"]
+    off_med, on_med = float(np.median(off_c)), float(np.median(on_c))
+    off_p99, on_p99 = float(np.percentile(off_c, 99)), float(np.percentile(on_c, 99))
+    return {
+        "steps_per_mode": int(off_c.shape[0]),
+        "push_median_ns": float(np.median(push)),
+        "push_p99_ns": float(np.percentile(push, 99)),
+        "push_max_ns": float(push.max()),
+        "noop_call_median_ns": float(np.median(noop)),
+        "noop_call_p99_ns": float(np.percentile(noop, 99)),
+        "push_hot_median_ns": hot[0],
+        "push_hot_p99_ns": hot[1],
+        "timer_overhead_ns": _timer_overhead_ns(),
+        "compute_off_us_median": off_med,
+        "compute_off_us_p99": off_p99,
+        "compute_on_us_median": on_med,
+        "compute_on_us_p99": on_p99,
+        "telemetry_overhead_pct": _pct(on_med, off_med),
+        "telemetry_overhead_median_pct": _pct(on_med, off_med),
+        "telemetry_overhead_p99_pct": _pct(on_p99, off_p99),
+        "telemetry_overhead_mean_pct": _pct(float(on_c.mean()), float(off_c.mean())),
+        "lateness_off_us_p99": float(np.percentile(samples["late_off"], 99) / 1e3),
+        "lateness_on_us_p99": float(np.percentile(samples["late_on"], 99) / 1e3),
+    }
+
+
 def run_telemetry_benchmark(duration_s: float = 4.0, loop_rate_hz: float = 1000.0,
                             telemetry_rate_hz: float = 100.0, n_channels: int = 48,
                             segments: int = 20, workdir: str | Path | None = None) -> dict:
@@ -172,59 +224,24 @@ def run_telemetry_benchmark(duration_s: float = 4.0, loop_rate_hz: float = 1000.
     period_ns = round(1e9 / loop_rate_hz)
     steps = max(10, int(duration_s * loop_rate_hz / segments))
     schema = bench_schema(n_channels)
-    off_compute, off_late, on_compute, on_late, pushes, noops = [], [], [], [], [], []
     with tempfile.TemporaryDirectory(dir=workdir) as tmp:
         rrd = Path(tmp) / "bench.rrd"
         rec = TelemetryRecorder("hsv-bench", "bench", schema, SinkConfig(rrd_path=rrd),
                                 telemetry_rate_hz=telemetry_rate_hz).start()
         try:
             threads_cpu0 = _other_threads_cpu_s()
-            for seg in range(segments):
-                compute = np.zeros(steps, np.int64)
-                late = np.zeros(steps, np.int64)
-                push = np.zeros(steps, np.int64)
-                on = seg % 2 == 1
-                _run_segment(steps, period_ns, rec if on else None, compute, late, push,
-                             seg * steps * period_ns, n_channels)
-                (on_compute if on else off_compute).append(compute)
-                (on_late if on else off_late).append(late)
-                (pushes if on else noops).append(push)
+            samples = _alternating_segments(rec, segments, steps, period_ns, n_channels)
             threads_cpu1 = _other_threads_cpu_s()
         finally:
             summary = rec.close()
         rrd_bytes = rrd.stat().st_size if rrd.exists() else 0
-    off_c = np.concatenate(off_compute) / 1e3
-    on_c = np.concatenate(on_compute) / 1e3
-    push_all = np.concatenate(pushes)
-    noop_all = np.concatenate(noops)
-    hot = _hot_push_ns(schema)
-    off_med, on_med = float(np.median(off_c)), float(np.median(on_c))
-    off_p99, on_p99 = float(np.percentile(off_c, 99)), float(np.percentile(on_c, 99))
     other_cpu = (None if threads_cpu0 is None or threads_cpu1 is None
                  else threads_cpu1 - threads_cpu0)
     return {
         "loop_rate_hz": loop_rate_hz,
         "telemetry_rate_hz": telemetry_rate_hz,
         "n_channels": n_channels,
-        "steps_per_mode": int(off_c.shape[0]),
-        "push_median_ns": float(np.median(push_all)),
-        "push_p99_ns": float(np.percentile(push_all, 99)),
-        "push_max_ns": float(push_all.max()),
-        "noop_call_median_ns": float(np.median(noop_all)),
-        "noop_call_p99_ns": float(np.percentile(noop_all, 99)),
-        "push_hot_median_ns": hot[0],
-        "push_hot_p99_ns": hot[1],
-        "timer_overhead_ns": _timer_overhead_ns(),
-        "compute_off_us_median": off_med,
-        "compute_off_us_p99": off_p99,
-        "compute_on_us_median": on_med,
-        "compute_on_us_p99": on_p99,
-        "telemetry_overhead_pct": _pct(on_med, off_med),
-        "telemetry_overhead_median_pct": _pct(on_med, off_med),
-        "telemetry_overhead_p99_pct": _pct(on_p99, off_p99),
-        "telemetry_overhead_mean_pct": _pct(float(on_c.mean()), float(off_c.mean())),
-        "lateness_off_us_p99": float(np.percentile(np.concatenate(off_late), 99) / 1e3),
-        "lateness_on_us_p99": float(np.percentile(np.concatenate(on_late), 99) / 1e3),
+        **_figures(samples, _hot_push_ns(schema)),
         "rows_sent": summary["rows_sent"],
         "rows_dropped": summary["rows_dropped"],
         "rrd_bytes": rrd_bytes,
@@ -234,16 +251,18 @@ def run_telemetry_benchmark(duration_s: float = 4.0, loop_rate_hz: float = 1000.
     }
 
 
-if __name__ == "__main__":
-    import argparse
-    import json
-
+def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description="telemetry hot-path benchmark (on vs off)")
     ap.add_argument("--duration-s", type=float, default=4.0)
     ap.add_argument("--telemetry-rate-hz", type=float, default=100.0)
     ap.add_argument("--channels", type=int, default=48)
     ap.add_argument("--segments", type=int, default=20)
-    a = ap.parse_args()
+    a = ap.parse_args(argv)
     print(json.dumps(run_telemetry_benchmark(a.duration_s, telemetry_rate_hz=a.telemetry_rate_hz,
                                              n_channels=a.channels, segments=a.segments),
                      indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,10 +1,12 @@
 """Test helpers: run `hsv` as a real command (its own processes, real UDP on 127.0.0.1)."""
 from __future__ import annotations
 
+import contextlib
 import json
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -35,6 +37,21 @@ def wait_for_file(path: Path, timeout_s: float = 60.0) -> dict:
                 pass
         time.sleep(0.02)
     raise AssertionError(f"{path} did not appear within {timeout_s} s")
+
+
+@contextlib.contextmanager
+def hsv_running(*args: str, run_dir: Path) -> Iterator[tuple[subprocess.Popen, dict]]:
+    """`hsv *args` in the background, yielded as (process, pids.json) once both processes are up
+    (pids.json and fcs.ready in run_dir); killed if it still runs when the block ends (the block
+    waits for it, e.g. with communicate())."""
+    p = hsv_background(*args)
+    try:
+        pids = wait_for_file(run_dir / "pids.json")
+        wait_for_file(run_dir / "fcs.ready")
+        yield p, pids
+    finally:
+        if p.poll() is None:
+            p.kill()
 
 
 def load(run_dir: Path) -> tuple[dict, dict]:

@@ -11,7 +11,7 @@ import pytest
 
 from fcs.app.checkpoint import read_checkpoint
 from fcs.runtime.telemetry.readback import read_rrd
-from hsv_harness import hsv, load, wait_for_file
+from hsv_harness import hsv, hsv_running, load, wait_for_file
 from sim_bridge.tools.metrics import compute_metrics
 from sim_bridge.tools.closed_loop import run_inprocess
 from sim_bridge.tools.scenario import load_scenario
@@ -129,17 +129,11 @@ def test_realtime_fig2_through_a_lossy_link(tmp_path, spec, settle_s):
 
 
 def test_sigint_to_hsv_run_stops_cleanly_and_keeps_every_log(tmp_path):
-    p = subprocess.Popen([sys.executable, "-m", "sim_bridge.tools.cli.main", "run", "--scenario", "fig6", "--mode",
-                          "realtime", "--duration", "30", "--out", str(tmp_path)],
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        wait_for_file(tmp_path / "fcs.ready")
+    with hsv_running("run", "--scenario", "fig6", "--mode", "realtime", "--duration", "30", "--out", str(tmp_path),
+                     run_dir=tmp_path) as (p, _):
         time.sleep(3.0)
         p.send_signal(signal.SIGINT)
         out, err = p.communicate(timeout=60)
-    finally:
-        if p.poll() is None:
-            p.kill()
     print(out[-1500:], err[-800:])
     assert p.returncode == 0
     m = json.loads((tmp_path / "metrics.json").read_text())
@@ -151,18 +145,11 @@ def test_sigint_to_hsv_run_stops_cleanly_and_keeps_every_log(tmp_path):
 
 
 def test_sigterm_to_the_plant_alone_is_a_requested_stop(tmp_path):
-    p = subprocess.Popen([sys.executable, "-m", "sim_bridge.tools.cli.main", "run", "--scenario", "fig2", "--mode",
-                          "lockstep", "--duration", "60", "--out", str(tmp_path), "--telemetry", "off"],
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        pids = wait_for_file(tmp_path / "pids.json")
-        wait_for_file(tmp_path / "fcs.ready")
+    with hsv_running("run", "--scenario", "fig2", "--mode", "lockstep", "--duration", "60", "--out", str(tmp_path),
+                     "--telemetry", "off", run_dir=tmp_path) as (p, pids):
         time.sleep(1.0)
         os.kill(pids["plant"], signal.SIGTERM)
         out, err = p.communicate(timeout=60)
-    finally:
-        if p.poll() is None:
-            p.kill()
     plant = _summary(tmp_path, "plant_summary.json")
     assert plant["exit_reason"] == "stopped by SIGTERM" and 0 < plant["steps"] < 60000
     sc = load_scenario("fig2")

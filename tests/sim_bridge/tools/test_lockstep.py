@@ -7,7 +7,7 @@ import time
 
 import pytest
 
-from hsv_harness import assert_same_history, hsv, hsv_background, load, wait_for_file
+from hsv_harness import assert_same_history, hsv, hsv_running, load
 from sim_bridge.tools.closed_loop import run_inprocess
 from sim_bridge.tools.scenario import load_scenario
 
@@ -30,19 +30,13 @@ def test_two_lockstep_runs_are_identical_even_with_the_fcs_paused_for_2_s(tmp_pa
     hsv("run", "--scenario", "fig6", "--mode", "lockstep", "--duration", "5", "--out", str(tmp_path / "a"),
         "--no-plots")
     run_b = tmp_path / "b"
-    p = hsv_background("run", "--scenario", "fig6", "--mode", "lockstep", "--duration", "5", "--out",
-                       str(run_b), "--no-plots")
-    try:
-        pids = wait_for_file(run_b / "pids.json")
-        wait_for_file(run_b / "fcs.ready")
+    with hsv_running("run", "--scenario", "fig6", "--mode", "lockstep", "--duration", "5", "--out", str(run_b),
+                     "--no-plots", run_dir=run_b) as (p, pids):
         time.sleep(0.8)
         os.kill(pids["fcs"], signal.SIGSTOP)
         time.sleep(2.0)
         os.kill(pids["fcs"], signal.SIGCONT)
         out, err = p.communicate(timeout=120)
-    finally:
-        if p.poll() is None:
-            p.kill()
     print(out, err)
     assert p.returncode == 0, err
     _, a = load(tmp_path / "a")

@@ -3,15 +3,13 @@ import pytest
 import json
 import os
 import signal
-import subprocess
-import sys
 import time
 
 import numpy as np
 
 from fcs.icd.telemetry import fcs_schema, plant_schema
 from fcs.runtime.telemetry.readback import read_rrd
-from hsv_harness import hsv, wait_for_file
+from hsv_harness import hsv, hsv_running
 
 pytestmark = pytest.mark.process
 
@@ -56,19 +54,12 @@ def test_unreachable_connect_url_does_not_block_the_run(tmp_path):
 
 
 def test_sigkilled_fcs_leaves_a_readable_recording_up_to_the_kill(tmp_path):
-    p = subprocess.Popen([sys.executable, "-m", "sim_bridge.tools.cli.main", "run", "--scenario", "fig2", "--mode",
-                          "realtime", "--duration", "20", "--out", str(tmp_path), "--no-plots"],
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        pids = wait_for_file(tmp_path / "pids.json")
-        wait_for_file(tmp_path / "fcs.ready")
+    with hsv_running("run", "--scenario", "fig2", "--mode", "realtime", "--duration", "20", "--out", str(tmp_path),
+                     "--no-plots", run_dir=tmp_path) as (p, pids):
         time.sleep(4.0)
         os.kill(pids["fcs"], signal.SIGKILL)
         t_kill = time.time_ns()
         out, err = p.communicate(timeout=120)
-    finally:
-        if p.poll() is None:
-            p.kill()
     rrd = read_rrd(tmp_path / "fcs.rrd")
     ent = rrd.entities["/fcs/cmd/elevator_deg"]
     assert ent.n_rows > 100

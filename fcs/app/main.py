@@ -17,7 +17,7 @@ from fcs.app.loops import PlantSilent, run_lockstep, run_realtime
 from fcs.app.node import FcsNode
 from fcs.app.options import FcsOptions, StartupError, parse_options
 from fcs.app.pacer import Pacer
-from fcs.app.parameters import parameter_messages
+from fcs.app.parameters import parameter_list
 from fcs.app.plant_link import PlantLink
 from fcs.icd.key_file import KeyFileError, load_key_file
 from fcs.law.config import ConfigError, load_config
@@ -60,7 +60,7 @@ def load_inputs(opts: FcsOptions) -> tuple[Mission, bytes, tuple | None]:
 def build_node(mission: Mission, opts: FcsOptions, key: bytes, log, telemetry) -> tuple[FcsNode, PlantLink]:
     """The link and the node the options ask for (telemetry: (sinks, recording id) or None)."""
     link = PlantLink(key, opts.port, opts.plant_port, lockstep=opts.mode == "lockstep")
-    link.parameters = parameter_messages(link.d, mission.fcs)
+    link.parameters = parameter_list(mission.fcs)
     factory = None
     if telemetry is not None:
         from fcs.app.telemetry import FcsTelemetry  # loads rerun's blueprint API: only when telemetry is on

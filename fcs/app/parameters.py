@@ -21,9 +21,15 @@ def parameter_values(cfg: FcsConfig) -> tuple[float, ...]:
     return tuple(out)
 
 
-def parameter_messages(dialect, cfg: FcsConfig) -> list:
-    """PARAM_VALUE messages of every parameter (param_id, value, REAL32, count, index)."""
+def parameter_list(cfg: FcsConfig) -> list[tuple[bytes, float, int, int]]:
+    """(param_id, value, count, index) of every parameter: what each PARAM_VALUE carries."""
     values = parameter_values(cfg)
     n = len(PARAMS)
-    return [dialect.MAVLink_param_value_message(p[0].encode("ascii"), v, dialect.MAV_PARAM_TYPE_REAL32, n, i)
-            for i, (p, v) in enumerate(zip(PARAMS, values))]
+    return [(p[0].encode("ascii"), v, n, i) for i, (p, v) in enumerate(zip(PARAMS, values))]
+
+
+def param_value_message(dialect, param: tuple[bytes, float, int, int]):
+    """A fresh PARAM_VALUE (REAL32) of one entry of parameter_list (pymavlink keeps the packed bytes on a
+    message object, so one is built per send and dropped)."""
+    pid, value, count, index = param
+    return dialect.MAVLink_param_value_message(pid, value, dialect.MAV_PARAM_TYPE_REAL32, count, index)

@@ -11,6 +11,7 @@ closed loop has an in-memory link with the same attributes (sim_bridge.tools.clo
 """
 from __future__ import annotations
 
+from fcs.app.parameters import param_value_message
 from fcs.icd import reasons as R
 from fcs.icd.codec import fcs_codec
 from fcs.icd.endpoint import DatagramRates, UdpEndpoint
@@ -39,7 +40,7 @@ class PlantLink:
         self.duplicates_answered = 0
         self.rates = DatagramRates(self.ep)     # rx/tx rates, updated by the node's periodic task
         self.counts = self.rx.counts            # datagrams by reason code (fcs.icd.reasons)
-        self.parameters = list(parameters)      # PARAM_VALUE messages of the flight computer's gains
+        self.parameters = list(parameters)      # the flight computer's gains (fcs.app.parameters.parameter_list)
         self._next_param = 0
 
     @property
@@ -97,8 +98,8 @@ class PlantLink:
 
     def send_parameters(self) -> None:
         """Every parameter once (when the link is up: the plant forwards them to a ground station)."""
-        for msg in self.parameters:
-            self.send_message(msg)
+        for param in self.parameters:
+            self.send_message(param_value_message(self.d, param))
 
     def housekeeping(self, safe_mode: bool, now_ns: int) -> None:
         """1 Hz: HEARTBEAT, TIMESYNC request, HSV_LINK_STATUS, and the next parameter in turn."""
@@ -107,7 +108,7 @@ class PlantLink:
         self.ep.send(self.enc.encode_link_status(now_ns // 1000, self.ep.datagrams_in, self.ep.datagrams_out,
                                                  self.rx.steps_skipped, 0, self.rx.counts))
         if self.parameters:
-            self.send_message(self.parameters[self._next_param % len(self.parameters)])
+            self.send_message(param_value_message(self.d, self.parameters[self._next_param % len(self.parameters)]))
             self._next_param += 1
 
     def summary(self) -> dict:

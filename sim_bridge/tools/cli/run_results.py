@@ -49,6 +49,7 @@ def write_timing(run_dir: Path, plant: dict, floor: dict | None = None) -> dict 
 
 def collect_results(sc, args, run_dir: Path, plant_rc, fcs_rc, stop_signal, wall_s: float,
                     proxy_stats: dict | None) -> int:
+    """Join both processes' outputs into the run folder, print the summary, return hsv's exit code."""
     plant = _read_json(run_dir / "plant_summary.json")
     fcs = _read_json(run_dir / "fcs_summary.json")
     hist = merge_histories(_read_history(run_dir / "plant_history.npz"), _read_history(run_dir / "fcs_history.npz"))
@@ -56,7 +57,33 @@ def collect_results(sc, args, run_dir: Path, plant_rc, fcs_rc, stop_signal, wall
         print(f"hsv: error: no history was recorded (plant exit {plant_rc}, fcs exit {fcs_rc}); "
               f"see {run_dir}/plant.log and fcs.log", file=sys.stderr)
         return EXIT_FAILED
-    steps = len(hist["t_s"])
+    tlm = _telemetry(run_dir, hist, args, plant, fcs)
+    extra = _link_metrics(plant, fcs, tlm, proxy_stats)
+    extra.update(plant_exit_code=plant_rc, fcs_exit_code=fcs_rc, stopped_by=stop_signal)
+    lines = _summary_lines(args.mode, plant, fcs, tlm, proxy_stats)
+    if args.mode == "realtime":
+        rep = write_timing(run_dir, plant, getattr(args, "floor", None))
+        if rep is not None:
+            extra["timing"] = {k: rep[k] for k in ("period_error_us", "compute_us", "latency_us", "overruns",
+                                                   "slips", "late_commands")}
+            lines.append(rep.pop("_table"))
+    result = RunResult(sc, args.mode, hist, bool(plant.get("diverged")), plant.get("divergence_reason", ""),
+                       len(hist["t_s"]), plant.get("wall_time_s") or wall_s, {})
+    code = finish(sc, result, run_dir, not args.no_plots, lines, extra)
+    if stop_signal:
+        print(f"hsv: stopped by {stop_signal}; what was recorded is in {run_dir}")
+        return EXIT_OK
+    if code != EXIT_OK:
+        return code
+    if plant_rc not in (0, None) or fcs_rc not in (0, None):
+        print(f"hsv: a process failed (plant exit {plant_rc}, fcs exit {fcs_rc}); see {run_dir}/plant.log "
+              f"and fcs.log", file=sys.stderr)
+        return EXIT_FAILED
+    return EXIT_OK
+
+
+def _telemetry(run_dir: Path, hist: dict, args, plant: dict, fcs: dict) -> dict:
+    """The run's merged recording (telemetry on) and both processes' telemetry figures."""
     tlm = merge_run_recording(run_dir, hist, getattr(args, "recording_id", None), args.telemetry_rate) \
         if getattr(args, "telemetry", "off") == "on" else {"run_rrd": None}
     for side, summ in (("plant", plant), ("fcs", fcs)):
@@ -64,8 +91,12 @@ def collect_results(sc, args, run_dir: Path, plant_rc, fcs_rc, stop_signal, wall
         tlm[f"{side}_rows_sent"] = t.get("rows_sent")
         tlm[f"{side}_rows_dropped"] = t.get("rows_dropped")
         tlm[f"{side}_problems"] = t.get("problems")
+    return tlm
+
+
+def _link_metrics(plant: dict, fcs: dict, tlm: dict, proxy_stats: dict | None) -> dict:
+    """What metrics.json adds for a two-process run: the link as each side saw it."""
     extra = {
-        "plant_exit_code": plant_rc, "fcs_exit_code": fcs_rc, "stopped_by": stop_signal,
         "resends": plant.get("resends"), "late_commands": plant.get("late_commands"),
         "missing_at_deadline": plant.get("missing_at_deadline"),
         "plant_achieved_rate_hz": plant.get("achieved_rate_hz"),
@@ -79,14 +110,18 @@ def collect_results(sc, args, run_dir: Path, plant_rc, fcs_rc, stop_signal, wall
     }
     if proxy_stats is not None:
         extra["fault_proxy"] = proxy_stats
-    lines = []
+    return extra
+
+
+def _summary_lines(mode: str, plant: dict, fcs: dict, tlm: dict, proxy_stats: dict | None) -> list[str]:
+    """The two-process lines of the one-screen summary."""
     lat = plant.get("latency_us") or {}
     speed = (f"rates plant {plant.get('achieved_rate_hz')} Hz, fcs {fcs.get('achieved_rate_hz')} Hz"
-             if args.mode == "realtime" else f"speed {plant.get('x_realtime')}x real time")
-    lines.append(f"  link                     resends {plant.get('resends')}   late commands "
-                 f"{plant.get('late_commands')}   step round trip / latency p50/p99 {lat.get('p50')}/"
-                 f"{lat.get('p99')} us   {speed}")
-    lines.append(f"  rejects                  plant {plant.get('rejects') or {}}   fcs {fcs.get('link_rejects') or {}}")
+             if mode == "realtime" else f"speed {plant.get('x_realtime')}x real time")
+    lines = [f"  link                     resends {plant.get('resends')}   late commands "
+             f"{plant.get('late_commands')}   step round trip / latency p50/p99 {lat.get('p50')}/"
+             f"{lat.get('p99')} us   {speed}",
+             f"  rejects                  plant {plant.get('rejects') or {}}   fcs {fcs.get('link_rejects') or {}}"]
     if tlm.get("run_rrd"):
         lines.append(f"  telemetry                {tlm['run_rrd']}  (rows plant {tlm['plant_rows_sent']}, fcs "
                      f"{tlm['fcs_rows_sent']}; dropped plant {tlm['plant_rows_dropped']}, fcs "
@@ -99,25 +134,7 @@ def collect_results(sc, args, run_dir: Path, plant_rc, fcs_rc, stop_signal, wall
                      f"reord {up.get('reordered')} corrupt {up.get('corrupted')} outage {up.get('dropped_outage')};"
                      f"  down: lost {down.get('dropped_loss')} dup {down.get('duplicated')} "
                      f"reord {down.get('reordered')} corrupt {down.get('corrupted')} outage {down.get('dropped_outage')}")
-    if args.mode == "realtime":
-        rep = write_timing(run_dir, plant, getattr(args, "floor", None))
-        if rep is not None:
-            extra["timing"] = {k: rep[k] for k in ("period_error_us", "compute_us", "latency_us", "overruns",
-                                                   "slips", "late_commands")}
-            lines.append(rep.pop("_table"))
-    result = RunResult(sc, args.mode, hist, bool(plant.get("diverged")), plant.get("divergence_reason", ""),
-                       steps, plant.get("wall_time_s") or wall_s, {})
-    code = finish(sc, result, run_dir, not args.no_plots, lines, extra)
-    if stop_signal:
-        print(f"hsv: stopped by {stop_signal}; what was recorded is in {run_dir}")
-        return EXIT_OK
-    if code != EXIT_OK:
-        return code
-    if plant_rc not in (0, None) or fcs_rc not in (0, None):
-        print(f"hsv: a process failed (plant exit {plant_rc}, fcs exit {fcs_rc}); see {run_dir}/plant.log "
-              f"and fcs.log", file=sys.stderr)
-        return EXIT_FAILED
-    return EXIT_OK
+    return lines
 
 
 def finish(sc, result, run_dir, plots: bool, extra_lines=None, extra_metrics=None) -> int:

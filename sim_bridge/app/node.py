@@ -102,6 +102,7 @@ class PlantNode:
         self.held_step, self.held_elev, self.held_thr = -1, self.sim.elevator_rad, self.sim.beta_c
         self.k = 0                    # intervals integrated = index of the next sample
         self.done = False             # the run is over (all steps, or the vehicle diverged)
+        self._published = False       # sample 0 has gone out
         self.diverged = ""
         self.late_commands = 0        # commands that arrived after their interval had started
         self.missing_at_deadline = 0  # intervals integrated without their own command
@@ -148,6 +149,10 @@ class PlantNode:
             self.link.drain()               # everything that arrived since the last tick
             fs = self.failsafe.update(now_ns)
             self._failsafe_events(fs, now_ns)
+        if self.k == 0 and not self._published:  # the first cycle, whatever its tick: sample 0 first
+            self._published = True
+            self._publish()
+            return
         elev, thr = (self.trim_elevator, self.trim_throttle) if fs == TRIM else (self.held_elev, self.held_thr)
         while self.k < tick and self.k < self.n and not self.done:  # normally one interval; more after a slip
             if self.held_step != self.k and fs == 0 and self.failsafe is not None:

@@ -24,7 +24,7 @@ from typing import Callable
 
 from fcs.runtime.executive import events as ev
 from fcs.runtime.executive.events import Event, EventRing, WarnThrottle
-from fcs.runtime.executive.perf import PerfCounters
+from fcs.runtime.executive.perf import C_CYCLES_RUN, C_LAST_START_NS, C_LAST_TICK, PerfCounters
 from fcs.runtime.executive.schedule import ScheduleError, TaskSpec, validate_schedule
 
 TaskFn = Callable[[int, int], None]  # fn(tick, now_ns)
@@ -82,6 +82,8 @@ class Executive:
                           for tick in range(hyper))
         self._period_us = self.period_ns // 1000
         self._last_tick_run = None
+        self._relaxing = False   # some throttle's level is raised (good cycles lower it)
+        self._now = clock.now_ns
 
     # ---- hot path -------------------------------------------------------------------------
 
@@ -93,22 +95,31 @@ class Executive:
         """
         tick = _as_int(tick)
         scheduled_ns = _as_int(scheduled_ns)
-        now = self.clock.now_ns
+        now = self._now
         perf = self.perf
         start = now()
-        skipped = perf.begin_cycle(tick, start, scheduled_ns)
-        if skipped < 0:
-            s = self._throttle_reject.admit(tick)
-            if s >= 0:
-                self.events.push(ev.EV_TICK_REJECTED, tick, -1, self._last_tick_run, 0, s)
-            return False
-        self._last_tick_run = tick
+        last = self._last_tick_run
         bad = False
-        if skipped:
-            bad = True
-            s = self._throttle_slip.admit(tick)
-            if s >= 0:
-                self.events.push(ev.EV_SLIP, tick, -1, skipped, 0, s)
+        if last is None or tick != last + 1:     # first cycle, a slip or a rejected tick: the long way
+            skipped = perf.begin_cycle(tick, start, scheduled_ns)
+            if skipped < 0:
+                s = self._throttle_reject.admit(tick)
+                if s >= 0:
+                    self.events.push(ev.EV_TICK_REJECTED, tick, -1, self._last_tick_run, 0, s)
+                return False
+            if skipped:
+                bad = True
+                s = self._throttle_slip.admit(tick)
+                if s >= 0:
+                    self.events.push(ev.EV_SLIP, tick, -1, skipped, 0, s)
+        else:                                     # the usual cycle: perf.begin_cycle inlined
+            k = perf._k
+            k[C_LAST_TICK] = tick
+            k[C_LAST_START_NS] = start
+            k[C_CYCLES_RUN] += 1
+            perf._pending_sched = scheduled_ns
+        self._last_tick_run = tick
+        runs, budget, mv = perf._runs, perf._budget, perf.tsk_mv
         for i, fn, budget_us in self._due[tick % self._hyper]:
             t0 = now()
             try:
@@ -116,12 +127,21 @@ class Executive:
             except Exception as exc:  # counted, not fatal: the cycle goes on
                 self._on_fault(i, tick, exc)
                 bad = True
-            over_ns = perf.task_done(i, t0, now())
-            if over_ns:
+            t1 = now()
+            j = perf.n_tsk                        # perf.task_done inlined: the run into the raw ring
+            mv[j] = i
+            mv[j + 1] = t0
+            mv[j + 2] = t1
+            perf.n_tsk = j + 3
+            if j + 3 == perf.tsk_cap:
+                perf.fold()
+            runs[i] += 1
+            if t1 - t0 > budget[i]:
+                perf.note_overrun(i, t0)
                 bad = True
                 s = self._throttle_task.admit(tick)
                 if s >= 0:
-                    self.events.push(ev.EV_TASK_OVERRUN, tick, i, over_ns // 1000, budget_us, s)
+                    self.events.push(ev.EV_TASK_OVERRUN, tick, i, (t1 - t0) // 1000, budget_us, s)
         over_ns = perf.end_cycle(start, now())
         if over_ns:
             bad = True
@@ -129,10 +149,15 @@ class Executive:
             if s >= 0:
                 self.events.push(ev.EV_CYCLE_OVERRUN, tick, -1, over_ns // 1000,
                                  self._period_us, s)
-        if not bad:
+        if bad:
+            self._relaxing = True
+        elif self._relaxing:  # a good cycle lowers every raised throttle by one
+            raised = False
             for th in self._throttles:
                 if th.level:
                     th.level -= 1
+                    raised = raised or th.level > 0
+            self._relaxing = raised
         return True
 
     def _on_fault(self, i: int, tick: int, exc: Exception) -> None:

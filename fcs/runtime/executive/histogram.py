@@ -66,6 +66,22 @@ class LatencyHistogram:
         if i == PENDING:
             self._fold()
 
+    def record_many(self, values: np.ndarray) -> None:
+        """Add an int64 array of values [ns] (the perf counters' fold; off the per-cycle path)."""
+        v = np.asarray(values, dtype=np.int64)
+        if v.size == 0:
+            return
+        self._fold()
+        st = self._stats
+        st[_COUNT] += v.size
+        st[_SUM] += int(v.sum())
+        st[_MIN] = min(int(st[_MIN]), int(v.min()))
+        st[_MAX] = max(int(st[_MAX]), int(v.max()))
+        idx = (v - self.lo_ns) // self.bin_ns + 1
+        np.minimum(idx, self._last, out=idx)
+        np.maximum(idx, 0, out=idx)
+        np.add.at(self._counts, idx, 1)
+
     def _fold(self) -> None:
         """The buffered values into the bins and the exact count/sum/min/max."""
         n = self._n
@@ -81,7 +97,8 @@ class LatencyHistogram:
         np.subtract(v, self.lo_ns, out=idx)
         np.floor_divide(idx, self.bin_ns, out=idx)
         np.add(idx, 1, out=idx)
-        np.clip(idx, 0, self._last, out=idx)
+        np.minimum(idx, self._last, out=idx)
+        np.maximum(idx, 0, out=idx)
         np.add.at(self._counts, idx, 1)
         self._n = 0
 

@@ -8,8 +8,12 @@ tick before this cycle) and ticks skipped, rejected ticks (not after the last on
 samples (noted by the caller). Coarse per-second overrun and slip counts for plotting.
 
 Accounting identity, held exactly: last_tick - first_tick + 1 == cycles_run + ticks_skipped.
-The hot-path methods (`begin_cycle`, `task_done`, `end_cycle`) only update int64 arrays
-through memoryviews; `summary()` builds the JSON-able dict off the hot path.
+The exact counters are updated at once; the times go raw into two preallocated int64 rings (per
+cycle: start, end, scheduled start; per task run: task, start, end), which are folded into the
+histograms with numpy when a ring is full and whenever the figures are read (`fold()`; every
+reader below calls it). So a cycle costs the executive one Python frame and a few int stores
+(Executive.run_cycle writes the rings itself; `begin_cycle`/`task_done`/`end_cycle` are the same
+accounting as methods). `summary()` builds the JSON-able dict off the hot path.
 """
 from __future__ import annotations
 
@@ -20,6 +24,7 @@ from fcs.runtime.executive.schedule import ScheduleInfo, TaskSpec
 
 _NS_PER_S = 1_000_000_000
 _BIN_NS = 1000  # 1 us bins everywhere
+RING_ROWS = 512   # cycles (and task runs) kept raw between folds: small temporaries (4 kB) in the fold
 
 # Indices into PerfCounters.counters
 C_CYCLES_RUN = 0
@@ -69,15 +74,15 @@ class PerfCounters:
         self.period_ns = info.period_ns
         n_compute = 2 * info.period_ns // _BIN_NS  # 0 .. 2 periods
         n = len(tasks)
-        self.task_compute = tuple(LatencyHistogram(n_compute, _BIN_NS) for _ in range(n))
-        self.task_interval = tuple(interval_histogram(d * info.period_ns) for d in info.divisors)
+        self._task_compute = tuple(LatencyHistogram(n_compute, _BIN_NS) for _ in range(n))
+        self._task_interval = tuple(interval_histogram(d * info.period_ns) for d in info.divisors)
         self.task_runs = np.zeros(n, dtype=np.int64)
         self.task_overruns = np.zeros(n, dtype=np.int64)
         self.task_faults = np.zeros(n, dtype=np.int64)
         self.task_last_start_ns = np.zeros(n, dtype=np.int64)
-        self.cycle_compute = LatencyHistogram(n_compute, _BIN_NS)
-        self.cycle_interval = interval_histogram(info.period_ns)
-        self.period_error = LatencyHistogram(n_compute, _BIN_NS)
+        self._cycle_compute = LatencyHistogram(n_compute, _BIN_NS)
+        self._cycle_interval = interval_histogram(info.period_ns)
+        self._period_error = LatencyHistogram(n_compute, _BIN_NS)
         self.counters = np.zeros(_N_COUNTERS, dtype=np.int64)
         self.max_seconds = int(max_seconds)
         self.overruns_per_s = np.zeros(self.max_seconds, dtype=np.int64)
@@ -90,16 +95,25 @@ class PerfCounters:
         self._ops = memoryview(self.overruns_per_s)
         self._sps = memoryview(self.slips_per_s)
         self._started = False
+        self._budget = self.budget_ns
+        # Raw rings (flat int64 through memoryviews): cycles (start, end, scheduled), task runs
+        # (task, start, end); folded into the histograms by fold().
+        self.cyc_raw = np.zeros(3 * RING_ROWS, dtype=np.int64)
+        self.tsk_raw = np.zeros(3 * RING_ROWS, dtype=np.int64)
+        self.cyc_mv, self.tsk_mv = memoryview(self.cyc_raw), memoryview(self.tsk_raw)
+        self.n_cyc = self.n_tsk = 0           # rows in the rings (x3: words)
+        self.cyc_cap = self.tsk_cap = 3 * RING_ROWS
+        self._last_cycle_start = -1           # for the first interval after a fold
+        self._last_task_start = [-1] * n
+        self._pending_sched = -1
 
     # ---- hot path -------------------------------------------------------------------------
 
     def begin_cycle(self, tick: int, start_ns: int, scheduled_ns: int) -> int:
-        """Account a cycle about to run `tick` started at `start_ns` [ns].
-
-        scheduled_ns < 0 means no schedule (lockstep without a reference): no period error.
-        Returns the ticks skipped before it (>= 0), or -1 if the tick is rejected
-        (not after the last tick run; counted, nothing else changes).
-        """
+        """Account a cycle about to run `tick` started at `start_ns` [ns] (the rest of its row comes
+        with end_cycle). scheduled_ns < 0: no schedule (lockstep without a reference): no period
+        error. Returns the ticks skipped before it (>= 0), or -1 if the tick is rejected (not after
+        the last tick run; counted, nothing else changes)."""
         k = self._k
         skipped = 0
         if self._started:
@@ -107,38 +121,50 @@ class PerfCounters:
             if skipped < 0:
                 k[C_REJECTED_TICKS] += 1
                 return -1
-            self.cycle_interval.record(start_ns - k[C_LAST_START_NS])
             if skipped:
-                k[C_SLIPS] += 1
-                k[C_TICKS_SKIPPED] += skipped
-                self._sps[self._second(start_ns)] += 1
+                self.note_slip(skipped, start_ns)
         else:
-            self._started = True
-            k[C_FIRST_TICK] = tick
-            k[C_FIRST_START_NS] = start_ns
+            self.first_cycle(tick, start_ns)
         k[C_LAST_TICK] = tick
         k[C_LAST_START_NS] = start_ns
         k[C_CYCLES_RUN] += 1
-        if scheduled_ns >= 0:
-            self.period_error.record(start_ns - scheduled_ns)
+        self._pending_start, self._pending_sched = start_ns, scheduled_ns
         return skipped
 
+    def first_cycle(self, tick: int, start_ns: int) -> None:
+        self._started = True
+        self._k[C_FIRST_TICK] = tick
+        self._k[C_FIRST_START_NS] = start_ns
+
+    def note_slip(self, skipped: int, start_ns: int) -> None:
+        """A gap of `skipped` ticks before the cycle starting at start_ns."""
+        k = self._k
+        k[C_SLIPS] += 1
+        k[C_TICKS_SKIPPED] += skipped
+        self._sps[self._second(start_ns)] += 1
+
     def task_done(self, i: int, t0_ns: int, t1_ns: int) -> int:
-        """Account task `i` run from t0 to t1 [ns]; returns its compute [ns] if it overran,
-        else 0."""
+        """Account task `i` run from t0 to t1 [ns]; returns its compute [ns] if it overran, else 0."""
+        j = self.n_tsk
+        mv = self.tsk_mv
+        mv[j] = i
+        mv[j + 1] = t0_ns
+        mv[j + 2] = t1_ns
+        j += 3
+        self.n_tsk = j
+        if j == self.tsk_cap:
+            self.fold()
+        self._runs[i] += 1
         dt = t1_ns - t0_ns
-        self.task_compute[i].record(dt)
-        runs = self._runs
-        if runs[i]:
-            self.task_interval[i].record(t0_ns - self._tlast[i])
-        runs[i] += 1
-        self._tlast[i] = t0_ns
-        if dt > self.budget_ns[i]:
-            self._over[i] += 1
-            self._k[C_TASK_OVERRUNS] += 1
-            self._ops[self._second(t0_ns)] += 1
+        if dt > self._budget[i]:
+            self.note_overrun(i, t0_ns)
             return dt
         return 0
+
+    def note_overrun(self, i: int, t0_ns: int) -> None:
+        self._over[i] += 1
+        self._k[C_TASK_OVERRUNS] += 1
+        self._ops[self._second(t0_ns)] += 1
 
     def task_fault(self, i: int) -> int:
         """Count a fault of task `i`; returns that task's fault count."""
@@ -148,12 +174,67 @@ class PerfCounters:
 
     def end_cycle(self, start_ns: int, end_ns: int) -> int:
         """Account the whole cycle; returns its compute [ns] if over the base period, else 0."""
+        j = self.n_cyc
+        mv = self.cyc_mv
+        mv[j] = start_ns
+        mv[j + 1] = end_ns
+        mv[j + 2] = self._pending_sched
+        j += 3
+        self.n_cyc = j
+        if j == self.cyc_cap:
+            self.fold()
         dt = end_ns - start_ns
-        self.cycle_compute.record(dt)
         if dt > self.period_ns:
             self._k[C_CYCLE_OVERRUNS] += 1
             return dt
         return 0
+
+    def _folded(name: str):
+        def get(self):
+            self.fold()
+            return getattr(self, name)
+        return property(get, doc=f"{name[1:]} histogram (folded first)")
+
+    cycle_compute = _folded("_cycle_compute")
+    cycle_interval = _folded("_cycle_interval")
+    period_error = _folded("_period_error")
+    task_compute = _folded("_task_compute")
+    task_interval = _folded("_task_interval")
+
+    def fold(self) -> None:
+        """The raw rings into the histograms (numpy, a few tens of us per ring of RING_ROWS rows)."""
+        n = self.n_cyc // 3
+        if n:
+            rows = self.cyc_raw[:3 * n].reshape(n, 3)
+            starts = rows[:, 0]
+            self._cycle_compute.record_many(rows[:, 1] - starts)
+            self._record_intervals(self._cycle_interval, starts, self._last_cycle_start)
+            self._last_cycle_start = int(starts[-1])
+            sched = rows[:, 2]
+            has = sched >= 0
+            if np.count_nonzero(has):
+                self._period_error.record_many(starts[has] - sched[has])
+            self.n_cyc = 0
+        n = self.n_tsk // 3
+        if n:
+            rows = self.tsk_raw[:3 * n].reshape(n, 3)
+            for i in range(len(self.task_names)):
+                mine = rows[rows[:, 0] == i]
+                if len(mine) == 0:
+                    continue
+                t0 = mine[:, 1]
+                self._task_compute[i].record_many(mine[:, 2] - t0)
+                self._record_intervals(self._task_interval[i], t0, self._last_task_start[i])
+                self._last_task_start[i] = int(t0[-1])
+            self.n_tsk = 0
+
+    @staticmethod
+    def _record_intervals(hist: LatencyHistogram, starts: np.ndarray, last: int) -> None:
+        """Intervals between consecutive starts (the first from `last`, if there was one)."""
+        if last >= 0:
+            hist.record_many(np.array([starts[0] - last]))
+        if len(starts) > 1:
+            hist.record_many(starts[1:] - starts[:-1])
 
     def note_late_sample(self) -> None:
         """Count one sensor sample that arrived too late to be used on time (caller decides)."""
@@ -199,6 +280,7 @@ class PerfCounters:
 
     def summary(self) -> dict:
         """Everything as a plain JSON-able dict (times in us)."""
+        self.fold()
         tasks = {}
         for i, name in enumerate(self.task_names):
             tasks[name] = {

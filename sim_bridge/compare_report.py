@@ -69,6 +69,9 @@ def format_markdown(rows: list[dict], sensors: str, wall_s: float, workers: int)
         "that channel, else the largest excursion. NEES: mean over the UKF corrections after 5 s of the "
         "(gamma, alpha) normalised estimation error squared; about 2 for a consistent filter.",
     ]
+    if rows and rows[0].get("command"):
+        notes += ["", "Re-fly any row bit for bit (its scenario is in this folder's runs/):", ""]
+        notes += [f"- {m['scenario']} / {m['plant_preset']} / {m['row']}: `{m['command']}`" for m in rows]
     return "\n".join([f"# Observer comparison ({sensors} sensors)", "", head, rule, *body, *notes]) + "\n"
 
 

@@ -11,14 +11,16 @@ from __future__ import annotations
 
 import math
 import time
+import tomllib
 
 import numpy as np
 from filterpy.stats import NEES
 
 from sim_bridge.metrics import ESTIMATE_FROM_S, compute_metrics
 from sim_bridge.runner import run_inprocess
-from sim_bridge.scenario import Scenario, load_scenario
+from sim_bridge.scenario import Scenario, load_scenario, scenario_data, scenario_from_dict
 from sim_bridge.sensors import PRESETS, SensorSpec
+from sim_bridge.toml_write import dumps
 
 # Compared rows: label -> (estimator, sensor suite). Truth needs gamma and alpha measured.
 ROWS = {
@@ -43,9 +45,10 @@ def ukf_overrides_for_sensors(spec: SensorSpec, dt_s: float) -> dict:
             "delay_h_s": spec.h_ft.delay_samples * dt_s, "delay_theta_s": spec.theta_rad.delay_samples * dt_s}
 
 
-def build_scenario(scenario: str, plant_preset: str, row: str, sensors: str,
-                   duration_s: float | None = None, seed: int = 1) -> Scenario:
-    """Built-in `scenario` with the plant, estimator row and sensor preset of one comparison run."""
+def scenario_tables(scenario: str, plant_preset: str, row: str, sensors: str,
+                    duration_s: float | None = None, seed: int = 1) -> dict:
+    """The scenario tables (as a TOML file would hold them) of one comparison run: built-in `scenario`
+    with the plant, estimator row and sensor preset of that run."""
     if row not in ROWS:
         raise ValueError(f"unknown comparison row {row!r}; known: {', '.join(ROWS)}")
     estimator, suite = ROWS[row]
@@ -53,8 +56,15 @@ def build_scenario(scenario: str, plant_preset: str, row: str, sensors: str,
     if estimator == "ukf" and sensors in PRESETS:
         sc0 = load_scenario(scenario)
         fcs["ukf"] = ukf_overrides_for_sensors(PRESETS[sensors], sc0.dt_s)
-    return load_scenario(scenario, fcs=fcs, plant={"preset": plant_preset},
-                         sensors={"suite": suite, "preset": sensors, "seed": seed}, duration_s=duration_s)
+    _, data = scenario_data(scenario, fcs=fcs, plant={"preset": plant_preset},
+                            sensors={"suite": suite, "preset": sensors, "seed": seed}, duration_s=duration_s)
+    return tomllib.loads(dumps(data))   # exactly what its TOML file reads back
+
+
+def build_scenario(scenario: str, plant_preset: str, row: str, sensors: str,
+                   duration_s: float | None = None, seed: int = 1) -> Scenario:
+    """The checked scenario of one comparison run (see scenario_tables)."""
+    return scenario_from_dict(scenario_tables(scenario, plant_preset, row, sensors, duration_s, seed))
 
 
 class TimedEstimator:

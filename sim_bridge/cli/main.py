@@ -4,8 +4,8 @@ from __future__ import annotations
 import argparse
 import sys
 
-from sim_bridge.cli import (bench_cmd, compare_cmd, keygen_cmd, run_cmd, scenarios_cmd, screenshot_cmd,
-                            timing_cmd)
+from sim_bridge.cli import (bench_cmd, campaign_cmd, compare_cmd, keygen_cmd, run_cmd, scenarios_cmd,
+                            screenshot_cmd, timing_cmd)
 
 COMMANDS = {
     "run": run_cmd,
@@ -15,6 +15,7 @@ COMMANDS = {
     "keygen": keygen_cmd,
     "screenshot": screenshot_cmd,
     "compare-observers": compare_cmd,
+    "campaign": campaign_cmd,
 }
 
 

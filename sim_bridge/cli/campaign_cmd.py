@@ -1,0 +1,67 @@
+"""`hsv campaign`: a Monte Carlo campaign of dispersed flights on Dask (embedded or an existing cluster)."""
+from __future__ import annotations
+
+import os
+import sys
+
+from fcs.config import ConfigError
+from fcs.mission import MissionError
+
+HELP = ("Fly a Monte Carlo campaign (SPEC.toml: base scenario, runs, seed, dispersions, pass criteria) on an "
+        "embedded Dask cluster or an existing one; writes results.parquet, report.md/json and plots.")
+
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+
+
+def add_arguments(p) -> None:
+    p.add_argument("spec", nargs="?", metavar="SPEC.toml",
+                   help="the campaign spec (optional with --resume: the folder keeps a copy)")
+    p.add_argument("--out", help="campaign folder (default: a new folder logs/<stamp>-campaign-<name>/)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="an existing Dask cluster, e.g. tcp://127.0.0.1:8786 (default: an embedded LocalCluster)")
+    p.add_argument("--workers", type=int,
+                   help=f"worker processes of the embedded cluster, one thread each (default: cores = {os.cpu_count()})")
+    p.add_argument("--resume", metavar="DIR", help="continue the campaign in DIR: runs already in its table are skipped")
+    p.add_argument("--dashboard", action="store_true",
+                   help="serve the Dask dashboard of the embedded cluster on 127.0.0.1 (a free port; the link is printed)")
+    p.add_argument("--bench", action="store_true",
+                   help="instead of a campaign: measure throughput with 1 and 2 workers, scaling efficiency and the "
+                        "engine's overhead per run (prints figures, writes campaign_bench.json)")
+    p.add_argument("--bench-runs", type=int, default=None,
+                   help="--bench: runs per worker for each measurement (default 8)")
+    p.add_argument("--bench-duration", type=float, default=60.0,
+                   help="--bench: simulated seconds of each benchmark flight (default 60)")
+
+
+def _error(msg: str) -> int:
+    print(f"hsv: error: {msg}", file=sys.stderr)
+    return EXIT_BAD_INPUT
+
+
+def main(args) -> int:
+    if args.workers is not None and args.workers < 1:
+        return _error(f"--workers must be at least 1, got {args.workers}")
+    if args.scheduler and args.workers is not None:
+        return _error("--workers sets the size of the embedded cluster; an existing cluster (--scheduler) has its own")
+    if args.bench:
+        from sim_bridge.campaign.bench import main_bench
+        return main_bench(args)
+    if args.spec is None and args.resume is None:
+        return _error("give a campaign spec (SPEC.toml) or --resume DIR")
+    if args.resume and args.out:
+        return _error("--resume DIR continues the campaign in DIR; --out does not apply")
+    from sim_bridge.campaign.engine import EngineError
+    from sim_bridge.campaign.orchestrate import Options, execute, open_new, open_resume
+    from sim_bridge.campaign.spec import SpecError
+    try:
+        if args.resume:
+            spec, folder = open_resume(args.resume, args.spec)
+        else:
+            spec, folder = open_new(args.spec, args.out)
+    except (SpecError, MissionError, ConfigError, ValueError) as exc:
+        return _error(str(exc))
+    try:
+        return execute(spec, folder, Options(args.scheduler, args.workers, args.dashboard))
+    except EngineError as exc:
+        print(f"hsv: error: {exc}", file=sys.stderr)
+        return EXIT_FAILED

@@ -13,6 +13,8 @@ with the project's scenario loader (errors name the key).
 from __future__ import annotations
 
 import copy
+import itertools
+import math
 import time
 import tomllib
 from dataclasses import dataclass
@@ -46,18 +48,22 @@ def _roundtrip(d: dict) -> tuple[dict, str]:
     return tomllib.loads(text), text
 
 
-def derive_run(spec: CampaignSpec, index: int) -> RunPlan:
+def _draws(spec: CampaignSpec, index: int) -> list[dict]:
+    """Each dispersion's values for run `index`, in spec order."""
     seed = run_seed(spec.seed, index)
+    return [disp.draw(np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(j,))))
+            for j, disp in enumerate(spec.dispersions)]
+
+
+def derive_run(spec: CampaignSpec, index: int) -> RunPlan:
     d = copy.deepcopy(spec.base)
     d["name"] = f"{spec.name}-run{index:06d}"
     values: dict = {}
-    for j, disp in enumerate(spec.dispersions):
-        rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(j,)))
-        v = disp.draw(rng)
+    for disp, v in zip(spec.dispersions, _draws(spec, index)):
         disp.apply(d, v)
         values.update(v)
     scen, text = _roundtrip(d)
-    return RunPlan(index, seed, values, scen, text)
+    return RunPlan(index, run_seed(spec.seed, index), values, scen, text)
 
 
 def check_scenario(d: dict, what: str) -> None:
@@ -67,21 +73,42 @@ def check_scenario(d: dict, what: str) -> None:
         raise SpecError(f"{what}: {exc}") from exc
 
 
+def _show(values: dict) -> str:
+    if len(values) <= 2:
+        return ", ".join(f"{k} = {v!r}" for k, v in values.items())
+    return ", ".join(f"{k} = {v:.4g}" for k, v in values.items())
+
+
+def _probe_groups(spec: CampaignSpec) -> list[tuple[int, ...]]:
+    """Dispersions probed together: those that write the same key (a set and an add of one key) are
+    probed over every combination of their extremes (at most 64), the others one at a time."""
+    by_target: dict[tuple, list[int]] = {}
+    for j, disp in enumerate(spec.dispersions):
+        for tgt in disp.targets():
+            by_target.setdefault(tgt, []).append(j)
+    groups = {(j,) for j in range(len(spec.dispersions))}
+    for members in by_target.values():
+        if len(members) > 1 and math.prod(len(spec.dispersions[j].probes()) for j in members) <= 64:
+            groups.add(tuple(members))
+    return sorted(groups)
+
+
 def check_campaign(spec: CampaignSpec, indices=None) -> dict:
     """Raise SpecError naming the key if any run of `spec` could not be flown; returns timing figures."""
     t0 = time.perf_counter()
     check_scenario(copy.deepcopy(spec.base), f"base scenario {spec.base_ref!r}")
-    for disp in spec.dispersions:
-        for probe in disp.probes():
+    context = _draws(spec, 0)   # the other dispersions as run 0 draws them (an `add` may need a `set` before it)
+    for group in _probe_groups(spec):
+        for combo in itertools.product(*[spec.dispersions[j].probes() for j in group]):
+            probe = dict(zip(group, combo))
             d = copy.deepcopy(spec.base)
             try:
-                disp.apply(d, probe)
+                for k, other in enumerate(spec.dispersions):
+                    other.apply(d, probe.get(k, context[k]))
                 scen, _ = _roundtrip(d)
             except DispersionError as exc:
                 raise SpecError(str(exc)) from exc
-            shown = ", ".join(f"{k} = {v!r}" for k, v in probe.items()) if len(probe) <= 2 else \
-                ", ".join(f"{k} = {v:.4g}" for k, v in probe.items())
-            check_scenario(scen, f"{disp.label} at {shown}")
+            check_scenario(scen, " and ".join(f"{spec.dispersions[j].label} at {_show(probe[j])}" for j in group))
     n = 0
     for i in (range(spec.runs) if indices is None else indices):
         try:

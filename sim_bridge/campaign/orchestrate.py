@@ -7,7 +7,8 @@ Folder layout (--out DIR, default logs/<stamp>-campaign-<name>/):
   progress.json       live counters (sim_bridge.campaign.progress)
   parts/              one file per finished run until compaction (sim_bridge.campaign.store)
   results.parquet     one row a run: run, seed, every dispersed value, every metric, pass_<criterion>,
-                      pass, error, wall_s, flight_wall_s, worker, worker_pid
+                      pass, error, wall_s (the task), flight_wall_s (the flight alone), cpu_s (the
+                      task's CPU time: below wall_s when the machine was busy), worker, worker_pid
   histories.parquet   each run's decimated time history
   report.md, report.json, envelopes.png, settling.png, pass_fail_map.png, runs/run-NNNNNN.toml
 """
@@ -20,56 +21,16 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from sim_bridge.campaign.derive import check_campaign, derive_run
+from sim_bridge.campaign.derive import check_campaign
 from sim_bridge.campaign.engine import Engine, source_digest
-from sim_bridge.campaign.progress import Progress
 from sim_bridge.campaign.report import build_report
-from sim_bridge.campaign.run_metrics import KNOWN_METRICS
+from sim_bridge.campaign.session import CampaignSession
 from sim_bridge.campaign.spec import CampaignSpec, SpecError, load_spec, parse_spec
 from sim_bridge.campaign.store import ResultStore
-from sim_bridge.campaign.task import run_flight
 from sim_bridge.cli.rundir import new_run_dir, write_json
 
 EXIT_OK, EXIT_INCOMPLETE, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 FORMAT = 1
-
-
-def column_types(spec: CampaignSpec) -> dict[str, str]:
-    types = {"run": "int", "seed": "int", "pass": "bool", "error": "str", "wall_s": "number",
-             "flight_wall_s": "number", "worker": "str", "worker_pid": "int", **KNOWN_METRICS}
-    for d in spec.dispersions:
-        if d.kind == "integer":
-            kind = "int"
-        elif d.kind == "choice":
-            v = d.params["values"][0]
-            kind = "bool" if isinstance(v, bool) else "str" if isinstance(v, str) else \
-                "number" if isinstance(v, float) else "int"
-        else:
-            kind = "number"
-        for col in d.columns():
-            types[col] = kind
-    for c in spec.criteria:
-        types[c.column] = "bool"
-    return types
-
-
-def make_row(spec: CampaignSpec, index: int, seed: int, values: dict, result: dict) -> dict:
-    """The results-table row of one run (fixed columns first, then dispersed values, metrics, passes)."""
-    m = result.get("metrics") or {}
-    error = result.get("error")
-    row = {"run": index, "seed": seed, **values}
-    row.update({k: m.get(k) for k in KNOWN_METRICS})
-    row.update({k: v for k, v in m.items() if k not in KNOWN_METRICS and isinstance(v, (bool, int, float, str))})
-    passes = [c.passed(m) if not error else False for c in spec.criteria]
-    for c, ok in zip(spec.criteria, passes):
-        row[c.column] = bool(ok)
-    row["pass"] = bool(all(passes)) and not error
-    row["error"] = error
-    row["wall_s"] = result.get("task_wall_s")
-    row["flight_wall_s"] = result.get("flight_wall_s")
-    row["worker"] = result.get("worker")
-    row["worker_pid"] = result.get("worker_pid")
-    return row
 
 
 @dataclass
@@ -137,67 +98,36 @@ class _Stop:
 def execute(spec: CampaignSpec, folder: Path, opts: Options) -> int:
     """Run every run not yet in `folder`; compact; write the report. Returns the exit code."""
     stream = opts.stream or sys.stdout
-    store = ResultStore(folder, column_types(spec))
-    done = store.done_indices()
-    todo = [i for i in range(spec.runs) if i not in done]
-    progress = Progress(spec.name, spec.runs, len(done), folder / "progress.json", stream, opts.log_every_s)
-    plans: dict[int, tuple] = {}
     t0 = time.monotonic()
+    session = CampaignSession(spec, folder, stream, opts.log_every_s)
     info = {"engine": f"Dask scheduler {opts.scheduler}" if opts.scheduler else "embedded Dask LocalCluster"}
     completed = True
-    lost: list[tuple[int, str]] = []
     with _Stop() as stop:
         try:
-            if todo:
+            if session.todo:
                 with Engine(opts.scheduler, opts.workers, opts.dashboard) as eng:
                     eng.wait_for_workers(1)
                     envs = eng.check_workers()
                     info["workers"] = len(envs)
                     write_json(folder / "cluster.json", {
-                        "scheduler": eng.address, "embedded": opts.scheduler is None, "dashboard": eng.dashboard_link,
-                        "workers": {a: e["pid"] for a, e in envs.items()}, "hosts": sorted({e["host"] for e in envs.values()})})
-                    print(f"campaign {spec.name}: {len(todo)} runs to fly ({len(done)} already done) on "
-                          f"{len(envs)} worker(s), {info['engine']} at {eng.address}"
+                        "scheduler": eng.address, "embedded": opts.scheduler is None,
+                        "dashboard": eng.dashboard_link, "workers": {a: e["pid"] for a, e in envs.items()},
+                        "hosts": sorted({e["host"] for e in envs.values()})})
+                    print(f"campaign {spec.name}: {len(session.todo)} runs to fly ({len(session.done)} already "
+                          f"done) on {len(envs)} worker(s), {info['engine']} at {eng.address}"
                           + (f"; dashboard {eng.dashboard_link}" if eng.dashboard_link else ""), file=stream)
-
-                    def jobs():
-                        for i in todo:
-                            plan = derive_run(spec, i)
-                            plans[i] = (plan.seed, plan.values)
-                            yield i, {"index": i, "mode": spec.mode, "scenario": plan.scenario,
-                                      "history_rate_hz": spec.history_rate_hz,
-                                      "elevator_rate_from_s": spec.elevator_rate_from_s}
-
-                    def on_result(i, res):
-                        seed, values = plans.pop(i)
-                        row = make_row(spec, i, seed, values, res)
-                        store.write(row, res.get("history") or {})
-                        progress.count(row["pass"], bool(row["error"]))
-                        progress.running = min(len(plans), eng_threads[0])
-                        progress.update()
-
-                    def on_lost(i, exc):
-                        plans.pop(i, None)
-                        lost.append((i, f"{type(exc).__name__}: {exc}"))
-                        progress.lost += 1
-
-                    def on_tick():
-                        eng_threads[0] = eng.threads()
-                        progress.running = min(len(plans), eng_threads[0])
-                        progress.update()
-
-                    eng_threads = [eng.threads()]
-                    completed = eng.map_unordered(run_flight, jobs(), on_result, on_lost, lambda: stop.signal is not None,
-                                                  on_tick, key_prefix=f"hsv-run-{spec.digest[:8]}")
+                    info["startup_s"] = round(time.monotonic() - t0, 3)
+                    completed = session.run(eng, lambda: stop.signal is not None)
+                    info["timing"] = session.timing(local=opts.scheduler is None)
         finally:
-            progress.running = 0
-            progress.close()
-            n = store.compact()
+            session.progress.running = 0
+            session.progress.close()
+            n = session.store.compact()
             info["wall_s"] = round(time.monotonic() - t0, 2)
             info.update(opts.extra_info)
-            rows, hists = load_tables(store)
+            rows, hists = load_tables(session.store)
             build_report(spec, folder, rows, hists, info)
-    for i, why in lost[:10]:
+    for i, why in session.lost[:10]:
         print(f"campaign: run {i} could not be run: {why}", file=sys.stderr)
     print(f"campaign {spec.name}: {n}/{spec.runs} runs in {folder}/results.parquet; report {folder}/report.md",
           file=stream)
@@ -206,8 +136,8 @@ def execute(spec: CampaignSpec, folder: Path, opts: Options) -> int:
               file=stream)
         return EXIT_INTERRUPTED
     errors = sum(1 for r in rows if r.get("error"))
-    if lost or n < spec.runs or errors:
-        print(f"campaign: {len(lost)} run(s) lost, {errors} raised an error; lost runs are retried by "
+    if session.lost or n < spec.runs or errors:
+        print(f"campaign: {len(session.lost)} run(s) lost, {errors} raised an error; lost runs are retried by "
               f"hsv campaign --resume {folder}", file=sys.stderr)
         return EXIT_INCOMPLETE
     return EXIT_OK

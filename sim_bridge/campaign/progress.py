@@ -44,6 +44,10 @@ class Progress:
         self._last_json = 0.0
         self.finished = False
 
+    def start(self) -> None:
+        """The clock of runs/s and ETA starts here (after the cluster is up)."""
+        self.t0 = time.monotonic()
+
     def count(self, passed: bool | None, error: bool) -> None:
         self.done += 1
         self.session_done += 1

@@ -37,11 +37,15 @@ def _stack(histories: dict[int, dict], channel) -> tuple[np.ndarray, np.ndarray]
     return t, out
 
 
+def _f(h: dict, key: str) -> np.ndarray:
+    return np.asarray(h[key], dtype=float)
+
+
 CHANNELS = (
-    ("altitude change h - h(0) [ft]", lambda h: np.asarray(h["h_ft"], dtype=float) - float(h["h_ft"][0])),
-    ("altitude error h - h_d [ft]", lambda h: np.asarray(h["h_ft"], dtype=float) - np.asarray(h["h_d_ft"], dtype=float)),
-    ("airspeed error V - V_d [ft/s]", lambda h: np.asarray(h["V_fps"], dtype=float) - np.asarray(h["V_d_fps"], dtype=float)),
-    ("elevator [deg]", lambda h: np.asarray(h["elevator_deg"], dtype=float)),
+    ("altitude change h - h(0) [ft]", lambda h: _f(h, "h_ft") - float(h["h_ft"][0])),
+    ("altitude error h - h_d [ft]", lambda h: _f(h, "h_ft") - _f(h, "h_d_ft")),
+    ("airspeed error V - V_d [ft/s]", lambda h: _f(h, "V_fps") - _f(h, "V_d_fps")),
+    ("elevator [deg]", lambda h: _f(h, "elevator_deg")),
 )
 
 

@@ -46,7 +46,7 @@ CAMPAIGN_KEYS = {"name", "base", "runs", "seed", "mode", "description"}
 REPORT_KEYS = {"worst", "history_rate_hz", "worst_by"}
 METRICS_KEYS = {"elevator_rate_from_s"}
 MAX_RUNS = 10_000_000
-FIXED_COLUMNS = ("run", "seed", "pass", "error", "wall_s", "flight_wall_s", "worker", "worker_pid")
+FIXED_COLUMNS = ("run", "seed", "pass", "error", "wall_s", "flight_wall_s", "cpu_s", "worker", "worker_pid")
 
 
 class SpecError(ValueError):

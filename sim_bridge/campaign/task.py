@@ -33,6 +33,7 @@ def history_every(dt_s: float, rate_hz: float) -> int:
 
 def run_flight(payload: dict) -> dict:
     t0 = time.perf_counter()
+    c0 = time.thread_time()
     out = {"index": payload["index"], "metrics": {}, "history": {}, "error": None, "flight_wall_s": None,
            "worker": _worker_name(), "worker_pid": os.getpid()}
     sc = scenario_from_dict(payload["scenario"])
@@ -45,10 +46,12 @@ def run_flight(payload: dict) -> dict:
         except Exception as exc:  # noqa: BLE001 - a flight that raises is a recorded result
             out["error"] = f"{type(exc).__name__}: {exc} | {traceback.format_exc(limit=3)[-400:]}"
             out["task_wall_s"] = time.perf_counter() - t0
+            out["cpu_s"] = time.thread_time() - c0
             return out
         hist, diverged, reason, flight_wall = r.history, r.diverged, r.divergence_reason, r.wall_s
     out["metrics"] = run_metrics(hist, sc, payload["mode"], diverged, reason, payload["elevator_rate_from_s"])
     out["history"] = decimate_history(hist, history_every(sc.dt_s, payload["history_rate_hz"]))
     out["flight_wall_s"] = flight_wall
     out["task_wall_s"] = time.perf_counter() - t0
+    out["cpu_s"] = time.thread_time() - c0   # this thread's CPU: less than the wall time if the run waited
     return out

@@ -20,10 +20,13 @@ def add_arguments(p) -> None:
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="an existing Dask cluster, e.g. tcp://127.0.0.1:8786 (default: an embedded LocalCluster)")
     p.add_argument("--workers", type=int,
-                   help=f"worker processes of the embedded cluster, one thread each (default: cores = {os.cpu_count()})")
-    p.add_argument("--resume", metavar="DIR", help="continue the campaign in DIR: runs already in its table are skipped")
+                   help="worker processes of the embedded cluster, one thread each "
+                        f"(default: the cores, {os.cpu_count()} here)")
+    p.add_argument("--resume", metavar="DIR",
+                   help="continue the campaign in DIR: runs already in its table are skipped")
     p.add_argument("--dashboard", action="store_true",
-                   help="serve the Dask dashboard of the embedded cluster on 127.0.0.1 (a free port; the link is printed)")
+                   help="serve the Dask dashboard of the embedded cluster on 127.0.0.1 (a free port; the link "
+                        "is printed)")
     p.add_argument("--bench", action="store_true",
                    help="instead of a campaign: measure throughput with 1 and 2 workers, scaling efficiency and the "
                         "engine's overhead per run (prints figures, writes campaign_bench.json)")

@@ -25,7 +25,7 @@ from sim_bridge.campaign.derive import check_campaign
 from sim_bridge.campaign.engine import Engine, source_digest
 from sim_bridge.campaign.report import build_report
 from sim_bridge.campaign.session import CampaignSession
-from sim_bridge.campaign.spec import CampaignSpec, SpecError, load_spec, parse_spec
+from sim_bridge.campaign.spec import CampaignSpec, SpecError, load_spec, parse_spec, spec_file
 from sim_bridge.campaign.store import ResultStore
 from sim_bridge.cli.rundir import new_run_dir, write_json
 
@@ -53,7 +53,7 @@ def open_new(spec_path: str, out: str | None) -> tuple[CampaignSpec, Path]:
     write_json(folder / "campaign.json", {"format": FORMAT, "name": spec.name, "digest": spec.digest,
                                           "spec": spec.raw, "base_scenario": spec.base_raw,
                                           "source_digest": source_digest()})
-    (folder / "spec.toml").write_text(Path(spec_path).read_text())
+    (folder / "spec.toml").write_text(spec_file(spec_path).read_text())
     return spec, folder
 
 

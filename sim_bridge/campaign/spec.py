@@ -32,6 +32,7 @@ import json
 import math
 import tomllib
 from dataclasses import dataclass
+from importlib import resources
 from pathlib import Path
 
 from fcs.mission import MissionError, read_toml
@@ -207,12 +208,26 @@ def _check_unique(dispersions, criteria) -> None:
         names.add(cr.name)
 
 
+def builtin_specs() -> list[str]:
+    folder = resources.files("sim_bridge.campaign") / "specs"
+    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+
+
+def spec_file(name_or_path: str | Path) -> Path:
+    """A spec file by path, or a built-in spec by name (sim_bridge/campaign/specs/, e.g. box-fig6)."""
+    path = Path(name_or_path)
+    if path.is_file() or path.suffix == ".toml" or str(name_or_path) not in builtin_specs():
+        return path
+    return Path(str(resources.files("sim_bridge.campaign") / "specs" / f"{name_or_path}.toml"))
+
+
 def load_spec(path: str | Path) -> CampaignSpec:
-    path = Path(path)
+    path = spec_file(path)
     try:
         raw = tomllib.loads(path.read_text())
     except OSError as exc:
-        raise SpecError(f"cannot read {path}: {exc.strerror}") from exc
+        raise SpecError(f"cannot read {path}: {exc.strerror} (built-in specs: {', '.join(builtin_specs())})") \
+            from exc
     except tomllib.TOMLDecodeError as exc:
         raise SpecError(f"cannot parse {path}: {exc}") from exc
     except MissionError as exc:

@@ -210,3 +210,39 @@ def test_spec_file_paths_and_resume_copies_hash_the_same(tmp_path):
     (tmp_path / "rel.toml").write_text('[campaign]\nbase = "mybase.toml"\nruns = 2\n')
     rel = load_spec(tmp_path / "rel.toml")
     assert rel.base["commands"]["speed_steps"] == [[0.0, 50.0]]
+
+
+def test_a_campaign_folder_is_not_reused_and_resume_refuses_another_spec(tmp_path):
+    from sim_bridge.campaign.orchestrate import open_new, open_resume
+    spec_path = write_spec(tmp_path / "s.toml", runs=3)
+    spec, folder = open_new(str(spec_path), str(tmp_path / "c"))
+    assert (folder / "campaign.json").is_file() and (folder / "spec.toml").read_text() == spec_path.read_text()
+    with pytest.raises(SpecError, match="already holds a campaign"):
+        open_new(str(spec_path), str(folder))
+    again, _ = open_resume(str(folder), None)                 # the folder's own copy of the spec
+    assert again.digest == spec.digest
+    assert open_resume(str(folder), str(spec_path))[0].digest == spec.digest
+    other = write_spec(tmp_path / "other.toml", runs=4)
+    with pytest.raises(SpecError, match="differs from the spec the campaign was started with"):
+        open_resume(str(folder), str(other))
+    with pytest.raises(SpecError, match="not a campaign folder"):
+        open_resume(str(tmp_path), None)
+
+
+def test_progress_counts_rate_and_eta(tmp_path):
+    import io
+
+    from sim_bridge.campaign.progress import Progress
+    out = io.StringIO()
+    p = Progress("c", 10, 4, tmp_path / "progress.json", out, log_every_s=0.0)
+    p.start()
+    p.count(True, False)
+    p.count(False, False)
+    p.count(None, True)
+    p.running, p.lost = 2, 1
+    p.update(force=True)
+    snap = p.snapshot()
+    assert (snap["done"], snap["passed"], snap["failed"], snap["errors"], snap["lost"]) == (7, 1, 1, 1, 1)
+    assert snap["runs_per_s"] > 0 and snap["eta_s"] == pytest.approx(3 / snap["runs_per_s"], abs=0.1)
+    assert "7/10 done (pass 1, fail 1, error 1)  running 2  lost 1" in out.getvalue()
+    assert (tmp_path / "progress.json").is_file()

@@ -64,6 +64,10 @@ def open_resume(folder: str, spec_path: str | None) -> tuple[CampaignSpec, Path]
     except (OSError, ValueError) as exc:
         raise SpecError(f"--resume {folder}: not a campaign folder (campaign.json: {exc})") from exc
     spec = parse_spec(meta["spec"], meta["name"], None, base_raw=meta["base_scenario"])
+    if meta.get("source_digest") not in (None, source_digest()):
+        raise SpecError(f"--resume {folder}: the campaign was started with other hsv-hil source code (digest "
+                        f"{meta['source_digest'][:12]}, now {source_digest()[:12]}); its rows would not be "
+                        "reproducible together: start a new campaign")
     if spec_path is not None:
         other = load_spec(spec_path)
         if other.digest != spec.digest:

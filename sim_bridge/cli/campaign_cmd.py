@@ -46,6 +46,9 @@ def main(args) -> int:
         return _error(f"--workers must be at least 1, got {args.workers}")
     if args.scheduler and args.workers is not None:
         return _error("--workers sets the size of the embedded cluster; an existing cluster (--scheduler) has its own")
+    if args.bench and (args.scheduler or args.resume or args.spec):
+        return _error("--bench measures embedded clusters of 1 and 2 workers on its own flights; it takes no SPEC, "
+                      "--scheduler or --resume")
     if args.bench:
         from sim_bridge.campaign.bench import main_bench
         return main_bench(args)

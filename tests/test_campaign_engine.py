@@ -91,6 +91,9 @@ def test_a_worker_killed_mid_campaign_costs_a_retry_never_a_row(spec, reference,
     assert_tables_identical(results(reference), t)
     pids = set(t.column("worker_pid").to_pylist())
     assert victim in pids and len(pids) >= 2
+    timing = json.loads((out / "report.json").read_text())["campaign"]["timing"]
+    assert timing["workers_departed"] == 1 and timing["workers_seen"] >= 2   # it died while the campaign ran
+    assert "1 worker(s) left during the campaign" in err
 
 
 def test_sigint_keeps_the_finished_runs_and_resume_completes_the_same_table(spec, reference, tmp_path):

@@ -108,7 +108,11 @@ class Engine:
             return None
 
     def threads(self) -> int:
-        return max(1, sum(self.client.nthreads().values()))
+        return max(1, sum(self.workers().values()))
+
+    def workers(self) -> dict[str, int]:
+        """{worker address: threads} of the workers connected now."""
+        return dict(self.client.nthreads())
 
     def wait_for_workers(self, n: int = 1, timeout_s: float = 60.0) -> None:
         try:

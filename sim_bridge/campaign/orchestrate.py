@@ -123,6 +123,10 @@ def execute(spec: CampaignSpec, folder: Path, opts: Options) -> int:
                     info["startup_s"] = round(time.monotonic() - t0, 3)
                     completed = session.run(eng, lambda: stop.signal is not None)
                     info["timing"] = session.timing(local=opts.scheduler is None)
+                    if session.departed_workers:
+                        print(f"campaign: {len(session.departed_workers)} worker(s) left during the campaign "
+                              f"(their runs in flight were run again elsewhere): "
+                              f"{', '.join(session.departed_workers)}", file=sys.stderr)
         finally:
             session.progress.running = 0
             session.progress.close()

@@ -24,6 +24,8 @@ class CampaignSession:
         self.plans: dict[int, tuple] = {}     # in flight: run index -> (seed, dispersed values)
         self.lost: list[tuple[int, str]] = []
         self.threads = 1
+        self.seen_workers: set[str] = set()
+        self.departed_workers: list[str] = []   # workers that left during the session (died, killed, lost)
         self.meter = LoadMeter()
         self.load: dict = {}
         self.acc = {"write_s": 0.0, "task_wall_s": 0.0, "task_cpu_s": 0.0, "flight_wall_s": 0.0, "rows": 0,
@@ -58,12 +60,18 @@ class CampaignSession:
         self.lost.append((i, f"{type(exc).__name__}: {exc}"))
         self.progress.lost += 1
 
+    def _poll_workers(self, engine) -> None:
+        now = engine.workers()
+        self.departed_workers += sorted(self.seen_workers - set(now) - set(self.departed_workers))
+        self.seen_workers |= set(now)
+        self.threads = max(1, sum(now.values()))
+
     def run(self, engine, should_stop) -> bool:
         """All runs left, on `engine`; False if stopped early."""
-        self.threads = engine.threads()
+        self._poll_workers(engine)
 
         def on_tick() -> None:
-            self.threads = engine.threads()
+            self._poll_workers(engine)
             self.progress.running = min(len(self.plans), self.threads)
             self.progress.update()
 
@@ -77,7 +85,10 @@ class CampaignSession:
             self.load = self.meter.stop()
 
     def timing(self, local: bool) -> dict:
-        return run_phase_timing(self.acc, self.load, self.threads, local)
+        out = run_phase_timing(self.acc, self.load, self.threads, local)
+        out["workers_seen"] = len(self.seen_workers)
+        out["workers_departed"] = len(self.departed_workers)
+        return out
 
 
 def run_phase_timing(acc: dict, load: dict, threads: int, local: bool) -> dict:

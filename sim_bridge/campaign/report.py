@@ -31,9 +31,14 @@ def _rate(k: int, n: int) -> dict:
 
 
 def numeric_params(spec: CampaignSpec, rows: list[dict]) -> dict[str, np.ndarray]:
-    """Dispersed columns with numbers that vary (booleans and strings are not on a numeric axis)."""
+    """Dispersed columns with numbers that vary (booleans and strings are not on a numeric axis, and
+    a seed is an identity, not a magnitude: integer dispersions of a key named *seed* are left out)."""
+    seeds = {c for d in spec.dispersions if d.kind == "integer" and d.parts and "seed" in str(d.parts[-1])
+             for c in d.columns()}
     out = {}
     for col in spec.dispersion_columns():
+        if col in seeds:
+            continue
         vals = [r.get(col) for r in rows]
         if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in vals):
             x = np.asarray(vals, dtype=float)

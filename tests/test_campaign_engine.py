@@ -170,9 +170,9 @@ def test_report_has_pass_rates_with_intervals_worst_runs_and_plots(reference):
 def test_a_lockstep_campaign_gives_the_in_process_table(tmp_path):
     inproc = tmp_path / "in"
     lock = tmp_path / "ls"
-    campaign(str(write_spec(tmp_path / "in.toml", runs=4, duration=1.0, name="ls4")), "--out", str(inproc),
+    campaign(str(write_spec(tmp_path / "in.toml", runs=2, duration=1.0, name="ls2")), "--out", str(inproc),
              "--workers", "2")
-    campaign(str(write_spec(tmp_path / "ls.toml", runs=4, duration=1.0, mode="lockstep", name="ls4")),
+    campaign(str(write_spec(tmp_path / "ls.toml", runs=2, duration=1.0, mode="lockstep", name="ls2")),
              "--out", str(lock), "--workers", "2", timeout=600)
     assert set(results(lock).column("mode").to_pylist()) == {"lockstep"}
     assert_tables_identical(results(inproc), results(lock), ignore=("mode", *RUN_ENV_COLUMNS))

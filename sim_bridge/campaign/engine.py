@@ -33,15 +33,18 @@ class EngineError(RuntimeError):
 
 @lru_cache(maxsize=1)
 def source_digest() -> str:
-    """SHA-256 over the project's source (fcs/ and sim_bridge/ .py, .toml, .xml): workers must fly the
-    same code as the campaign that sends them runs, or the table would not be reproducible."""
+    """SHA-256 over the project's source (fcs/ and sim_bridge/ .py, .toml, .xml; not the dialect module
+    generated at first use in fcs/link/_generated/): workers must fly the same code as the campaign that
+    sends them runs, or the table would not be reproducible."""
     import fcs
     import sim_bridge
     h = hashlib.sha256()
     for pkg in (fcs, sim_bridge):
         root = Path(pkg.__file__).parent
         for p in sorted(root.rglob("*")):
-            if p.suffix in (".py", ".toml", ".xml") and p.is_file() and "__pycache__" not in p.parts:
+            rel = p.relative_to(root).parts
+            skip = "__pycache__" in rel or any(part.startswith("_generated") for part in rel)
+            if p.suffix in (".py", ".toml", ".xml") and p.is_file() and not skip:
                 h.update(str(p.relative_to(root.parent)).encode())
                 h.update(p.read_bytes())
     return h.hexdigest()

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import os
 import sys
+from importlib import resources
 
 from fcs.config import ConfigError
 from fcs.mission import MissionError
@@ -15,7 +16,8 @@ EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
 def add_arguments(p) -> None:
     p.add_argument("spec", nargs="?", metavar="SPEC.toml",
-                   help="the campaign spec (optional with --resume: the folder keeps a copy)")
+                   help=f"the campaign spec file, or a built-in spec by name ({', '.join(_builtin_specs())}); "
+                        "optional with --resume (the folder keeps a copy)")
     p.add_argument("--out", help="campaign folder (default: a new folder logs/<stamp>-campaign-<name>/)")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="an existing Dask cluster, e.g. tcp://127.0.0.1:8786 (default: an embedded LocalCluster)")
@@ -34,6 +36,11 @@ def add_arguments(p) -> None:
                    help="--bench: runs per worker for each measurement (default 8)")
     p.add_argument("--bench-duration", type=float, default=60.0,
                    help="--bench: simulated seconds of each benchmark flight (default 60)")
+
+
+def _builtin_specs() -> list[str]:
+    folder = resources.files("sim_bridge.campaign") / "specs"
+    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
 
 
 def _error(msg: str) -> int:

@@ -79,7 +79,7 @@ class Progress:
 
     def update(self, force: bool = False) -> None:
         now = time.monotonic()
-        if self.path is not None and (force or now - self._last_json >= 0.2):
+        if self.path is not None and (force or now - self._last_json >= 0.5):
             self._last_json = now
             write_json(self.path, self.snapshot())
         if self.tty:

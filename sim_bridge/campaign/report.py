@@ -158,7 +158,11 @@ def format_markdown(rep: dict) -> str:
         params = ", ".join(f"{k} = {v}" for k, v in d.items() if k not in ("name", "dist", "key", "op"))
         lines.append(f"| {d['name']} | {d['dist']} | `{d['key']}` | {d['op']} | {params} |")
     for name, lst in rep["worst"].items():
-        lines += ["", f"## Worst runs: {name}", "", "| run | value | passed | re-fly |", "|---|---|---|---|"]
+        lines += ["", f"## Worst runs: {name}", ""]
+        if not lst:
+            lines.append("No run failed this criterion.")
+            continue
+        lines += ["| run | value | passed | re-fly |", "|---|---|---|---|"]
         for w in lst:
             lines.append(f"| {w['run']} | {_val(w['value'])} | {'yes' if w['passed'] else 'no'} | `{w['command']}` |")
     imp = rep["importance"]

@@ -70,8 +70,12 @@ class CampaignSession:
         """All runs left, on `engine`; False if stopped early."""
         self._poll_workers(engine)
 
+        last_poll = [time.monotonic()]
+
         def on_tick() -> None:
-            self._poll_workers(engine)
+            if time.monotonic() - last_poll[0] >= 1.0:   # a scheduler round trip: once a second is plenty
+                last_poll[0] = time.monotonic()
+                self._poll_workers(engine)
             self.progress.running = min(len(self.plans), self.threads)
             self.progress.update()
 

@@ -82,6 +82,9 @@ def run_campaign_bench(runs_per_worker: int = 8, duration_s: float = 60.0) -> di
             "two_workers": two, "scaling_efficiency": round(eff, 4),
             "engine_overhead_pct_1w": one["engine_overhead_pct"], "engine_overhead_pct_2w": two["engine_overhead_pct"],
             "one_worker_vs_serial": round(one["runs_per_s"] / serial["runs_per_s"], 4),
+            # CPU seconds a run costs with 1 worker / with 2 (1.0: two runs side by side do not slow each
+            # other down; independent of other work on the machine, unlike the throughput)
+            "cpu_per_run_1w_over_2w": round(one["task_cpu_mean_s"] / two["task_cpu_mean_s"], 4),
             "noisy_phases": noisy, "bench_wall_s": round(time.monotonic() - t0, 1)}
 
 
@@ -101,7 +104,9 @@ def format_campaign_bench(r: dict) -> str:
              f"(start-up {b['startup_s']} s)   overhead {b['engine_overhead_per_run_s'] * 1e3:.1f} ms/run = "
              f"{b['engine_overhead_pct']:.2f} %   row write {b['row_write_mean_ms']:.2f} ms   {load(b)}",
              f"  scaling efficiency       {r['scaling_efficiency']:.3f}  (2-worker / (2 x 1-worker); target >= 0.85)",
-             f"  1 worker / serial        {r['one_worker_vs_serial']:.3f}"]
+             f"  1 worker / serial        {r['one_worker_vs_serial']:.3f}",
+             f"  CPU per run 1w / 2w      {r['cpu_per_run_1w_over_2w']:.3f}  (1.0: runs side by side do not slow "
+             "each other; not affected by other work)"]
     if r["noisy_phases"]:
         lines.append(f"  WARNING: other work used more than {QUIET_LIMIT_CORES} cores during: "
                      f"{', '.join(r['noisy_phases'])}; measure again on a quiet machine")

@@ -28,6 +28,10 @@ from sim_bridge.cli.rundir import new_run_dir, write_json
 QUIET_LIMIT_CORES = 0.1
 
 
+class BenchInterrupted(RuntimeError):
+    """A measurement that did not run all its runs (stopped): its figures would mean nothing."""
+
+
 def bench_spec(runs: int, duration_s: float) -> dict:
     return {"campaign": {"name": "bench", "base": "fig6", "runs": runs, "seed": 1},
             "scenario": {"duration_s": duration_s},
@@ -63,7 +67,9 @@ def serial_baseline(runs: int, duration_s: float) -> dict:
 def engine_phase(workers: int, runs: int, duration_s: float, folder: Path) -> dict:
     spec = parse_spec(bench_spec(runs, duration_s), "bench")
     folder.mkdir(parents=True, exist_ok=True)
-    execute(spec, folder, Options(workers=workers, stream=io.StringIO(), log_every_s=1e9))
+    code = execute(spec, folder, Options(workers=workers, stream=io.StringIO(), log_every_s=1e9))
+    if code != 0:
+        raise BenchInterrupted(f"the {workers}-worker measurement ended with exit code {code}; no figures")
     import json
     camp = json.loads((folder / "report.json").read_text())["campaign"]
     return {"workers": workers, "startup_s": camp.get("startup_s"), **camp["timing"]}
@@ -119,7 +125,11 @@ def main_bench(args) -> int:
         print("hsv: error: --bench-runs must be >= 1 and --bench-duration positive")
         return 2
     folder = new_run_dir("campaign-bench", args.out)
-    r = run_campaign_bench(runs, args.bench_duration)
+    try:
+        r = run_campaign_bench(runs, args.bench_duration)
+    except BenchInterrupted as exc:
+        print(f"hsv campaign --bench: {exc}")
+        return 130
     write_json(folder / "campaign_bench.json", r)
     print(format_campaign_bench(r))
     print(f"  written                  {folder / 'campaign_bench.json'}")

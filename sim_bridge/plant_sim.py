@@ -2,7 +2,11 @@
 
 `PlantSim` is shared by the in-process runner and the `sim-bridge` process, so both produce the
 same numbers: `sample(out)` fills a SensorSample from the truth state through the sensor model,
-`apply(cmd)` latches an actuator command (zero-order hold), `advance()` integrates one step.
+`apply(cmd)` latches an actuator command (zero-order hold), `advance()` integrates one step (with
+the actuator model of sim_bridge.actuators: servo states inside the RK4 step, limits on the commands).
+The sample carries the actuator positions back (`elevator_applied_rad`: the servo's deflection, or the
+command within its limit; `throttle_applied`: beta_c within the throttle limits); with ideal actuators
+these are the latched commands.
 """
 from __future__ import annotations
 
@@ -12,6 +16,7 @@ import numpy as np
 
 from fcs.io_types import (VALID_ALPHA, VALID_GAMMA, VALID_H, VALID_Q, VALID_THETA, VALID_V,
                           ActuatorCommand, SensorSample)
+from sim_bridge.actuators import ActuatorSpec
 from sim_bridge.integrator import PlantIntegrator
 from sim_bridge.model import IX_ALPHA, IX_GAMMA, IX_H, IX_Q, IX_V
 from sim_bridge.params import PlantParams
@@ -29,10 +34,10 @@ DIVERGENCE_LIMITS = {"alpha_rad": math.radians(30.0), "gamma_rad": math.radians(
 
 class PlantSim:
     def __init__(self, params: PlantParams, x0, dt_s: float, suite: str = "full",
-                 substeps: int = 1, sensor_model=None, u0=None) -> None:
+                 substeps: int = 1, sensor_model=None, u0=None, actuators: ActuatorSpec | None = None) -> None:
         if suite not in SUITES:
             raise ValueError(f"unknown sensor suite {suite!r}; known: {', '.join(SUITES)}")
-        self.integ = PlantIntegrator(params, x0, substeps)
+        self.integ = PlantIntegrator(params, x0, substeps, actuators, 0.0 if u0 is None else float(u0[1]))
         self.dt_s = dt_s
         self.valid_mask = SUITES[suite]
         self.sensor_model = sensor_model
@@ -54,8 +59,12 @@ class PlantSim:
         out.t_us = self.t_us
         out.valid = self.valid_mask
         out.plant_flags = self.flags
-        out.elevator_applied_rad = self.elevator_rad  # actuator position feedback
-        out.throttle_applied = self.beta_c
+        if self.integ.ideal:
+            out.elevator_applied_rad = self.elevator_rad  # actuator position feedback
+            out.throttle_applied = self.beta_c
+        else:
+            out.elevator_applied_rad = self.integ.applied_elevator_rad(self.elevator_rad)
+            out.throttle_applied = self.integ.limited_throttle(self.beta_c)
         if self.sensor_model is None:
             out.V_fps = x[IX_V]
             out.h_ft = x[IX_H]

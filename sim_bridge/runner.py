@@ -38,7 +38,7 @@ class RunResult:
 def make_plant(sc: Scenario) -> PlantSim:
     sensor_model = make_sensor_model(sc.sensor_preset, sc.dt_s, sc.sensor_seed)
     return PlantSim(sc.plant, sc.initial_state(), sc.dt_s, sc.sensor_suite, sc.plant_substeps,
-                    sensor_model, sc.initial_inputs())
+                    sensor_model, sc.initial_inputs(), sc.actuators)
 
 
 def run_inprocess(sc: Scenario, quantise_wire: bool = True, wrap_estimator=None, after_step=None) -> RunResult:

@@ -1,7 +1,8 @@
 """Scenarios: small TOML files that say what to fly (section VII and users' own).
 
 A scenario gives the plant (preset and/or individual Table 1 deltas), the initial-state offsets
-from the nominal trim, the raw command steps, the estimator, the sensor suite, the duration and
+from the nominal trim, the raw command steps, the estimator, the sensor suite, the actuators
+(`[actuators]`: preset ideal | realistic and figures, sim_bridge.actuators), the duration and
 the time step, and optional flight-computer gain overrides ([fcs] tables, same keys as
 fcs.config.FcsConfig). The six paper scenarios ship in sim_bridge/scenarios/. Every key is checked
 before anything runs; errors name the key.
@@ -18,6 +19,7 @@ import numpy as np
 from fcs.config import FcsConfig
 from fcs.control.commands import CommandSchedule
 from fcs.mission import MissionError, mission_from_dict, number, read_toml, table
+from sim_bridge.actuators import ActuatorSpec, actuator_spec
 from sim_bridge.params import PARAM_NAMES, PlantParams, plant_params
 from sim_bridge.plant_sim import SUITES
 from sim_bridge.trim import H_TRIM_FT, V_TRIM_FPS, trim
@@ -44,6 +46,8 @@ class Scenario:
     sensor_suite: str = "full"
     sensor_preset: str = "ideal"
     sensor_seed: int = 1
+    actuators: ActuatorSpec = field(default_factory=ActuatorSpec)
+    actuator_preset: str = "ideal"
     source: str = ""  # the TOML file it was read from
 
     @property
@@ -98,13 +102,24 @@ def scenario_from_dict(d: dict, source: str = "") -> Scenario:
     seed = sens_t.get("seed", 1)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ScenarioError(f"sensors.seed must be a non-negative integer, got {seed!r}")
+    act_t = dict(d.get("actuators", {})) if isinstance(d.get("actuators", {}), dict) else None
+    if act_t is None:
+        raise ScenarioError("[actuators] must be a table")
+    act_preset = act_t.pop("preset", "ideal")
+    if not isinstance(act_preset, str):
+        raise ScenarioError(f"actuators.preset must be a string, got {act_preset!r}")
+    try:
+        actuators = actuator_spec(act_preset, mission.dt_s / substeps, **act_t)
+    except ValueError as exc:
+        raise ScenarioError(str(exc)) from exc
     desc = d.get("description", "")
     if not isinstance(desc, str):
         raise ScenarioError("description must be a string")
     return Scenario(name=mission.name, description=desc, duration_s=mission.duration_s, dt_s=mission.dt_s,
                     plant_substeps=substeps, plant=plant, plant_preset=preset, initial_offsets=offsets,
                     schedule=mission.schedule, fcs=mission.fcs, sensor_suite=suite,
-                    sensor_preset=sens_preset, sensor_seed=seed, source=source)
+                    sensor_preset=sens_preset, sensor_seed=seed, actuators=actuators,
+                    actuator_preset=act_preset, source=source)
 
 
 def builtin_names() -> list[str]:

@@ -12,6 +12,10 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from fcs.config_estimators import RBFConfig, SMOConfig, UKFConfig  # noqa: F401 (re-exported)
+from fcs.hardware import (ACTUATORS, DATASHEETS, ActuatorKnowledge, SensorDatasheet, check_actuators,
+                          check_datasheet)
+
 
 class ConfigError(ValueError):
     """A configuration value that cannot be used; the message names the dotted key."""
@@ -27,9 +31,11 @@ class CommandFilterConfig:
 
 @dataclass(frozen=True)
 class GuidanceConfig:
-    """Flight-path demand of eq (24): gamma_d = asin(-k_hf (h - h_d) / V)."""
+    """Flight-path demand of eq (24): gamma_d = asin(-k_hf (h - h_d) / V) (law "paper"), or with the
+    filtered demand's rate fed forward, asin((h_d' - k_hf (h - h_d)) / V) (law "feedforward")."""
 
     k_hf_per_s: float = 0.15
+    law: str = "paper"
 
 
 @dataclass(frozen=True)
@@ -43,19 +49,26 @@ class PIConfig:
 
 
 @dataclass(frozen=True)
-class RBFConfig:
-    """Gaussian RBF network of eq (27): centres on an even grid over [lo, hi]^dims, width sigma.
+class CommandFilteredConfig:
+    """The limit-aware DSC (fcs.control.dsc_limited): second-order command filters with magnitude and
+    rate limits in place of the 5 ms filters (38), (42), compensated tracking errors for the update
+    laws (command-filtered backstepping, Farrell et al. 2009), the elevator within the actuator's
+    position and rate limits, and a start-up fade from the trim elevator.
 
-    gain is the diagonal of Gamma, leakage is the sigma-modification eta of the update law.
+    wn2/wn3: natural frequencies of the pitch and pitch-rate command filters [rad/s], zeta their
+    damping; theta_rate_limit: |theta_c'| [rad/s]; q_limit: |q_c| [rad/s]; q_rate_limit: |q_c'|
+    [rad/s^2]; startup_fade_s: the elevator goes from the trim elevator to the law's over this time
+    (adaptation held meanwhile); compensate: the compensated errors v_i = S_i - xi_i drive the networks.
     """
 
-    dims: int
-    centres_per_dim: int
-    lo: float
-    hi: float
-    sigma: float
-    gain: float
-    leakage: float
+    wn2_radps: float = 15.0
+    wn3_radps: float = 15.0
+    zeta: float = 1.0
+    theta_rate_limit_radps: float = 0.17   # 10 deg/s
+    q_limit_radps: float = 0.17            # 10 deg/s
+    q_rate_limit_radps2: float = 0.52      # 30 deg/s^2
+    startup_fade_s: float = 1.0
+    compensate: bool = True
 
 
 @dataclass(frozen=True)
@@ -76,98 +89,10 @@ class DSCConfig:
     g1: RBFConfig = RBFConfig(1, 5, -3.0, 3.0, 2.0, 50.0, 0.001)    # g1^-1, eq (34), eta_2
     gf3: RBFConfig = RBFConfig(4, 3, -1.0, 1.0, 6.0, 50.0, 0.001)   # g3^-1 f3, eq (46), eta_3
     g3: RBFConfig = RBFConfig(1, 5, 0.0, 0.8, 6.0, 50.0, 0.001)     # g3^-1, eq (47), eta_4
-
-
-@dataclass(frozen=True)
-class SMOConfig:
-    """Sliding mode observer, eqs (78)-(81) and NN form (96)-(99), gains of sections VI, VII.b."""
-
-    eta1_ob: float = 1.95     # [1/s]
-    eta2_ob: float = 1.5      # [1/s]
-    eta3_ob: float = 0.0001   # [rad/(ft s)]
-    eta4_ob: float = 0.0082
-    k_h: float = 1000.0       # [ft/s]
-    k_q: float = 0.1          # [rad/s^2]
-    k_gamma: float = 1.0      # [rad/s]
-    k_alpha: float = 1.52     # [rad/s]
-    phi_h_ft: float = 0.75    # boundary layer of sat(h~/Phi_h)
-    phi_q_radps: float = 1.0  # boundary layer of sat(q~/Phi_q)
-    V_norm_fps: float = 15160.0
-    # Rate in (81)/(99): "q" (measured, as the error dynamics (89) assume; gives the poles of ERRATA E14,
-    # -0.80 +- 0.52j) or "q_hat" (as printed in (81), (99) and (124); slow poles -1.37 and -0.23).
-    alpha_rate_source: str = "q"
-    # NN form (96)-(99): f_qc(gamma^, theta^, q, dE, V) and f_gammac(gamma^, theta^, V), section VII.b
-    # qc: 2 centres per dimension (N = 32). The paper gives no count; with 3 (N = 243) the q^
-    # adaptation loop has omega ~ sqrt(Gamma_qc |xi|^2) ~ 51 rad/s at damping ~0.016 and rings at 8 Hz.
-    qc: RBFConfig = RBFConfig(5, 2, -0.2, 0.2, 2.0, 300.0, 0.001)    # Gamma_qc, eta_5
-    gammac: RBFConfig = RBFConfig(3, 3, 0.0, 2.0, 2.0, 9000.0, 1e-5)  # Gamma_gammac, eta_6
-
-
-@dataclass(frozen=True)
-class UKFConfig:
-    """Unscented Kalman filter estimator (fcs.estimation.ukf), paper units.
-
-    State: V [ft/s], h [ft], gamma [rad], alpha [rad], q [rad/s] and five first-order Gauss-Markov
-    parameters: k_aero, the relative error of rho S / m that scales lift, drag and thrust [-];
-    b_gamma on gamma_dot [rad/s] (lift), b_q on q_dot [rad/s^2] (pitching moment), and the sensor
-    biases b_theta on the INS pitch [rad] and b_gyro on the rate gyro [rad/s]. The mean is propagated
-    at the loop rate (explicit Euler on the nominal model of fcs.estimation.onboard_model); the
-    filterpy predict/update runs at `correct_rate_hz` on the measurement residuals averaged over the
-    interval. 1 / (correct_rate_hz * dt_s) must be an integer.
-
-    sigma_*: 1-sigma noise of one measurement sample (R is sigma^2 / samples averaged). The defaults
-    suit the `ideal` sensors (float32 wire only); for other sensors set them from the datasheet
-    (sim_bridge.compare does this for the `realistic` preset).
-    delay_*_s: measurement delay compensated in h(x): h(t - d) = h - d V sin(gamma),
-    theta(t - d) = theta - d q.
-    proc_*_rts: process noise of each kinematic state as its 1-sigma random-walk growth [unit/sqrt(s)].
-    k_aero_sigma, bias_*_sigma: steady-state 1 sigma of each parameter; *_tau_s: its correlation time [s].
-    init_sigma_*: initial 1 sigma after a reset (V, h, q start at the measurement, gamma at 0,
-    alpha at trim.alpha_rad or theta - gamma when theta is measured; the parameters at 0 with their
-    steady-state sigma).
-    With V, h, q only, alpha and the lift scale are separable only through thrust changes and
-    manoeuvres; in steady flight alpha rests on the lift model within the k_aero / b_gamma priors.
-    ut_*: Merwe scaled sigma points (alpha, beta, kappa). engine_*: the nominal engine of eq (11),
-    driven by the throttle command, gives the thrust of the process model (ERRATA E2).
-    blend_time_s: each correction reaches the output linearly over this time (0: at once), so gamma^
-    and alpha^ have no steps (the DSC differentiates them twice through its 5 ms filters); the filter's
-    own mean jumps as usual. use_measured_q: output the gyro's q (as the SMOs do), not the filtered one.
-    """
-
-    correct_rate_hz: float = 50.0
-    blend_time_s: float = 0.3
-    use_measured_q: bool = True
-    sigma_V_fps: float = 0.01
-    sigma_h_ft: float = 0.01
-    sigma_q_radps: float = 1.0e-5
-    sigma_theta_rad: float = 1.0e-5
-    delay_h_s: float = 0.0
-    delay_theta_s: float = 0.0
-    proc_V_fps_rts: float = 0.05
-    proc_h_ft_rts: float = 0.01
-    proc_gamma_rad_rts: float = 3.0e-5
-    proc_alpha_rad_rts: float = 1.0e-5
-    proc_q_radps_rts: float = 1.0e-4
-    k_aero_sigma: float = 0.15
-    k_aero_tau_s: float = 600.0
-    bias_gamma_sigma_radps: float = 3.0e-4
-    bias_gamma_tau_s: float = 20.0
-    bias_q_sigma_radps2: float = 0.5
-    bias_q_tau_s: float = 5.0
-    bias_theta_sigma_rad: float = 1.0e-5
-    bias_theta_tau_s: float = 600.0
-    bias_gyro_sigma_radps: float = 1.0e-6
-    bias_gyro_tau_s: float = 600.0
-    init_sigma_V_fps: float = 1.0
-    init_sigma_h_ft: float = 1.0
-    init_sigma_gamma_rad: float = 0.01
-    init_sigma_alpha_rad: float = 0.035
-    init_sigma_q_radps: float = 1.0e-3
-    ut_alpha: float = 1.0
-    ut_beta: float = 2.0
-    ut_kappa: float = 0.0
-    engine_xi: float = 0.7
-    engine_wn_radps: float = 20.0
+    # "paper": (30)-(50) as printed; "limit-aware": fcs.control.dsc_limited; "auto": limit-aware when
+    # the flight computer knows of actuator limits (fcs.config.FcsConfig.actuators), else paper.
+    law: str = "auto"
+    cf: CommandFilteredConfig = field(default_factory=CommandFilteredConfig)
 
 
 @dataclass(frozen=True)
@@ -200,10 +125,22 @@ class FcsConfig:
     dsc: DSCConfig = field(default_factory=DSCConfig)
     smo: SMOConfig = field(default_factory=SMOConfig)
     ukf: UKFConfig = field(default_factory=UKFConfig)
+    datasheet: SensorDatasheet = field(default_factory=SensorDatasheet)   # fcs.hardware
+    actuators: ActuatorKnowledge = field(default_factory=ActuatorKnowledge)
+
+    @property
+    def dsc_law(self) -> str:
+        """The DSC law in use: dsc.law, with "auto" resolved from the known actuator limits."""
+        if self.dsc.law != "auto":
+            return self.dsc.law
+        return "paper" if self.actuators.is_ideal else "limit-aware"
 
 
 ESTIMATORS = ("truth", "smo-model", "smo-nn", "ukf")
 WEIGHT_INITS = ("zero", "trim")
+DSC_LAWS = ("auto", "paper", "limit-aware")
+GUIDANCE_LAWS = ("paper", "feedforward")
+PRESET_TABLES = {"datasheet": DATASHEETS, "actuators": ACTUATORS}  # tables that take `preset = "..."`
 
 
 def smo_euler_dt_limit_s(smo: SMOConfig) -> float:
@@ -225,6 +162,8 @@ def _check(cfg: FcsConfig) -> None:
         positive(f"{name}.gain", f.gain)
         positive(f"{name}.pole_radps", f.pole_radps)
     positive("guidance.k_hf_per_s", cfg.guidance.k_hf_per_s)
+    if cfg.guidance.law not in GUIDANCE_LAWS:
+        raise ConfigError(f"guidance.law must be one of {', '.join(GUIDANCE_LAWS)}, got {cfg.guidance.law!r}")
     for k in ("kp_per_fps", "ki_per_fps_s"):
         v = getattr(cfg.pi, k)
         if not (math.isfinite(v) and v >= 0):
@@ -236,6 +175,22 @@ def _check(cfg: FcsConfig) -> None:
         positive(f"dsc.{k}", getattr(d, k))
     if d.weight_init not in WEIGHT_INITS:
         raise ConfigError(f"dsc.weight_init must be one of {', '.join(WEIGHT_INITS)}, got {d.weight_init!r}")
+    if d.law not in DSC_LAWS:
+        raise ConfigError(f"dsc.law must be one of {', '.join(DSC_LAWS)}, got {d.law!r}")
+    for k in ("wn2_radps", "wn3_radps", "zeta", "theta_rate_limit_radps", "q_limit_radps", "q_rate_limit_radps2"):
+        positive(f"dsc.cf.{k}", getattr(d.cf, k))
+    if not (math.isfinite(d.cf.startup_fade_s) and 0.0 <= d.cf.startup_fade_s <= 10.0):
+        raise ConfigError(f"dsc.cf.startup_fade_s must lie in [0, 10] s, got {d.cf.startup_fade_s!r}")
+    if max(d.cf.wn2_radps, d.cf.wn3_radps) * cfg.dt_s > 0.5:
+        raise ConfigError("dsc.cf.wn2_radps and wn3_radps must be at most 0.5 / dt_s (the filters are stepped at dt_s)")
+    try:
+        check_datasheet(cfg.datasheet)
+        check_actuators(cfg.actuators)
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from exc
+    a = cfg.actuators
+    if not (max(a.throttle_min, cfg.pi.throttle_min) <= cfg.trim.throttle <= min(a.throttle_max, cfg.pi.throttle_max)):
+        raise ConfigError("trim.throttle must lie within the throttle limits (pi.throttle_*, actuators.throttle_*)")
     nets = {"dsc.gf1": (d.gf1, 3), "dsc.g1": (d.g1, 1), "dsc.gf3": (d.gf3, 4), "dsc.g3": (d.g3, 1),
             "smo.qc": (cfg.smo.qc, 5), "smo.gammac": (cfg.smo.gammac, 3)}
     for key, (net, dims) in nets.items():
@@ -325,9 +280,25 @@ def _merge(obj, overrides: dict, prefix: str):
     return dataclasses.replace(obj, **changes)
 
 
+def _apply_presets(base: FcsConfig, overrides: dict) -> tuple[FcsConfig, dict]:
+    """`preset = "name"` in the datasheet / actuators tables: start that table from the preset."""
+    out = dict(overrides)
+    for key, presets in PRESET_TABLES.items():
+        t = out.get(key)
+        if isinstance(t, dict) and "preset" in t:
+            t = dict(t)
+            name = t.pop("preset")
+            if name not in presets:
+                raise ConfigError(f"{key}.preset must be one of {', '.join(presets)}, got {name!r}")
+            base = dataclasses.replace(base, **{key: presets[name]})
+            out[key] = t
+    return base, out
+
+
 def load_config(overrides: dict | None = None, base: FcsConfig | None = None) -> FcsConfig:
     """The configuration `base` (default: the paper's) with `overrides` applied and checked."""
-    cfg = _merge(base or FcsConfig(), overrides or {}, "")
+    base, overrides = _apply_presets(base or FcsConfig(), overrides or {})
+    cfg = _merge(base, overrides, "")
     _check(cfg)
     return cfg
 

@@ -2,8 +2,11 @@
 
 A scenario TOML (see sim_bridge/scenarios/) holds both sides. The flight computer reads only
 `name`, `duration_s`, `dt_s`, `[commands]` (the raw altitude and speed steps) and `[fcs]` (gain
-overrides, estimator); the plant-side tables (`plant`, `initial`, `sensors`, `plant_substeps`,
-`description`) are accepted and ignored here. Every key the flight computer reads is checked, and
+overrides, estimator); the plant-side tables (`plant`, `initial`, `sensors`, `actuators`,
+`plant_substeps`, `description`) are accepted and not checked here, with two hints read: the
+flight computer was built for the hardware it flies, so `[sensors] preset` selects its sensor
+datasheet and the `[actuators]` table its actuator figures (fcs.hardware), unless `[fcs.datasheet]`
+/ `[fcs.actuators]` name a preset of their own (their other keys override either way). Every key the flight computer reads is checked, and
 errors name the key. `sim_bridge.scenario` builds on these functions, so both sides parse a file
 the same way.
 """
@@ -16,8 +19,9 @@ from pathlib import Path
 
 from fcs.config import ConfigError, FcsConfig, load_config
 from fcs.control.commands import CommandSchedule
+from fcs.hardware import ACTUATORS, DATASHEETS, PLANT_ACTUATOR_KEYS
 
-PLANT_SIDE_KEYS = frozenset({"description", "plant", "initial", "sensors", "plant_substeps"})
+PLANT_SIDE_KEYS = frozenset({"description", "plant", "initial", "sensors", "actuators", "plant_substeps"})
 FCS_SIDE_KEYS = frozenset({"name", "duration_s", "dt_s", "commands", "fcs"})
 
 
@@ -87,7 +91,7 @@ def mission_from_dict(d: dict) -> Mission:
     over = d.get("fcs", {})
     if not isinstance(over, dict):
         raise MissionError("[fcs] must be a table")
-    over = dict(over)
+    over = _with_hardware_hints(dict(over), d)
     over.setdefault("dt_s", dt)
     if over["dt_s"] != dt:
         raise MissionError("fcs.dt_s must equal dt_s (the controller runs once per plant step)")
@@ -96,6 +100,27 @@ def mission_from_dict(d: dict) -> Mission:
     except ConfigError as exc:
         raise MissionError(f"fcs: {exc}") from exc
     return Mission(name, duration, dt, schedule, cfg)
+
+
+def _with_hardware_hints(over: dict, d: dict) -> dict:
+    """[fcs] overrides with the datasheet and actuator defaults the plant-side tables imply."""
+    sens, act = d.get("sensors", {}), d.get("actuators", {})
+    hint = sens.get("preset") if isinstance(sens, dict) else None
+    ds = over.get("datasheet", {})
+    if isinstance(ds, dict) and "preset" not in ds and hint in DATASHEETS and hint != "ideal":
+        over["datasheet"] = {"preset": hint, **ds}
+    fa = over.get("actuators", {})
+    if isinstance(act, dict) and act and isinstance(fa, dict) and "preset" not in fa:
+        preset = act.get("preset", "ideal")
+        implied: dict = {"preset": preset} if preset in ACTUATORS else {}
+        for key, (name, scale) in PLANT_ACTUATOR_KEYS.items():
+            if key in act:
+                v = act[key]
+                if isinstance(v, bool) or not isinstance(v, (int, float)):
+                    raise MissionError(f"actuators.{key} must be a number, got {v!r}")
+                implied[name] = float(v) * scale
+        over["actuators"] = {**implied, **fa}
+    return over
 
 
 def read_toml(path: str | Path) -> dict:

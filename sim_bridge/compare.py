@@ -3,8 +3,9 @@
 Rows (sim_bridge.compare_run.ROWS): truth (gamma, alpha measured; the reference), smo-model, smo-nn,
 ukf (V, h, q) and ukf+ins (V, h, q and the INS pitch theta). Each row flies fig6 (2000 ft step) and
 fig7 (100 ft/s step) on the `nominal` and `paper-corner` plants with the chosen sensor preset (same
-seed for all rows, so every estimator sees the same noise); with `realistic` sensors the UKF is
-configured from the sensor datasheet (compare_run.ukf_overrides_for_sensors). The runs go to a
+seed for all rows, so every estimator sees the same noise); the flight computer gets the matching
+sensor datasheet and the UKF its tuning from it (fcs.estimation.ukf_tuning), as in every mode. The
+actuators are the scenarios' (ideal). The runs go to a
 process pool (2 workers by default, one per core). Writes compare.json, compare.md and one PNG per
 (scenario, plant) into the run folder.
 """

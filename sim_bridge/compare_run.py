@@ -9,7 +9,6 @@ filter is consistent). Returns a plain dict (picklable for the process pool).
 """
 from __future__ import annotations
 
-import math
 import time
 
 import numpy as np
@@ -18,7 +17,6 @@ from filterpy.stats import NEES
 from sim_bridge.metrics import ESTIMATE_FROM_S, compute_metrics
 from sim_bridge.runner import run_inprocess
 from sim_bridge.scenario import Scenario, load_scenario
-from sim_bridge.sensors import PRESETS, SensorSpec
 
 # Compared rows: label -> (estimator, sensor suite). Truth needs gamma and alpha measured.
 ROWS = {
@@ -31,28 +29,16 @@ ROWS = {
 PLOT_DECIMATION = 10  # keep every 10th sample (100 Hz) of the histories returned for the plots
 
 
-def ukf_overrides_for_sensors(spec: SensorSpec, dt_s: float) -> dict:
-    """fcs.ukf settings from a sensor datasheet: per-sample 1 sigma (noise and quantisation), the INS
-    pitch and gyro biases (1 sigma of the b_theta, b_gyro states) and the h and theta delays."""
-    def sigma(ch, floor):
-        return max(floor, math.sqrt(ch.noise_sigma ** 2 + ch.quantum ** 2 / 12.0))
-    return {"sigma_V_fps": sigma(spec.V_fps, 0.01), "sigma_h_ft": sigma(spec.h_ft, 0.01),
-            "sigma_q_radps": sigma(spec.q_radps, 1e-5), "sigma_theta_rad": sigma(spec.theta_rad, 1e-5),
-            "bias_theta_sigma_rad": max(1e-5, abs(spec.theta_rad.bias)),
-            "bias_gyro_sigma_radps": max(1e-6, abs(spec.q_radps.bias)),
-            "delay_h_s": spec.h_ft.delay_samples * dt_s, "delay_theta_s": spec.theta_rad.delay_samples * dt_s}
-
-
 def build_scenario(scenario: str, plant_preset: str, row: str, sensors: str,
                    duration_s: float | None = None, seed: int = 1) -> Scenario:
-    """Built-in `scenario` with the plant, estimator row and sensor preset of one comparison run."""
+    """Built-in `scenario` with the plant, estimator row and sensor preset of one comparison run.
+
+    The flight computer's sensor datasheet follows the sensor preset (fcs.mission), and the UKF's
+    tuning follows the datasheet inside the law (fcs.estimation.ukf_tuning), as in every other mode."""
     if row not in ROWS:
         raise ValueError(f"unknown comparison row {row!r}; known: {', '.join(ROWS)}")
     estimator, suite = ROWS[row]
     fcs: dict = {"estimator": estimator}
-    if estimator == "ukf" and sensors in PRESETS:
-        sc0 = load_scenario(scenario)
-        fcs["ukf"] = ukf_overrides_for_sensors(PRESETS[sensors], sc0.dt_s)
     return load_scenario(scenario, fcs=fcs, plant={"preset": plant_preset},
                          sensors={"suite": suite, "preset": sensors, "seed": seed}, duration_s=duration_s)
 
@@ -85,14 +71,17 @@ class TimedEstimator:
     def set_state(self, d: dict) -> None:
         self.inner.set_state(d)
 
-    def output(self, s, est) -> None:
+    def sync(self, n: int, dt_s: float) -> None:
+        self.inner.sync(n, dt_s)
+
+    def output(self, s, est, lag: int = 0) -> None:
         t0 = time.perf_counter_ns()
-        self.inner.output(s, est)
+        self.inner.output(s, est, lag)
         self._out_ns = time.perf_counter_ns() - t0
 
-    def advance(self, s, elevator_rad: float, throttle: float, dt_s: float) -> None:
+    def advance(self, s, elevator_rad: float, throttle: float, dt_s: float, lag: int = 0, fresh: bool = True) -> None:
         t0 = time.perf_counter_ns()
-        self.inner.advance(s, elevator_rad, throttle, dt_s)
+        self.inner.advance(s, elevator_rad, throttle, dt_s, lag, fresh)
         t1 = time.perf_counter_ns()
         if self.n_loop < len(self.loop_ns):
             self.loop_ns[self.n_loop] = self._out_ns + (t1 - t0)

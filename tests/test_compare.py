@@ -7,7 +7,8 @@ import pytest
 
 from sim_bridge.cli.main import main as hsv_main
 from sim_bridge.compare import PLANTS, SCENARIOS, jobs
-from sim_bridge.compare_run import ROWS, build_scenario, ukf_overrides_for_sensors
+from fcs.estimation.ukf_tuning import ukf_tuning
+from sim_bridge.compare_run import ROWS, build_scenario
 from sim_bridge.sensors import REALISTIC
 
 DURATION_S = 6.0   # > 5 s, so the estimate errors (t >= 5 s) exist
@@ -62,15 +63,17 @@ def test_markdown_table_and_plots_are_written(compare_dir):
 
 
 def test_ukf_is_tuned_from_the_sensor_datasheet():
-    o = ukf_overrides_for_sensors(REALISTIC, 0.001)
-    assert o["sigma_h_ft"] == pytest.approx(math.sqrt(2.0 ** 2 + 0.1 ** 2 / 12))
-    assert o["delay_h_s"] == pytest.approx(0.020) and o["delay_theta_s"] == pytest.approx(0.005)
-    assert o["bias_theta_sigma_rad"] == pytest.approx(REALISTIC.theta_rad.bias)
+    # The tuning is derived inside the law from the flight computer's datasheet (fcs.estimation.ukf_tuning);
+    # the realistic sensor preset of a comparison run brings the matching datasheet (fcs.mission).
     sc = build_scenario("fig6", "nominal", "ukf", "realistic", 1.0)
-    assert sc.fcs.ukf.sigma_q_radps == pytest.approx(o["sigma_q_radps"])
+    o = ukf_tuning(sc.fcs)
+    assert o.sigma_h_ft == pytest.approx(math.sqrt(2.0 ** 2 + 0.1 ** 2 / 12))
+    assert o.delay_h_s == pytest.approx(0.020) and o.delay_theta_s == pytest.approx(0.005)
+    assert o.bias_theta_sigma_rad == pytest.approx(REALISTIC.theta_rad.bias)
+    assert o.sigma_q_radps == pytest.approx(math.sqrt(REALISTIC.q_radps.noise_sigma ** 2 + 1e-4 ** 2 / 12))
     assert sc.sensor_preset == "realistic" and sc.sensor_suite == "air-data"
     ideal = build_scenario("fig6", "nominal", "ukf", "ideal", 1.0)
-    assert ideal.fcs.ukf.sigma_h_ft == 0.01     # the defaults (ideal sensors)
+    assert ukf_tuning(ideal.fcs).sigma_h_ft == 0.01     # the defaults (ideal sensors)
 
 
 def test_bad_input_is_refused_with_a_clear_error(tmp_path, capsys):

@@ -36,6 +36,7 @@ from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
 from fcs.config import FcsConfig, ukf_correction_period_steps
 from fcs.estimation import onboard_model as om
 from fcs.estimation.sample_check import check_sample
+from fcs.estimation.ukf_tuning import ukf_tuning
 from fcs.estimation.ukf_model import (IX_ALPHA, IX_BGYRO, IX_BTH, IX_GAMMA, IX_H, IX_Q, IX_V, N_X,
                                       NominalEngine, derivative, measurement, process_noise_diag,
                                       propagate_heun)
@@ -52,8 +53,9 @@ class UKFEstimator:
     required_valid = VALID_SMO
 
     def __init__(self, cfg: FcsConfig, auto_correct: bool = True) -> None:
-        u = cfg.ukf
+        u = self.tuning = ukf_tuning(cfg)     # cfg.ukf with the sensor datasheet applied
         self.cfg = cfg
+        self._use_measured_q = u.use_measured_q
         self.dt_s = cfg.dt_s
         self.period_steps = ukf_correction_period_steps(cfg)
         self.blend_steps = int(round(u.blend_time_s / cfg.dt_s))
@@ -88,6 +90,7 @@ class UKFEstimator:
         self._n_prop = 0                       # loop steps propagated since the last correction
         self._last_dE = cfg.trim.elevator_rad
         self._last_thr = cfg.trim.throttle
+        self._d = (0.0,) * N_X                 # the mean's derivative at the last step (extrapolation)
         self._next_step: int | None = None
         self._good = [0.0, 0.0, 0.0, 0.0]      # last accepted V, h, q, theta
         self._good_theta = False
@@ -139,20 +142,35 @@ class UKFEstimator:
         if self.initialised:
             self._init_state(blend=False)
 
-    def output(self, s: SensorSample, est) -> None:
+    def sync(self, n: int, dt_s: float) -> None:
+        """n missed cycles: propagate over them with the commands held (the mean keeps the time base)."""
+        if self._next_step is not None and self.initialised:
+            self._catch_up(self._next_step + n, dt_s)
+
+    def output(self, s: SensorSample, est, lag: int = 0) -> None:
         x, o = self.xf, self._off
         est.V_fps = x[IX_V] - o[IX_V]
         est.h_ft = x[IX_H] - o[IX_H]
         est.gamma_rad = x[IX_GAMMA] - o[IX_GAMMA]
         est.alpha_rad = x[IX_ALPHA] - o[IX_ALPHA]
         est.theta_rad = est.gamma_rad + est.alpha_rad
-        if self.cfg.ukf.use_measured_q and self.check(s) < 0:
-            est.q_radps = s.q_radps
+        if self._use_measured_q and self.check(s) < 0:
+            est.q_radps = s.q_radps + lag * self.dt_s * self._d[IX_Q] if lag else s.q_radps
         else:
             est.q_radps = x[IX_Q] - o[IX_Q]
 
-    def advance(self, s: SensorSample, elevator_rad: float, throttle: float, dt_s: float) -> None:
-        """Use sample `s` (if it passes the check) and propagate to the next sample."""
+    def advance(self, s: SensorSample, elevator_rad: float, throttle: float, dt_s: float,
+                lag: int = 0, fresh: bool = True) -> None:
+        """Use sample `s` (if fresh and it passes the check) and propagate to the next cycle.
+
+        The cycle is sample step + lag; a sample `lag` cycles old is compared with the mean taken back
+        by lag * dt along its last derivative (the delays of the measurement model grow by as much)."""
+        if not fresh:
+            if self.initialised:
+                self._catch_up(s.step + lag, dt_s)
+                self._propagate(elevator_rad, throttle, dt_s)
+                self._next_step = s.step + lag + 1
+            return
         reason = self.check(s)
         if not self.initialised:
             if reason >= 0:
@@ -162,17 +180,18 @@ class UKFEstimator:
             self._remember(s)
             self._init_state(blend=False)
             self.initialised = True
-            self._next_step = s.step
-        self._catch_up(s.step, dt_s)
+            self._next_step = s.step + lag
+        now = s.step + lag
+        self._catch_up(now, dt_s)
         if reason >= 0:
             self.input_rejects[reason] += 1
         else:
             self._remember(s)
-            self._accumulate(s)
+            self._accumulate(s, lag * dt_s)
         if self.auto_correct and self._n_prop >= self.period_steps:
-            self.correct(s.step)
+            self.correct(now)
         self._propagate(elevator_rad, throttle, dt_s)
-        self._next_step = s.step + 1
+        self._next_step = now + 1
 
     def networks(self) -> dict:
         return {}
@@ -294,8 +313,20 @@ class UKFEstimator:
         g[3] = s.theta_rad if self._good_theta else 0.0
         self._have_good = True
 
-    def _accumulate(self, s: SensorSample) -> None:
+    def _accumulate(self, s: SensorSample, age_s: float = 0.0) -> None:
+        """Residuals of sample `s` against the mean; age_s > 0: the sample is that much older than the
+        mean, which is taken back along its last derivative (V, q) or by a longer delay (h, theta)."""
         x, r = self.xf, self._res
+        if age_s:
+            d = self._d
+            r[0] += s.V_fps - (x[IX_V] - age_s * d[IX_V])
+            r[1] += s.h_ft - (x[IX_H] - (self._delay_h + age_s) * x[IX_V] * math.sin(x[IX_GAMMA]))
+            r[2] += s.q_radps - (x[IX_Q] - age_s * d[IX_Q] + x[IX_BGYRO])
+            self._n_res += 1
+            if s.valid & VALID_THETA:
+                r[3] += s.theta_rad - (x[IX_GAMMA] + x[IX_ALPHA] + x[IX_BTH] - (self._delay_theta + age_s) * x[IX_Q])
+                self._n_theta += 1
+            return
         r[0] += s.V_fps - x[IX_V]
         r[1] += s.h_ft - (x[IX_H] - self._delay_h * x[IX_V] * math.sin(x[IX_GAMMA]))
         r[2] += s.q_radps - (x[IX_Q] + x[IX_BGYRO])
@@ -309,7 +340,7 @@ class UKFEstimator:
         if not x[IX_V] > 1.0:      # the model divides by V; also catches NaN: start again from measurements
             self._covariance_reset()
         beta = self.engine.beta
-        d = derivative(x, dE, om.thrust_lbf(x[IX_V], beta), self._inv_tau)
+        d = self._d = derivative(x, dE, om.thrust_lbf(x[IX_V], beta), self._inv_tau)
         for i in range(N_X):
             x[i] += dt * d[i]
         self.engine.step(throttle, dt)

@@ -3,14 +3,24 @@
 `FlightComputer.step(sample, tick)` is one 1 kHz cycle and a pure step function of (state,
 measurement, time step): the mission time is tick * dt_s (injected), no clock is read, nothing is
 printed, logged or allocated. Order within a cycle (zero-order hold on the commands):
-  1. input check of the sample (non-finite / out-of-range / missing channel -> rejected and
+  1. input check of a new sample (non-finite / out-of-range / missing channel -> rejected and
      counted, the last command is held, nothing is fed to the estimator or controllers);
-  2. the estimate for this sample (truth or observer): the controllers use its h, V, q and
+  2. the estimate for this cycle (truth or observer): the controllers use its h, V, q and
      gamma, alpha (measured values pass straight through for truth and the SMOs, the paper's
      assumption; the UKF gives filtered ones);
-  3. filtered demands h_d, V_d (section VII) and the flight-path demand gamma_d, eq (24);
-  4. DSC elevator (30)-(50) and PI throttle;
-  5. the estimator and command filters advance to the next sample.
+  3. filtered demands h_d, V_d (section VII) and the flight-path demand gamma_d, eq (24) (law
+     "paper") or with the demand's rate fed forward (law "feedforward", fcs.control.flight_path);
+  4. DSC elevator (30)-(50) (the paper's, or fcs.control.dsc_limited when the actuators have limits)
+     and PI throttle; with known actuator limits the elevator is faded in from trim at start-up and
+     kept within the position and rate limits (fcs.control.limited_filter.ElevatorLimiter);
+  5. the estimator and command filters advance to the next cycle.
+Time base. The cycle's time is `tick`, the sample's is `sample.step`. The step may be called on every
+tick with the newest sample there is: a sample already used (its successor has not arrived) or one
+that arrives a cycle late is fine. The cycles elapsed since the last one (n, up to MAX_CATCH_UP; after
+a longer gap the blocks resume) advance the command filters, the PI, the DSC filters and networks,
+and the estimator (fcs.estimation.estimator: `sync`, `lag`, `fresh`); the age of the sample (tick -
+sample.step) is compensated in the estimator. A loop with every sample on time (tick == sample.step,
+one tick apart) runs exactly the paper's per-sample arithmetic.
 """
 from __future__ import annotations
 
@@ -18,15 +28,20 @@ from fcs.config import FcsConfig
 from fcs.control.command_filter import ThirdOrderFilter
 from fcs.control.commands import CommandSchedule
 from fcs.control.dsc import DSCController
-from fcs.control.flight_path import flight_path_demand
+from fcs.control.dsc_limited import LimitAwareDSC
+from fcs.control.flight_path import flight_path_demand, flight_path_demand_feedforward
+from fcs.control.limited_filter import ElevatorLimiter
 from fcs.control.pi_speed import PISpeedController
+from fcs.estimation import onboard_model as om
 from fcs.estimation.estimator import Estimate, make_estimator
 from fcs.estimation.sample_check import check_sample
 from fcs.io_types import MODE_NORMAL, MODE_SAFE, ActuatorCommand, SensorSample
 
-
-
 MAX_CATCH_UP = 20  # steps
+
+V_TRIM_FPS = 15060.0
+G1_NOMINAL = 0.6203 * om.HALF_RHO_S * V_TRIM_FPS / om.M0_SLUG                             # g1 of (26) [1/s]
+G3_NOMINAL = om.HALF_RHO_S * V_TRIM_FPS ** 2 * om.CBAR0_FT * om.CE0 / om.I0_SLUGFT2        # g3 of (26) [1/s^2]
 
 
 class FlightComputer:
@@ -38,8 +53,18 @@ class FlightComputer:
         self.V_filter = ThirdOrderFilter(cfg.speed_filter.gain, cfg.speed_filter.pole_radps, cfg.dt_s)
         self.h_filter.reset(schedule.h0_ft)
         self.V_filter.reset(schedule.V0_fps)
-        self.pi = PISpeedController(cfg.pi, cfg.trim.throttle)
-        self.dsc = DSCController(cfg.dsc, cfg.dt_s, cfg.trim.elevator_rad)
+        act = cfg.actuators
+        self.pi = PISpeedController(cfg.pi, cfg.trim.throttle, act.throttle_min, act.throttle_max)
+        if cfg.dsc_law == "limit-aware":
+            self.dsc = LimitAwareDSC(cfg.dsc, cfg.dt_s, cfg.trim.elevator_rad, G1_NOMINAL, G3_NOMINAL)
+        else:
+            self.dsc = DSCController(cfg.dsc, cfg.dt_s, cfg.trim.elevator_rad)
+        self._limit_aware = self.dsc.law == "limit-aware"
+        self._feedforward = cfg.guidance.law == "feedforward"
+        self.limiter = None if act.is_ideal else ElevatorLimiter(
+            act.elevator_limit_rad, act.elevator_rate_limit_radps, cfg.dt_s, cfg.trim.elevator_rad)
+        self._startup_steps = int(round(cfg.dsc.cf.startup_fade_s / cfg.dt_s)) if self._limit_aware else 0
+        self._run_steps = 0
         self.estimator = make_estimator(cfg, 0.0, cfg.trim.alpha_rad)
         # A slow estimator task (the UKF's filterpy correction), scheduled by the caller at this rate.
         rate = getattr(self.estimator, "correct_rate_hz", None)
@@ -53,11 +78,15 @@ class FlightComputer:
         self.cmd.throttle = cfg.trim.throttle
         self.input_rejects = [0, 0, 0]
         self.cycles = 0
+        self.stale_cycles = 0          # cycles run on a sample already used (its successor was late)
+        self.late_samples = 0          # fresh samples used one or more cycles after their own
         self.safe_mode = False
         self._started = False
         self._reseed_next = False
         self._fade_w = 1.0  # >= 1: no transfer in progress
         self._last_tick = -1
+        self._last_sample_step = -1
+        self._last_rejected = False
         self._fade_from = (cfg.trim.elevator_rad, cfg.trim.throttle)
         # Signals of the last cycle (for histories and telemetry)
         self.t_s = 0.0
@@ -67,6 +96,7 @@ class FlightComputer:
         self.gamma_d_dot_radps = 0.0
         self.h_d_ft = schedule.h0_ft
         self.V_d_fps = schedule.V0_fps
+        self.elevator_applied_rad = cfg.trim.elevator_rad   # the vehicle's reported position (sample)
 
     # -- input check ---------------------------------------------------------------------------
     def _check(self, s: SensorSample) -> int:
@@ -98,6 +128,8 @@ class FlightComputer:
         """Fade the commands in from what the vehicle applies now (bumpless transfer)."""
         self._fade_from = (s.elevator_applied_rad, s.throttle_applied)
         self._fade_w = 0.0
+        if self.limiter is not None:
+            self.limiter.last = s.elevator_applied_rad
 
     def estimator_task(self, tick: int, now_ns: int = 0) -> None:
         """The estimator's slow task (on ticks with tick % estimator_task_divisor == estimator_task_offset,
@@ -125,16 +157,24 @@ class FlightComputer:
         self.cmd.throttle = float(d["cmd"]["throttle"])
         self._started = True
         self._reseed_next = True
+        self._run_steps = self._startup_steps    # a warm restart fades from the applied position instead
 
     # -- the cycle -------------------------------------------------------------------------------
     def step(self, s: SensorSample, tick: int) -> ActuatorCommand:
-        """One control cycle for sample `s` at mission time tick * dt; returns the (reused) command."""
+        """One control cycle at mission time tick * dt with the newest sample `s`; returns the (reused)
+        command. `s` may be older than the cycle (s.step < tick) and may have been used before."""
         cmd = self.cmd
         cmd.step, cmd.t_us, cmd.stamp_ns = s.step, s.t_us, s.stamp_ns
-        reason = self._check(s)
-        if reason >= 0:
-            self.input_rejects[reason] += 1
-            return cmd  # hold the last command
+        fresh = s.step != self._last_sample_step
+        if fresh:
+            self._last_sample_step = s.step
+            reason = self._check(s)
+            self._last_rejected = reason >= 0
+            if reason >= 0:
+                self.input_rejects[reason] += 1
+                return cmd  # hold the last command
+        elif self._last_rejected:
+            return cmd      # the same rejected sample again: still holding
         if not self._started:
             self.estimator.reset(s)
             self._started = True
@@ -144,13 +184,20 @@ class FlightComputer:
             self._reseed_next = False
         self.cycles += 1
         dt = self.dt_s
-        # Steps since the last cycle: > 1 after a lost or late sample in real time. For short gaps
-        # (up to MAX_CATCH_UP steps) the command filters and the PI integrator catch up, so the
-        # reference keeps the vehicle's time base; after a longer gap (safe mode) they just resume.
+        # Cycles since the last one: > 1 after a missed cycle or a rejected sample. For short gaps (up
+        # to MAX_CATCH_UP steps) every block catches up, so all keep the vehicle's time base; after a
+        # longer gap (safe mode) they just resume.
         n_elapsed = tick - self._last_tick if 0 <= self._last_tick < tick else 1
         if n_elapsed > MAX_CATCH_UP:
             n_elapsed = 1
         self._last_tick = tick
+        lag = tick - s.step           # cycles the sample is older than this cycle
+        if lag < 0 or lag > MAX_CATCH_UP:
+            lag = 0
+        if not fresh:
+            self.stale_cycles += 1
+        elif lag:
+            self.late_samples += 1
         t = tick * dt
         hf, Vf = self.h_filter, self.V_filter
         for _ in range(n_elapsed - 1):  # the missed steps, with the raw commands held
@@ -158,24 +205,42 @@ class FlightComputer:
             Vf.advance(self.V_cmd_fps)
         self.t_s = t
         est = self.est
-        self.estimator.output(s, est)
+        estimator = self.estimator
+        if n_elapsed > 1:
+            estimator.sync(n_elapsed - 1, dt)
+        estimator.output(s, est, lag)
         hf_y, Vf_y = hf.y, Vf.y
-        gd, gd_dot = flight_path_demand(est.h_ft, hf_y, est.V_fps, est.gamma_rad, hf.y_dot,
-                                        self.cfg.guidance.k_hf_per_s)                  # (24)
-        dE = self.dsc.step(est.gamma_rad, est.theta_rad, est.q_radps, est.V_fps, gd, gd_dot)
+        k_hf = self.cfg.guidance.k_hf_per_s
+        if self._feedforward:
+            gd, gd_dot = flight_path_demand_feedforward(est.h_ft, hf_y, est.V_fps, est.gamma_rad, hf.y_dot,
+                                                        hf.y_ddot, k_hf)
+        else:
+            gd, gd_dot = flight_path_demand(est.h_ft, hf_y, est.V_fps, est.gamma_rad, hf.y_dot, k_hf)  # (24)
+        dE = self.dsc.step(est.gamma_rad, est.theta_rad, est.q_radps, est.V_fps, gd, gd_dot, n_elapsed)
         beta_c = self.pi.step(Vf_y, est.V_fps, dt * n_elapsed)
+        adapt = True
+        if self._run_steps < self._startup_steps:  # start-up: from the trim elevator to the law's
+            self._run_steps += n_elapsed
+            w = min(1.0, self._run_steps / self._startup_steps)
+            dE = self.cfg.trim.elevator_rad + w * (dE - self.cfg.trim.elevator_rad)
+            adapt = False
         if self._fade_w < 1.0:  # bumpless transfer after safe mode or a warm restart
-            w = self._fade_w = min(1.0, self._fade_w + dt / self.cfg.transfer_time_s)
+            w = self._fade_w = min(1.0, self._fade_w + dt * n_elapsed / self.cfg.transfer_time_s)
             e0, t0 = self._fade_from
             dE = e0 + w * (dE - e0)
             beta_c = t0 + w * (beta_c - t0)
-        self.estimator.advance(s, dE, beta_c, dt)
+        if self.limiter is not None:
+            dE = self.limiter.apply(dE, n_elapsed)
+        if self._limit_aware:
+            self.dsc.commit(dE, adapt)
+        estimator.advance(s, dE, beta_c, dt, lag, fresh)
         self.h_cmd_ft = self.schedule.h_cmd_ft(t)
         self.V_cmd_fps = self.schedule.V_cmd_fps(t)
         hf.advance(self.h_cmd_ft)
         Vf.advance(self.V_cmd_fps)
         self.gamma_d_rad, self.gamma_d_dot_radps = gd, gd_dot
         self.h_d_ft, self.V_d_fps = hf_y, Vf_y
+        self.elevator_applied_rad = s.elevator_applied_rad
         cmd.elevator_rad = dE
         cmd.throttle = beta_c
         return cmd

@@ -7,6 +7,10 @@ together as one bank (fcs.control.rbf_bank); velocity enters them normalised by 
 (z += (1 - exp(-dt/tau)) (xbar - z)); the weights by explicit Euler.
 
 `frozen` stops all adaptation (safe mode); the filters keep running so the transfer back is bumpless.
+Time base: `step(..., n_elapsed)` with n_elapsed > 1 (cycles missed since the last step) first brings
+the filters over the n - 1 missed steps with their inputs held (exact: z += (1 - exp(-(n-1) dt/tau))
+(xbar - z)) and the weights by n - 1 more Euler steps of their update laws, so (38), (42), (53) keep
+the vehicle's time.
 """
 from __future__ import annotations
 
@@ -19,6 +23,8 @@ from fcs.control.rbf_bank import RBFBank
 
 
 class DSCController:
+    law = "paper"
+
     def __init__(self, cfg: DSCConfig, dt_s: float, elevator_trim_rad: float) -> None:
         self.cfg = cfg
         self.elevator_trim_rad = elevator_trim_rad
@@ -49,8 +55,22 @@ class DSCController:
         x[7] = vn
         x[8] = vn
 
-    def step(self, gamma: float, theta: float, q: float, V: float, y_r: float, y_r_dot: float) -> float:
+    def catch_up(self, n_missed: int) -> None:
+        """The n_missed steps since the last cycle, inputs held (filters exact, weights Euler)."""
+        if n_missed <= 0 or not self.started:
+            return
+        c, span = self.cfg, n_missed * self.dt_s
+        self.z2 += (1.0 - math.exp(-span / c.tau2_s)) * (self.xbar2 - self.z2)          # (38)
+        self.z3 += (1.0 - math.exp(-span / c.tau3_s)) * (self.xbar3 - self.z3)          # (42)
+        if not self.frozen:
+            for _ in range(n_missed):
+                self.bank.adapt()
+
+    def step(self, gamma: float, theta: float, q: float, V: float, y_r: float, y_r_dot: float,
+             n_elapsed: int = 1) -> float:
         """Elevator command for this sample; then advances filters and weights by dt."""
+        if n_elapsed > 1:
+            self.catch_up(n_elapsed - 1)
         c = self.cfg
         self._set_inputs(gamma, theta, q, V)
         bank = self.bank

@@ -20,3 +20,21 @@ def flight_path_demand(h_ft: float, h_d_ft: float, V_fps: float, gamma_rad: floa
         arg = -0.999
     arg_dot = -k_hf_per_s * (V_fps * math.sin(gamma_rad) - h_d_dot_fps) / V_fps
     return math.asin(arg), arg_dot / math.sqrt(1.0 - arg * arg)
+
+
+def flight_path_demand_feedforward(h_ft: float, h_d_ft: float, V_fps: float, gamma_rad: float,
+                                   h_d_dot_fps: float, h_d_ddot_fps2: float, k_hf_per_s: float) -> tuple[float, float]:
+    """(gamma_d [rad], gamma_d_dot [rad/s]) of eq (24) with the filtered demand's rate fed forward:
+
+        gamma_d = asin((h_d' - k_hf (h - h_d)) / V),
+        gamma_d' = (h_d'' - k_hf (V sin(gamma) - h_d')) / V / sqrt(1 - arg^2)   (V'/V neglected, as above).
+
+    With h tracking h_d exactly, gamma_d is the flight path of the demand itself, so the altitude
+    follows the command filter instead of lagging it by h_d' / k_hf (about 930 ft for fig2)."""
+    arg = (h_d_dot_fps - k_hf_per_s * (h_ft - h_d_ft)) / V_fps
+    if arg > 0.999:
+        arg = 0.999
+    elif arg < -0.999:
+        arg = -0.999
+    arg_dot = (h_d_ddot_fps2 - k_hf_per_s * (V_fps * math.sin(gamma_rad) - h_d_dot_fps)) / V_fps
+    return math.asin(arg), arg_dot / math.sqrt(1.0 - arg * arg)

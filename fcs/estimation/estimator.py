@@ -1,13 +1,20 @@
 """One estimator interface with interchangeable implementations selected by name.
 
-Per sample the flight computer calls `output(sample, est)` (the estimate for this sample, used by
-the controllers) and, once the commands are known, `advance(sample, elevator_rad, throttle, dt_s)`
-(propagate to the next sample). Implementations:
+Per cycle the flight computer calls `sync(n, dt_s)` if n cycles were missed (propagate over them,
+commands held), `output(sample, est, lag)` (the estimate for this cycle, used by the controllers)
+and, once the commands are known, `advance(sample, elevator_rad, throttle, dt_s, lag, fresh)`
+(propagate to the next cycle). `lag` is how many cycles the sample is older than the cycle (0 when it
+is on time); `fresh` is False when the sample was already used (a real-time cycle whose own sample has
+not arrived): then the estimators only propagate their model, and an old measurement is extrapolated
+to the cycle's time, so every estimate keeps the vehicle's time base. With lag 0 and fresh samples
+the calls are those of a plain per-sample loop. Implementations:
   - `truth`: the full state of section IV, read from the sample (gamma and alpha measured);
   - `smo-model`: eqs (78)-(81); `smo-nn`: eqs (96)-(99) (fcs.estimation.smo);
   - `ukf`: a filterpy unscented Kalman filter (fcs.estimation.ukf).
 """
 from __future__ import annotations
+
+import math
 
 from fcs.config import FcsConfig
 from fcs.estimation.smo import ModelSMO, NNSMO
@@ -25,22 +32,56 @@ class Estimate:
 
 
 class TruthEstimator:
+    """The measured full state (section IV). An old sample is extrapolated to the cycle's time with the
+    rates between the last two fresh samples (rate [unit/s] * lag * dt)."""
+
     name = "truth"
     required_valid = VALID_FULL_STATE & ~(1 << 5)  # theta is derived, not needed
 
+    def __init__(self, dt_s: float = 0.001) -> None:
+        self.dt_s = dt_s
+        self._last = [0.0] * 6                  # gamma, alpha, q, h, V of the last fresh sample, its step
+        self._rate = [0.0] * 5                  # their rates per step
+
     def reset(self, s: SensorSample) -> None:
+        self._remember(s, first=True)
+
+    def sync(self, n: int, dt_s: float) -> None:
         pass
 
-    def output(self, s: SensorSample, est: Estimate) -> None:
+    def output(self, s: SensorSample, est: Estimate, lag: int = 0) -> None:
         est.gamma_rad = s.gamma_rad
         est.alpha_rad = s.alpha_rad
-        est.theta_rad = s.alpha_rad + s.gamma_rad
         est.q_radps = s.q_radps
         est.h_ft = s.h_ft
         est.V_fps = s.V_fps
+        if lag:
+            r = self._rate
+            est.gamma_rad += lag * r[0]
+            est.alpha_rad += lag * r[1]
+            est.q_radps += lag * r[2]
+            est.h_ft += lag * r[3]
+            est.V_fps += lag * r[4]
+        est.theta_rad = est.alpha_rad + est.gamma_rad
 
-    def advance(self, s: SensorSample, elevator_rad: float, throttle: float, dt_s: float) -> None:
-        pass
+    def advance(self, s: SensorSample, elevator_rad: float, throttle: float, dt_s: float,
+                lag: int = 0, fresh: bool = True) -> None:
+        if fresh:
+            self._remember(s)
+
+    def _remember(self, s: SensorSample, first: bool = False) -> None:
+        last, r = self._last, self._rate
+        steps = s.step - last[5]
+        if not first and 0 < steps <= 20:
+            r[0] = (s.gamma_rad - last[0]) / steps
+            r[1] = (s.alpha_rad - last[1]) / steps
+            r[2] = (s.q_radps - last[2]) / steps
+            r[3] = (s.h_ft - last[3]) / steps
+            r[4] = (s.V_fps - last[4]) / steps
+        elif first:
+            r[0] = r[1] = r[2] = r[3] = r[4] = 0.0
+        last[0], last[1], last[2], last[3], last[4], last[5] = (s.gamma_rad, s.alpha_rad, s.q_radps, s.h_ft,
+                                                                s.V_fps, s.step)
 
     def reseed(self, s: SensorSample) -> None:
         pass
@@ -65,21 +106,44 @@ class SMOEstimator:
         self.name = observer.name
         self._gamma0 = gamma0_rad
         self._alpha0 = alpha0_rad
+        self._V = self._q = self._dE = self._beta = 0.0   # last measurement and commands (for sync)
 
     def reset(self, s: SensorSample) -> None:
         self.obs.reset(s.h_ft, s.q_radps, self._gamma0, self._alpha0)
+        self._V, self._q = s.V_fps, s.q_radps
 
-    def output(self, s: SensorSample, est: Estimate) -> None:
+    def sync(self, n: int, dt_s: float) -> None:
+        """Missed cycles: the model alone, commands and the last V, q held."""
+        for _ in range(n):
+            self.obs.predict(self._V, self._q, self._dE, self._beta, dt_s)
+
+    def output(self, s: SensorSample, est: Estimate, lag: int = 0) -> None:
         o = self.obs
         est.gamma_rad = o.gamma_hat
         est.alpha_rad = o.alpha_hat
         est.theta_rad = o.gamma_hat + o.alpha_hat
-        est.q_radps = s.q_radps
-        est.h_ft = s.h_ft
+        if lag:   # the measurement is old: the observer's own h^, q^ are at the cycle's time
+            est.q_radps = o.q_hat
+            est.h_ft = o.h_hat
+        else:
+            est.q_radps = s.q_radps
+            est.h_ft = s.h_ft
         est.V_fps = s.V_fps
 
-    def advance(self, s: SensorSample, elevator_rad: float, throttle: float, dt_s: float) -> None:
-        self.obs.advance(s.V_fps, s.h_ft, s.q_radps, elevator_rad, throttle, dt_s)
+    def advance(self, s: SensorSample, elevator_rad: float, throttle: float, dt_s: float,
+                lag: int = 0, fresh: bool = True) -> None:
+        """Injection of a fresh measurement (an old one extrapolated over `lag` cycles with the
+        observer's rates: h + lag dt V sin(gamma^), q + lag dt q^'); the model alone otherwise."""
+        o = self.obs
+        self._V, self._q, self._dE, self._beta = s.V_fps, s.q_radps, elevator_rad, throttle
+        if not fresh:
+            o.predict(s.V_fps, o.q_hat, elevator_rad, throttle, dt_s)
+        elif lag:
+            age = lag * dt_s
+            o.advance(s.V_fps, s.h_ft + age * s.V_fps * math.sin(o.gamma_hat), s.q_radps + age * o.q_dot,
+                      elevator_rad, throttle, dt_s)
+        else:
+            o.advance(s.V_fps, s.h_ft, s.q_radps, elevator_rad, throttle, dt_s)
 
     def reseed(self, s: SensorSample) -> None:
         """After a sensor outage: h^, q^ from the measurements, gamma^, alpha^ kept (no bump)."""
@@ -106,7 +170,7 @@ class SMOEstimator:
 def make_estimator(cfg: FcsConfig, gamma0_rad: float = 0.0, alpha0_rad: float = 0.031227):
     """The estimator named by cfg.estimator; SMOs start at (gamma0, alpha0), the nominal trim."""
     if cfg.estimator == "truth":
-        return TruthEstimator()
+        return TruthEstimator(cfg.dt_s)
     if cfg.estimator == "smo-model":
         return SMOEstimator(ModelSMO(cfg.smo), gamma0_rad, alpha0_rad)
     if cfg.estimator == "smo-nn":

@@ -33,6 +33,7 @@ class _SMOBase:
         self.cfg = cfg
         self.h_hat = self.q_hat = self.gamma_hat = self.alpha_hat = 0.0
         self.h_err = self.q_err = 0.0
+        self.q_dot = 0.0          # q^' of the last step [rad/s^2] (extrapolates a late q measurement)
         self.frozen = False
         self._rate_from_q_hat = cfg.alpha_rate_source == "q_hat"
 
@@ -60,6 +61,15 @@ class _SMOBase:
     def _adapt(self, V: float, q_err: float, sh: float, dt: float) -> None:
         """Network update laws (NN form only); the model form has none."""
 
+    def predict(self, V: float, q: float, dE: float, beta_c: float, dt: float) -> None:
+        """Propagate by dt on the model alone (no new measurement this cycle: no injection, no adaptation);
+        V, q: the last measurements (q only where the model needs a rate: (79), and (81) with q^ as its rate)."""
+        g_model, q_model = self._models(V, self.h_hat, q, dE, beta_c)
+        self.h_hat += dt * V * math.sin(self.gamma_hat)                              # (78) / (96)
+        self.q_hat += dt * q_model                                                   # (79) / (97)
+        self.gamma_hat += dt * g_model                                               # (80) / (98)
+        self.alpha_hat += dt * (self.q_hat - g_model)                                # (81) / (99)
+
     def advance(self, V: float, h: float, q: float, dE: float, beta_c: float, dt: float) -> None:
         """Propagate the estimates by dt with measurement (V, h, q) and the commands of this sample."""
         c = self.cfg
@@ -80,6 +90,7 @@ class _SMOBase:
         self.gamma_hat += dt * g_dot
         self.alpha_hat += dt * a_dot
         self.h_err, self.q_err = h_err, q_err
+        self.q_dot = q_dot
 
 
 class ModelSMO(_SMOBase):

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from sim_bridge.scenario import builtin_names, load_scenario
 
-HELP = "List the built-in scenarios (the paper's figures 2-7)."
+HELP = "List the built-in scenarios (the paper's figures 2-7 and the real-airframe set real-*)."
 
 
 def add_arguments(p) -> None:
@@ -13,6 +13,6 @@ def add_arguments(p) -> None:
 def main(args) -> int:
     for name in builtin_names():
         sc = load_scenario(name)
-        print(f"{name:6s} {sc.duration_s:5.0f} s  plant {sc.plant_preset:12s} estimator {sc.fcs.estimator:9s} "
-              f"{sc.description}")
+        print(f"{name:12s} {sc.duration_s:5.0f} s  plant {sc.plant_preset:12s} estimator {sc.fcs.estimator:9s} "
+              f"sensors {sc.sensor_preset:9s} actuators {sc.actuator_preset:9s} {sc.description}")
     return 0

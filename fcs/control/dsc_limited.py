@@ -1,0 +1,133 @@
+"""Limit-aware dynamic surface controller: the DSC of (30)-(50) as command-filtered backstepping.
+
+The surfaces, virtual controls and networks are the paper's ((30), (35), (39), (41), (43), (48)),
+with three changes for a real airframe (limited, lagging elevator; noisy, estimated states):
+
+1. Command filters. The first-order 5 ms filters (38), (42) differentiate x_bar2, x_bar3 at 200 rad/s:
+   an estimate whose slope changes (a UKF correction) becomes an elevator spike (a 0.1 deg/s change of
+   gamma^' is about 60 deg). They become limited second-order filters (fcs.control.limited_filter):
+       (z2, z2')  = F2(x_bar2): wn2, zeta, |z2'| <= theta_rate_limit          (pitch attitude command)
+       (z3, z3')  = F3(x_bar3): wn3, zeta, |z3| <= q_limit, |z3'| <= q_rate_limit  (pitch-rate command)
+   z2' and z3' replace (53) in (41) and (48).
+2. Compensated tracking errors (Farrell, Polycarpou, Sharma and Dong, "Command filtered backstepping",
+   IEEE TAC 54(6), 2009): what the filters and the actuator limits take away is integrated into
+       xi3' = -alpha3 g3 xi3 + g3 (dE - u0)
+       xi2' = -alpha2 xi2 + (z3 - x_bar3) + xi3
+       xi1' = -alpha1 g1 xi1 + g1 (z2 - x_bar2) + g1 xi2
+   (g1, g3: the nominal g1(V), g3(V) of (26) at the trim speed; u0 the law's elevator (48), dE the
+   command actually sent: faded, rate- and position-limited by the flight computer), and the update
+   laws (36), (37), (49), (50) use v_i = S_i - xi_i instead of S_i. Then v obeys the error dynamics
+   (54)-(56) without the limits' effect, so the networks do not wind up while the elevator saturates;
+   the xi decay once it is free again (eigenvalues -alpha1 g1, -alpha2, -alpha3 g3).
+3. Two calls per cycle: `step` (the law's elevator u0 for this cycle, no state change) and, once the
+   flight computer has faded and limited it, `commit(dE, adapt)` (compensation, update laws, filters).
+Time base: `step(..., n_elapsed)` brings filters, xi and weights over missed cycles with inputs held.
+Units: rad, rad/s, rad/s^2, s.
+"""
+from __future__ import annotations
+
+from fcs.config import DSCConfig
+from fcs.control.dsc import DSCController
+from fcs.control.limited_filter import LimitedFilter
+
+
+class LimitAwareDSC(DSCController):
+    law = "limit-aware"
+
+    def __init__(self, cfg: DSCConfig, dt_s: float, elevator_trim_rad: float, g1_nominal: float,
+                 g3_nominal: float) -> None:
+        super().__init__(cfg, dt_s, elevator_trim_rad)
+        cf = cfg.cf
+        self.f2 = LimitedFilter(cf.wn2_radps, cf.zeta, dt_s, rate=cf.theta_rate_limit_radps)
+        self.f3 = LimitedFilter(cf.wn3_radps, cf.zeta, dt_s, magnitude=cf.q_limit_radps, rate=cf.q_rate_limit_radps2)
+        self.g1n, self.g3n = g1_nominal, g3_nominal
+        self.xi1 = self.xi2 = self.xi3 = 0.0
+        self.u0 = elevator_trim_rad
+        self._y_r_dot = 0.0
+        self._drive = [0.0, 0.0, 0.0]     # dE - u0, z3 - x_bar3, z2 - x_bar2 of the last commit
+
+    def catch_up(self, n_missed: int) -> None:
+        if n_missed <= 0 or not self.started:
+            return
+        for _ in range(n_missed):
+            self._integrate_xi()
+            self.f2.advance(self.xbar2)
+            self.f3.advance(self.xbar3)
+            if not self.frozen:
+                self.bank.adapt()
+
+    def step(self, gamma: float, theta: float, q: float, V: float, y_r: float, y_r_dot: float,
+             n_elapsed: int = 1) -> float:
+        """The law's elevator u0 [rad] for this cycle ((48) with the filtered virtual controls)."""
+        if n_elapsed > 1:
+            self.catch_up(n_elapsed - 1)
+        c = self.cfg
+        self._set_inputs(gamma, theta, q, V)
+        bank = self.bank
+        bank.basis()
+        if not self.started and c.weight_init == "trim" and not self.weights_loaded:
+            self.gf1.set_min_norm_output(-theta)                                # ERRATA E10
+            self.gf3.set_min_norm_output(-self.elevator_trim_rad)
+        out = bank.outputs()
+        gf1, g1, gf3, g3 = float(out[0]), float(out[1]), float(out[2]), float(out[3])
+        S1 = gamma - y_r                                                        # (30)
+        xbar2 = -gf1 + g1 * y_r_dot - c.alpha1 * S1                             # (35)
+        if not self.started:
+            self.f2.reset(xbar2)
+        z2, z2_dot = self.f2.x, self.f2.x_dot                                   # F2 replaces (38), (53)
+        S2 = theta - z2                                                         # (39)
+        xbar3 = -c.alpha2 * S2 + z2_dot                                         # (41)
+        if not self.started:
+            self.f3.reset(xbar3)
+            self.started = True
+        z3, z3_dot = self.f3.x, self.f3.x_dot                                   # F3 replaces (42)
+        S3 = q - z3                                                             # (43)
+        u0 = -gf3 + g3 * z3_dot - c.alpha3 * S3                                 # (48)
+        self.S1, self.S2, self.S3 = S1, S2, S3
+        self.xbar2, self.xbar3 = xbar2, xbar3
+        self.z2, self.z3 = z2, z3
+        self.z2_dot, self.z3_dot = z2_dot, z3_dot
+        self.u0 = u0
+        self._y_r_dot = y_r_dot
+        return u0
+
+    def commit(self, dE: float, adapt: bool = True) -> None:
+        """dE [rad]: the elevator actually commanded this cycle. Compensation, update laws, filters."""
+        d = self._drive
+        d[0], d[1], d[2] = dE - self.u0, self.z3 - self.xbar3, self.z2 - self.xbar2
+        if self.cfg.cf.compensate:
+            v1, v3 = self.S1 - self.xi1, self.S3 - self.xi3
+        else:
+            v1, v3 = self.S1, self.S3
+        if adapt and not self.frozen:
+            sc = self.bank.s
+            sc[0] = v1                                                          # (36) with v1
+            sc[1] = -v1 * self._y_r_dot                                         # (37)
+            sc[2] = v3                                                          # (49) with v3
+            sc[3] = -v3 * self.z3_dot                                           # (50)
+            self.bank.adapt()
+        else:
+            sc = self.bank.s            # missed cycles adapt with these (none while held)
+            sc[0] = sc[1] = sc[2] = sc[3] = 0.0
+        self._integrate_xi()
+        self.f2.advance(self.xbar2)
+        self.f3.advance(self.xbar3)
+
+    def _integrate_xi(self) -> None:
+        """One explicit-Euler step of the compensating signals (module docstring, item 2)."""
+        c, dt, d = self.cfg, self.dt_s, self._drive
+        xi1, xi2, xi3 = self.xi1, self.xi2, self.xi3
+        self.xi3 = xi3 + dt * (-c.alpha3 * self.g3n * xi3 + self.g3n * d[0])
+        self.xi2 = xi2 + dt * (-c.alpha2 * xi2 + d[1] + xi3)
+        self.xi1 = xi1 + dt * (-c.alpha1 * self.g1n * xi1 + self.g1n * (d[2] + xi2))
+
+    def state(self) -> dict:
+        d = super().state()
+        d.update(xi1=self.xi1, xi2=self.xi2, xi3=self.xi3)
+        return d
+
+    def set_state(self, d: dict, restart_filters: bool = True) -> None:
+        super().set_state(d, restart_filters)
+        self.xi1 = float(d.get("xi1", 0.0))
+        self.xi2 = float(d.get("xi2", 0.0))
+        self.xi3 = float(d.get("xi3", 0.0))

@@ -14,7 +14,8 @@ from pathlib import Path
 import numpy as np
 
 FCS_KEYS = ("h_cmd_ft", "V_cmd_fps", "h_filt_ft", "V_filt_fps", "gamma_d_rad",
-            "gamma_est_rad", "alpha_est_rad", "S1", "S2", "S3", "fcs_elevator_rad", "fcs_throttle")
+            "gamma_est_rad", "alpha_est_rad", "S1", "S2", "S3", "fcs_elevator_rad", "fcs_throttle",
+            "elevator_applied_rad")   # the last: the actuator position the sample reported
 
 
 class FcsRecorder:
@@ -41,6 +42,7 @@ class FcsRecorder:
         a[9][k] = fc.dsc.S3
         a[10][k] = fc.cmd.elevator_rad
         a[11][k] = fc.cmd.throttle
+        a[12][k] = fc.elevator_applied_rad
         if k + 1 > self.n:
             self.n = k + 1
 

@@ -12,8 +12,8 @@ dE_dot [rad/s], command u_c [rad] held over the step:
 Unsaturated this is exactly dE'' = wn^2 (u - dE) - 2 zeta wn dE' (a second-order servo); dE_dot is a
 first-order tracker of r_c, so |dE_dot| <= R holds exactly (the rate limit is a state bound, not an
 algebraic clip of the output). The position limit L clamps the servo's command; the deflection can
-pass it only by the servo's own overshoot (with zeta = 0.7 below 0.1 deg when it runs into the limit
-at the rate limit; measured in tests/test_actuators.py).
+pass it only by the servo's own overshoot (with the realistic figures 0.12 deg when it runs into the
+limit at the full rate; tests/test_actuators.py).
 Without a servo, a position limit alone clamps the held command (exact under zero-order hold); a rate
 limit needs a servo (refused otherwise). Throttle limits clamp beta_c before the engine (11).
 

@@ -71,8 +71,27 @@ class Scenario:
         return x0
 
 
+def _actuators(d: dict) -> tuple[str, ActuatorSpec]:
+    """The plant's [actuators] table (checked first: the flight computer reads it as a hint too)."""
+    act_t = d.get("actuators", {})
+    if not isinstance(act_t, dict):
+        raise ScenarioError("[actuators] must be a table")
+    act_t = dict(act_t)
+    preset = act_t.pop("preset", "ideal")
+    if not isinstance(preset, str):
+        raise ScenarioError(f"actuators.preset must be a string, got {preset!r}")
+    dt, substeps = d.get("dt_s", 0.001), d.get("plant_substeps", 1)
+    dt = dt if isinstance(dt, (int, float)) and not isinstance(dt, bool) and dt > 0 else 0.001
+    substeps = substeps if isinstance(substeps, int) and not isinstance(substeps, bool) and substeps >= 1 else 1
+    try:
+        return preset, actuator_spec(preset, dt / substeps, **act_t)
+    except ValueError as exc:
+        raise ScenarioError(str(exc)) from exc
+
+
 def scenario_from_dict(d: dict, source: str = "") -> Scenario:
     """Both sides of a scenario: the flight computer's mission (fcs.mission) and the plant's part."""
+    act_preset, actuators = _actuators(d)
     mission = mission_from_dict(d)
     substeps = d.get("plant_substeps", 1)
     if isinstance(substeps, bool) or not isinstance(substeps, int) or not 1 <= substeps <= 100:
@@ -102,16 +121,6 @@ def scenario_from_dict(d: dict, source: str = "") -> Scenario:
     seed = sens_t.get("seed", 1)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ScenarioError(f"sensors.seed must be a non-negative integer, got {seed!r}")
-    act_t = dict(d.get("actuators", {})) if isinstance(d.get("actuators", {}), dict) else None
-    if act_t is None:
-        raise ScenarioError("[actuators] must be a table")
-    act_preset = act_t.pop("preset", "ideal")
-    if not isinstance(act_preset, str):
-        raise ScenarioError(f"actuators.preset must be a string, got {act_preset!r}")
-    try:
-        actuators = actuator_spec(act_preset, mission.dt_s / substeps, **act_t)
-    except ValueError as exc:
-        raise ScenarioError(str(exc)) from exc
     desc = d.get("description", "")
     if not isinstance(desc, str):
         raise ScenarioError("description must be a string")

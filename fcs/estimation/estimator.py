@@ -113,7 +113,7 @@ class SMOEstimator:
         self._V, self._q = s.V_fps, s.q_radps
 
     def sync(self, n: int, dt_s: float) -> None:
-        """Missed cycles: the model alone, commands and the last V, q held."""
+        """Missed cycles: the model with the last injection, commands and the last V, q held."""
         for _ in range(n):
             self.obs.predict(self._V, self._q, self._dE, self._beta, dt_s)
 
@@ -133,11 +133,11 @@ class SMOEstimator:
     def advance(self, s: SensorSample, elevator_rad: float, throttle: float, dt_s: float,
                 lag: int = 0, fresh: bool = True) -> None:
         """Injection of a fresh measurement (an old one extrapolated over `lag` cycles with the
-        observer's rates: h + lag dt V sin(gamma^), q + lag dt q^'); the model alone otherwise."""
+        observer's rates: h + lag dt V sin(gamma^), q + lag dt q^'); held injections otherwise."""
         o = self.obs
         self._V, self._q, self._dE, self._beta = s.V_fps, s.q_radps, elevator_rad, throttle
         if not fresh:
-            o.predict(s.V_fps, o.q_hat, elevator_rad, throttle, dt_s)
+            o.predict(s.V_fps, s.q_radps, elevator_rad, throttle, dt_s)
         elif lag:
             age = lag * dt_s
             o.advance(s.V_fps, s.h_ft + age * s.V_fps * math.sin(o.gamma_hat), s.q_radps + age * o.q_dot,

@@ -62,13 +62,20 @@ class _SMOBase:
         """Network update laws (NN form only); the model form has none."""
 
     def predict(self, V: float, q: float, dE: float, beta_c: float, dt: float) -> None:
-        """Propagate by dt on the model alone (no new measurement this cycle: no injection, no adaptation);
-        V, q: the last measurements (q only where the model needs a rate: (79), and (81) with q^ as its rate)."""
+        """Propagate by dt without a new measurement (a stale or missed cycle): the injections are held
+        at the last errors h~, q~ (in the sliding mode they are the equivalent injection that carries what
+        the model misses, (83), (85)), no adaptation; V, q: the last measurements."""
+        c = self.cfg
+        h_err, q_err = self.h_err, self.q_err
+        sh = sat(h_err / c.phi_h_ft)
+        sq = sat(q_err / c.phi_q_radps)
         g_model, q_model = self._models(V, self.h_hat, q, dE, beta_c)
-        self.h_hat += dt * V * math.sin(self.gamma_hat)                              # (78) / (96)
-        self.q_hat += dt * q_model                                                   # (79) / (97)
-        self.gamma_hat += dt * g_model                                               # (80) / (98)
-        self.alpha_hat += dt * (self.q_hat - g_model)                                # (81) / (99)
+        g_dot = g_model + c.eta3_ob * h_err + c.k_gamma * sh                         # (80) / (98)
+        rate = self.q_hat if self._rate_from_q_hat else q
+        self.h_hat += dt * (V * math.sin(self.gamma_hat) + c.eta1_ob * h_err + c.k_h * sh)   # (78) / (96)
+        self.q_hat += dt * (q_model + c.eta2_ob * q_err + c.k_q * sq)                # (79) / (97)
+        self.gamma_hat += dt * g_dot
+        self.alpha_hat += dt * (rate - g_dot + c.eta4_ob * q_err + c.k_alpha * sq)   # (81) / (99)
 
     def advance(self, V: float, h: float, q: float, dE: float, beta_c: float, dt: float) -> None:
         """Propagate the estimates by dt with measurement (V, h, q) and the commands of this sample."""

@@ -9,7 +9,11 @@ lockstep, real time, a by-hand `fcs` process, compare-observers). From `cfg.data
   - delay_h, delay_theta [s] = ukf.delay_* + the datasheet delays (compensated in the measurement model);
   - use_measured_q only with a noiseless gyro: a noisy gyro's q would reach the elevator through the
     DSC's a3 S3 term (1.4e-3 rad/s of gyro noise is 0.16 deg of elevator noise per sample, about
-    230 deg/s RMS rate); the filter's q is then the output.
+    230 deg/s RMS rate); the filter's q is then the output;
+  - blend_time_s at least NOISY_BLEND_S: with noisy sensors each correction carries noise, and the
+    start-up corrections move alpha^ by degrees (a 1.5 deg initial error); spread over 1 s instead of
+    0.3 s they reach the DSC (which differentiates the estimate) as a slow drift, not as kicks
+    (in the campaign: first-second elevator 8.7 -> 5.2 deg, RMS rate after 10 s 2.9 -> 2.2 deg/s).
 The V and h biases have no state in the filter: a GPS-aided altitude bias of 5 ft becomes a 5 ft
 altitude error, as it would on a real vehicle without another reference.
 With the `ideal` datasheet the result is `cfg.ukf` itself (the paper configuration is unchanged).
@@ -19,6 +23,8 @@ from __future__ import annotations
 import dataclasses
 
 from fcs.config import FcsConfig, UKFConfig
+
+NOISY_BLEND_S = 1.0
 
 
 def ukf_tuning(cfg: FcsConfig) -> UKFConfig:
@@ -37,4 +43,5 @@ def ukf_tuning(cfg: FcsConfig) -> UKFConfig:
         delay_h_s=u.delay_h_s + ds.h_ft.delay_s,
         delay_theta_s=u.delay_theta_s + ds.theta_rad.delay_s,
         use_measured_q=u.use_measured_q and ds.q_radps.noise_sigma == 0.0,
+        blend_time_s=max(u.blend_time_s, NOISY_BLEND_S),
     )

@@ -2,6 +2,8 @@
 
 - controller_step_us: one FlightComputer cycle with the full-state estimator (PI + DSC + its four
   networks + command filters + guidance), timed inside a fig2 closed loop;
+- controller_step_limit_aware_us: the same with the limit-aware law (fcs.control.dsc_limited: command
+  filters, compensation, elevator limiter), fig2 with realistic actuators, interleaved with the above;
 - smo_step_us: one NN-form SMO step (96)-(99), fed with a fig6 run's measurements;
 - plant_step_us: one plant RK4 step;
 - inprocess_x_realtime: the in-process closed loop of fig6 (SMO in the loop) as a multiple of real time;
@@ -32,9 +34,9 @@ def pct(samples_ns: np.ndarray) -> dict:
             "max": round(float(np.max(us)), 2), "n": int(len(us))}
 
 
-def _timed_closed_loop(scenario: str, steps: int):
+def _timed_closed_loop(scenario: str, steps: int, **overrides):
     """Run `steps` of a closed loop, timing fc.step and plant.advance separately [ns]."""
-    sc = load_scenario(scenario, duration_s=steps * 0.001 + 1.0)
+    sc = load_scenario(scenario, duration_s=steps * 0.001 + 1.0, **overrides)
     plant = make_plant(sc)
     fc = FlightComputer(sc.fcs, sc.schedule)
     s, s2, c2 = SensorSample(), SensorSample(), ActuatorCommand()
@@ -101,7 +103,13 @@ def scipy_baseline(seconds: float) -> float:
 def run_bench(steps: int = 20000, loop_seconds: float = 20.0, link: bool = True) -> dict:
     from sim_bridge.bench_link import lockstep_bench, loopback_rtt_us, telemetry_overhead
     gc.collect()
-    t_fc, t_pl = _timed_closed_loop("fig2", steps)
+    t_fc, t_pl, t_la = [], [], []
+    for _ in range(2):       # interleaved, so both see the same machine load
+        a, b = _timed_closed_loop("fig2", steps // 2)
+        t_fc.append(a[1000:])
+        t_pl.append(b[1000:])
+        t_la.append(_timed_closed_loop("fig2", steps // 2, actuators={"preset": "realistic"})[0][1000:])
+    t_fc, t_pl, t_la = np.concatenate(t_fc), np.concatenate(t_pl), np.concatenate(t_la)
     t_smo = bench_smo(steps)
     sc = load_scenario("fig6", duration_s=loop_seconds)
     r = run_inprocess(sc)
@@ -111,9 +119,11 @@ def run_bench(steps: int = 20000, loop_seconds: float = 20.0, link: bool = True)
     out = {
         "machine": {"python": platform.python_version(), "machine": platform.machine(),
                     "processor": platform.processor() or "unknown"},
-        "controller_step_us": pct(t_fc[1000:]),
+        "controller_step_us": pct(t_fc),
+        "controller_step_limit_aware_us": pct(t_la),
+        "limit_aware_vs_paper_median": round(float(np.median(t_la) / np.median(t_fc)), 2),
         "smo_step_us": pct(t_smo[1000:]),
-        "plant_step_us": pct(t_pl[1000:]),
+        "plant_step_us": pct(t_pl),
         "inprocess_x_realtime": round(inproc_x, 2),
         "inprocess_scenario": "fig6",
         "scipy_baseline_x_realtime": round(scipy_x, 3),
@@ -132,7 +142,10 @@ def format_bench(r: dict) -> str:
     def row(name, d):
         return f"  {name:24s} p50 {d['p50']:8.2f} us   p99 {d['p99']:8.2f} us   max {d['max']:9.2f} us"
 
-    lines = ["hsv bench", row("controller step", r["controller_step_us"]), row("SMO step (NN form)", r["smo_step_us"]),
+    lines = ["hsv bench", row("controller step", r["controller_step_us"]),
+             row("  limit-aware law", r["controller_step_limit_aware_us"])
+             + f"   ({r['limit_aware_vs_paper_median']:.2f}x median)",
+             row("SMO step (NN form)", r["smo_step_us"]),
              row("plant RK4 step", r["plant_step_us"]),
              f"  {'in-process loop (fig6)':24s} {r['inprocess_x_realtime']:8.1f} x real time",
              f"  {'scipy solve_ivp baseline':24s} {r['scipy_baseline_x_realtime']:8.2f} x real time "

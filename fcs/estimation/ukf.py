@@ -36,6 +36,7 @@ from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
 from fcs.config import FcsConfig, ukf_correction_period_steps
 from fcs.estimation import onboard_model as om
 from fcs.estimation.sample_check import check_sample
+from fcs.estimation.ukf_blend import OutputBlend
 from fcs.estimation.ukf_tuning import ukf_tuning
 from fcs.estimation.ukf_model import (IX_ALPHA, IX_BGYRO, IX_BTH, IX_GAMMA, IX_H, IX_Q, IX_V, N_X,
                                       NominalEngine, derivative, measurement, process_noise_diag,
@@ -79,9 +80,8 @@ class UKFEstimator:
         self.engine = NominalEngine(u.engine_xi, u.engine_wn_radps, cfg.trim.throttle)
         self.xf = [0.0] * N_X                  # the filter's mean at the present sample
         self.xf[IX_ALPHA] = cfg.trim.alpha_rad
-        self._off = [0.0] * N_OUT              # output offset still to blend in (V, h, gamma, alpha, q)
-        self._off_step = [0.0] * N_OUT
-        self._off_ticks = 0
+        self._blend = OutputBlend(N_OUT, max(1, self.blend_steps))   # corrections into the output
+        self._off = self._blend.off            # output offset still to blend in (V, h, gamma, alpha, q)
         self._res = [0.0] * 4                  # summed residuals V, h, q, theta over the interval
         self._n_res = 0
         self._n_theta = 0
@@ -215,9 +215,7 @@ class UKFEstimator:
             P[i, i] = self.P0[i, i]
         self.ukf.P = P
         self.ukf.x = np.array(x)
-        for i in range(N_OUT):
-            self._off[i] = 0.0
-        self._off_ticks = 0
+        self._blend.clear()
         self.initialised = True
 
     def state(self) -> dict:
@@ -245,9 +243,7 @@ class UKFEstimator:
             self.xf[i] = float(xf[i])
         self.engine.beta, self.engine.beta_dot = float(eng[0]), float(eng[1])
         self._clear_interval()
-        for i in range(N_OUT):
-            self._off[i] = 0.0
-        self._off_ticks = 0
+        self._blend.clear()
         self._next_step = None
         self.initialised = True
 
@@ -316,23 +312,14 @@ class UKFEstimator:
     def _accumulate(self, s: SensorSample, age_s: float = 0.0) -> None:
         """Residuals of sample `s` against the mean; age_s > 0: the sample is that much older than the
         mean, which is taken back along its last derivative (V, q) or by a longer delay (h, theta)."""
-        x, r = self.xf, self._res
-        if age_s:
-            d = self._d
-            r[0] += s.V_fps - (x[IX_V] - age_s * d[IX_V])
-            r[1] += s.h_ft - (x[IX_H] - (self._delay_h + age_s) * x[IX_V] * math.sin(x[IX_GAMMA]))
-            r[2] += s.q_radps - (x[IX_Q] - age_s * d[IX_Q] + x[IX_BGYRO])
-            self._n_res += 1
-            if s.valid & VALID_THETA:
-                r[3] += s.theta_rad - (x[IX_GAMMA] + x[IX_ALPHA] + x[IX_BTH] - (self._delay_theta + age_s) * x[IX_Q])
-                self._n_theta += 1
-            return
-        r[0] += s.V_fps - x[IX_V]
-        r[1] += s.h_ft - (x[IX_H] - self._delay_h * x[IX_V] * math.sin(x[IX_GAMMA]))
-        r[2] += s.q_radps - (x[IX_Q] + x[IX_BGYRO])
+        x, r, d = self.xf, self._res, self._d
+        back_V, back_q = (age_s * d[IX_V], age_s * d[IX_Q]) if age_s else (0.0, 0.0)
+        r[0] += s.V_fps - (x[IX_V] - back_V)
+        r[1] += s.h_ft - (x[IX_H] - (self._delay_h + age_s) * x[IX_V] * math.sin(x[IX_GAMMA]))
+        r[2] += s.q_radps - (x[IX_Q] - back_q + x[IX_BGYRO])
         self._n_res += 1
         if s.valid & VALID_THETA:
-            r[3] += s.theta_rad - (x[IX_GAMMA] + x[IX_ALPHA] + x[IX_BTH] - self._delay_theta * x[IX_Q])
+            r[3] += s.theta_rad - (x[IX_GAMMA] + x[IX_ALPHA] + x[IX_BTH] - (self._delay_theta + age_s) * x[IX_Q])
             self._n_theta += 1
 
     def _propagate(self, dE: float, throttle: float, dt: float) -> None:
@@ -348,15 +335,7 @@ class UKFEstimator:
         self._sum_beta += beta
         self._n_prop += 1
         self._last_dE, self._last_thr = dE, throttle
-        if self._off_ticks > 0:
-            o, st = self._off, self._off_step
-            self._off_ticks -= 1
-            if self._off_ticks == 0:
-                for i in range(N_OUT):
-                    o[i] = 0.0
-            else:
-                for i in range(N_OUT):
-                    o[i] -= st[i]
+        self._blend.advance()
 
     def _catch_up(self, step: int, dt: float) -> None:
         """Propagate over samples the estimator never saw (e.g. rejected upstream), commands held."""
@@ -429,16 +408,11 @@ class UKFEstimator:
 
     def _apply(self, x_new: list, blend: bool) -> None:
         """Make x_new the filter's mean; with `blend`, the output reaches it linearly over blend_steps."""
-        x, o = self.xf, self._off
+        x = self.xf
         if blend and all(math.isfinite(v) for v in x):
-            for i in range(N_OUT):
-                o[i] += x_new[i] - x[i]
-                self._off_step[i] = o[i] / self.blend_steps
-            self._off_ticks = self.blend_steps
+            self._blend.add(x, x_new)
         else:
-            for i in range(N_OUT):
-                o[i] = 0.0
-            self._off_ticks = 0
+            self._blend.clear()
         for i in range(N_X):
             x[i] = x_new[i]
 

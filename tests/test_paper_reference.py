@@ -1,0 +1,29 @@
+"""The paper's configuration is the reference: fig2-fig7 (in process, 60 s) give the same floats as
+before the real-airframe work (issue 11). tests/paper_fingerprints.json holds the SHA-256 of each
+history (the listed keys, float64 bytes, this platform's byte order) at 0634e66; new history keys
+(e.g. elevator_applied_rad) are not part of it. Lockstep = in process is tests/test_link_lockstep.py."""
+import hashlib
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+REF = json.loads((Path(__file__).parent / "paper_fingerprints.json").read_text())
+
+
+def fingerprint(hist: dict) -> str:
+    m = hashlib.sha256()
+    for k in REF["keys"]:
+        m.update(k.encode())
+        m.update(np.ascontiguousarray(hist[k], dtype=np.float64).tobytes())
+    return m.hexdigest()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["fig2", "fig3", "fig4", "fig5", "fig6", "fig7"])
+def test_paper_figures_are_bit_for_bit_those_of_the_reference(paper_run, name):
+    sc, r = paper_run(name)
+    assert sc.actuators.is_ideal and sc.fcs.actuators.is_ideal and sc.fcs.datasheet.is_ideal
+    assert sc.fcs.dsc_law == "paper" and sc.fcs.guidance.law == "paper"
+    assert fingerprint(r.history) == REF["sha256"][name]

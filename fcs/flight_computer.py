@@ -64,6 +64,7 @@ class FlightComputer:
         self.limiter = None if act.is_ideal else ElevatorLimiter(
             act.elevator_limit_rad, act.elevator_rate_limit_radps, cfg.dt_s, cfg.trim.elevator_rad)
         self._startup_steps = int(round(cfg.dsc.cf.startup_fade_s / cfg.dt_s)) if self._limit_aware else 0
+        self._shaped = self.limiter is not None or self._limit_aware
         self._run_steps = 0
         self.estimator = make_estimator(cfg, 0.0, cfg.trim.alpha_rad)
         # A slow estimator task (the UKF's filterpy correction), scheduled by the caller at this rate.
@@ -164,7 +165,8 @@ class FlightComputer:
         """One control cycle at mission time tick * dt with the newest sample `s`; returns the (reused)
         command. `s` may be older than the cycle (s.step < tick) and may have been used before."""
         cmd = self.cmd
-        cmd.step, cmd.t_us, cmd.stamp_ns = s.step, s.t_us, s.stamp_ns
+        # the command is for this cycle; t_us and stamp_ns echo the sample it was computed from
+        cmd.step, cmd.t_us, cmd.stamp_ns = tick, s.t_us, s.stamp_ns
         fresh = s.step != self._last_sample_step
         if fresh:
             self._last_sample_step = s.step
@@ -192,22 +194,23 @@ class FlightComputer:
             n_elapsed = 1
         self._last_tick = tick
         lag = tick - s.step           # cycles the sample is older than this cycle
-        if lag < 0 or lag > MAX_CATCH_UP:
-            lag = 0
-        if not fresh:
-            self.stale_cycles += 1
-        elif lag:
-            self.late_samples += 1
+        if lag or not fresh:
+            if lag < 0 or lag > MAX_CATCH_UP:
+                lag = 0
+            if not fresh:
+                self.stale_cycles += 1
+            elif lag:
+                self.late_samples += 1
         t = tick * dt
         hf, Vf = self.h_filter, self.V_filter
-        for _ in range(n_elapsed - 1):  # the missed steps, with the raw commands held
-            hf.advance(self.h_cmd_ft)
-            Vf.advance(self.V_cmd_fps)
-        self.t_s = t
         est = self.est
         estimator = self.estimator
         if n_elapsed > 1:
+            for _ in range(n_elapsed - 1):  # the missed steps, with the raw commands held
+                hf.advance(self.h_cmd_ft)
+                Vf.advance(self.V_cmd_fps)
             estimator.sync(n_elapsed - 1, dt)
+        self.t_s = t
         estimator.output(s, est, lag)
         hf_y, Vf_y = hf.y, Vf.y
         k_hf = self.cfg.guidance.k_hf_per_s
@@ -229,10 +232,11 @@ class FlightComputer:
             e0, t0 = self._fade_from
             dE = e0 + w * (dE - e0)
             beta_c = t0 + w * (beta_c - t0)
-        if self.limiter is not None:
-            dE = self.limiter.apply(dE, n_elapsed)
-        if self._limit_aware:
-            self.dsc.commit(dE, adapt)
+        if self._shaped:
+            if self.limiter is not None:
+                dE = self.limiter.apply(dE, n_elapsed)
+            if self._limit_aware:
+                self.dsc.commit(dE, adapt)
         estimator.advance(s, dE, beta_c, dt, lag, fresh)
         self.h_cmd_ft = self.schedule.h_cmd_ft(t)
         self.V_cmd_fps = self.schedule.V_cmd_fps(t)

@@ -63,7 +63,8 @@ class SensorSample:
 class ActuatorCommand:
     """One actuator command from the flight computer.
 
-    step / t_us / stamp_ns echo the sensor sample the command answers; elevator_rad is the
+    step is the cycle the command is for (the sensor sample's step when the sample is on time);
+    t_us / stamp_ns echo the sensor sample the command was computed from; elevator_rad is the
     elevator deflection deltaE [rad]; throttle is the throttle command beta_c [fraction, trim 0.1762].
     """
 

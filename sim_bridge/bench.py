@@ -3,7 +3,8 @@
 - controller_step_us: one FlightComputer cycle with the full-state estimator (PI + DSC + its four
   networks + command filters + guidance), timed inside a fig2 closed loop;
 - controller_step_limit_aware_us: the same with the limit-aware law (fcs.control.dsc_limited: command
-  filters, compensation, elevator limiter), fig2 with realistic actuators, interleaved with the above;
+  filters, compensation, elevator limiter), the flight computer knowing the realistic actuators, on the
+  same fig2 plant (so only the law differs), interleaved with the above;
 - smo_step_us: one NN-form SMO step (96)-(99), fed with a fig6 run's measurements;
 - plant_step_us: one plant RK4 step;
 - inprocess_x_realtime: the in-process closed loop of fig6 (SMO in the loop) as a multiple of real time;
@@ -108,7 +109,7 @@ def run_bench(steps: int = 20000, loop_seconds: float = 20.0, link: bool = True)
         a, b = _timed_closed_loop("fig2", steps // 2)
         t_fc.append(a[1000:])
         t_pl.append(b[1000:])
-        t_la.append(_timed_closed_loop("fig2", steps // 2, actuators={"preset": "realistic"})[0][1000:])
+        t_la.append(_timed_closed_loop("fig2", steps // 2, fcs={"actuators": {"preset": "realistic"}})[0][1000:])
     t_fc, t_pl, t_la = np.concatenate(t_fc), np.concatenate(t_pl), np.concatenate(t_la)
     t_smo = bench_smo(steps)
     sc = load_scenario("fig6", duration_s=loop_seconds)

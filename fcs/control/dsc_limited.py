@@ -41,6 +41,9 @@ class LimitAwareDSC(DSCController):
         self.f2 = LimitedFilter(cf.wn2_radps, cf.zeta, dt_s, rate=cf.theta_rate_limit_radps)
         self.f3 = LimitedFilter(cf.wn3_radps, cf.zeta, dt_s, magnitude=cf.q_limit_radps, rate=cf.q_rate_limit_radps2)
         self.g1n, self.g3n = g1_nominal, g3_nominal
+        self._compensate = cf.compensate
+        # xi_i' = m_i xi_i + ...: m = -alpha1 g1, -alpha2, -alpha3 g3 [1/s] (item 2)
+        self._m1, self._m2, self._m3 = -cfg.alpha1 * g1_nominal, -cfg.alpha2, -cfg.alpha3 * g3_nominal
         self.xi1 = self.xi2 = self.xi3 = 0.0
         self.u0 = elevator_trim_rad
         self._y_r_dot = 0.0
@@ -92,34 +95,51 @@ class LimitAwareDSC(DSCController):
         return u0
 
     def commit(self, dE: float, adapt: bool = True) -> None:
-        """dE [rad]: the elevator actually commanded this cycle. Compensation, update laws, filters."""
+        """dE [rad]: the elevator actually commanded this cycle. Compensation, update laws, filters
+        (the three steps of `_integrate_xi` and `LimitedFilter.advance`, inlined for the 1 kHz path)."""
+        xbar2, xbar3 = self.xbar2, self.xbar3
         d = self._drive
-        d[0], d[1], d[2] = dE - self.u0, self.z3 - self.xbar3, self.z2 - self.xbar2
-        if self.cfg.cf.compensate:
-            v1, v3 = self.S1 - self.xi1, self.S3 - self.xi3
-        else:
-            v1, v3 = self.S1, self.S3
+        d0, d1, d2 = dE - self.u0, self.z3 - xbar3, self.z2 - xbar2
+        d[0], d[1], d[2] = d0, d1, d2
+        xi1, xi2, xi3 = self.xi1, self.xi2, self.xi3
+        sc = self.bank.s
         if adapt and not self.frozen:
-            sc = self.bank.s
+            if self._compensate:
+                v1, v3 = self.S1 - xi1, self.S3 - xi3
+            else:
+                v1, v3 = self.S1, self.S3
             sc[0] = v1                                                          # (36) with v1
             sc[1] = -v1 * self._y_r_dot                                         # (37)
             sc[2] = v3                                                          # (49) with v3
             sc[3] = -v3 * self.z3_dot                                           # (50)
             self.bank.adapt()
         else:
-            sc = self.bank.s            # missed cycles adapt with these (none while held)
-            sc[0] = sc[1] = sc[2] = sc[3] = 0.0
-        self._integrate_xi()
-        self.f2.advance(self.xbar2)
-        self.f3.advance(self.xbar3)
+            sc[0] = sc[1] = sc[2] = sc[3] = 0.0     # missed cycles adapt with these (none while held)
+        dt = self.dt_s
+        self.xi3 = xi3 + dt * (self._m3 * xi3 + self.g3n * d0)                  # compensation, item 2
+        self.xi2 = xi2 + dt * (self._m2 * xi2 + d1 + xi3)
+        self.xi1 = xi1 + dt * (self._m1 * xi1 + self.g1n * (d2 + xi2))
+        f = self.f2                                                             # F2, one step
+        R = f.R
+        r = f.k_pos * (xbar2 - f.x)                  # (F2 has no magnitude limit)
+        r = R if r > R else (-R if r < -R else r)
+        f.x_dot += f.k_rate * (r - f.x_dot)
+        f.x += dt * f.x_dot
+        f = self.f3                                                             # F3, one step
+        M, R = f.M, f.R
+        u = M if xbar3 > M else (-M if xbar3 < -M else xbar3)
+        r = f.k_pos * (u - f.x)
+        r = R if r > R else (-R if r < -R else r)
+        f.x_dot += f.k_rate * (r - f.x_dot)
+        f.x += dt * f.x_dot
 
     def _integrate_xi(self) -> None:
         """One explicit-Euler step of the compensating signals (module docstring, item 2)."""
-        c, dt, d = self.cfg, self.dt_s, self._drive
+        dt, d = self.dt_s, self._drive
         xi1, xi2, xi3 = self.xi1, self.xi2, self.xi3
-        self.xi3 = xi3 + dt * (-c.alpha3 * self.g3n * xi3 + self.g3n * d[0])
-        self.xi2 = xi2 + dt * (-c.alpha2 * xi2 + d[1] + xi3)
-        self.xi1 = xi1 + dt * (-c.alpha1 * self.g1n * xi1 + self.g1n * (d[2] + xi2))
+        self.xi3 = xi3 + dt * (self._m3 * xi3 + self.g3n * d[0])
+        self.xi2 = xi2 + dt * (self._m2 * xi2 + d[1] + xi3)
+        self.xi1 = xi1 + dt * (self._m1 * xi1 + self.g1n * (d[2] + xi2))
 
     def state(self) -> dict:
         d = super().state()

@@ -32,19 +32,17 @@ class Estimate:
 
 
 class TruthEstimator:
-    """The measured full state (section IV). An old sample is extrapolated to the cycle's time with the
-    rates between the last two fresh samples (rate [unit/s] * lag * dt)."""
+    """The measured full state (section IV), as measured: a cycle run on an old sample holds it (the
+    full state has no model to predict with; one tick of hold is 1e-6 rad of gamma at Mach 15)."""
 
     name = "truth"
     required_valid = VALID_FULL_STATE & ~(1 << 5)  # theta is derived, not needed
 
     def __init__(self, dt_s: float = 0.001) -> None:
         self.dt_s = dt_s
-        self._last = [0.0] * 6                  # gamma, alpha, q, h, V of the last fresh sample, its step
-        self._rate = [0.0] * 5                  # their rates per step
 
     def reset(self, s: SensorSample) -> None:
-        self._remember(s, first=True)
+        pass
 
     def sync(self, n: int, dt_s: float) -> None:
         pass
@@ -52,36 +50,14 @@ class TruthEstimator:
     def output(self, s: SensorSample, est: Estimate, lag: int = 0) -> None:
         est.gamma_rad = s.gamma_rad
         est.alpha_rad = s.alpha_rad
+        est.theta_rad = s.alpha_rad + s.gamma_rad
         est.q_radps = s.q_radps
         est.h_ft = s.h_ft
         est.V_fps = s.V_fps
-        if lag:
-            r = self._rate
-            est.gamma_rad += lag * r[0]
-            est.alpha_rad += lag * r[1]
-            est.q_radps += lag * r[2]
-            est.h_ft += lag * r[3]
-            est.V_fps += lag * r[4]
-        est.theta_rad = est.alpha_rad + est.gamma_rad
 
     def advance(self, s: SensorSample, elevator_rad: float, throttle: float, dt_s: float,
                 lag: int = 0, fresh: bool = True) -> None:
-        if fresh:
-            self._remember(s)
-
-    def _remember(self, s: SensorSample, first: bool = False) -> None:
-        last, r = self._last, self._rate
-        steps = s.step - last[5]
-        if not first and 0 < steps <= 20:
-            r[0] = (s.gamma_rad - last[0]) / steps
-            r[1] = (s.alpha_rad - last[1]) / steps
-            r[2] = (s.q_radps - last[2]) / steps
-            r[3] = (s.h_ft - last[3]) / steps
-            r[4] = (s.V_fps - last[4]) / steps
-        elif first:
-            r[0] = r[1] = r[2] = r[3] = r[4] = 0.0
-        last[0], last[1], last[2], last[3], last[4], last[5] = (s.gamma_rad, s.alpha_rad, s.q_radps, s.h_ft,
-                                                                s.V_fps, s.step)
+        pass
 
     def reseed(self, s: SensorSample) -> None:
         pass

@@ -37,7 +37,7 @@ from fcs.estimation.estimator import Estimate, make_estimator
 from fcs.estimation.sample_check import check_sample
 from fcs.io_types import MODE_NORMAL, MODE_SAFE, ActuatorCommand, SensorSample
 
-MAX_CATCH_UP = 20  # steps
+MAX_CATCH_UP = 100  # cycles: a longer gap (safe mode, 20 ms of sensor silence in the fcs process) resumes
 
 V_TRIM_FPS = 15060.0
 G1_NOMINAL = 0.6203 * om.HALF_RHO_S * V_TRIM_FPS / om.M0_SLUG                             # g1 of (26) [1/s]
@@ -124,6 +124,7 @@ class FlightComputer:
         self.estimator.reseed(s)
         self.begin_transfer(s)
         self.cmd.mode = MODE_NORMAL
+        self._last_tick = -1     # re-seeded at the sample's time: the blocks resume, nothing to catch up
 
     def begin_transfer(self, s: SensorSample) -> None:
         """Fade the commands in from what the vehicle applies now (bumpless transfer)."""
@@ -184,6 +185,7 @@ class FlightComputer:
             self.estimator.reseed(s)
             self.begin_transfer(s)
             self._reseed_next = False
+            self._last_tick = -1
         self.cycles += 1
         dt = self.dt_s
         # Cycles since the last one: > 1 after a missed cycle or a rejected sample. For short gaps (up

@@ -134,3 +134,22 @@ def test_the_pi_respects_the_throttle_actuator_and_does_not_wind_up():
         u = pi.step(15160.0, 15060.0, 0.001)            # 100 ft/s short for 5 s
     assert u == 1.0 and pi.saturated and pi.integral < 1.0
     assert pi.step(15060.0, 15060.0, 0.001) < 1.0        # back within the range at once
+
+
+def test_a_warm_restart_keeps_the_compensation_and_skips_the_start_up_fade(tmp_path):
+    from fcs.checkpoint import read_checkpoint, write_checkpoint
+    from fcs.flight_computer import FlightComputer
+    sc = real_step(1.0)
+    captured = {}
+
+    def after(k, plant, fc):
+        if k == 800:
+            captured["state"] = fc.state()
+            captured["xi"] = (fc.dsc.xi1, fc.dsc.xi2, fc.dsc.xi3)
+    run_inprocess(sc, after_step=after)
+    write_checkpoint(tmp_path / "c.bin", captured["state"], {"mission": sc.name, "estimator": "ukf", "step": 800})
+    state, _ = read_checkpoint(tmp_path / "c.bin")
+    fc = FlightComputer(sc.fcs, sc.schedule)
+    fc.set_state(state)
+    assert (fc.dsc.xi1, fc.dsc.xi2, fc.dsc.xi3) == captured["xi"] and captured["xi"] != (0.0, 0.0, 0.0)
+    assert fc._run_steps == fc._startup_steps          # the transfer fades from the applied position

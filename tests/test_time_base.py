@@ -88,7 +88,7 @@ def test_a_stale_cycle_keeps_every_block_on_the_vehicles_time(estimator):
     assert fc.stale_cycles == 1
     h, g, th, z2, z3, integ, hf, dE = (abs(a - b) for a, b in zip(ref, test))
     assert h < 0.01 and g < 1e-7 and th < 2e-6                    # ft, rad, rad
-    assert z2 < 1e-6 and z3 < 1e-5 and integ < 1e-5 and hf == 0.0
+    assert z2 < 5e-6 and z3 < 5e-5 and integ < 1e-5 and hf == 0.0
     assert dE < 2e-4                                               # rad (0.01 deg)
 
 

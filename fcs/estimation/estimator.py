@@ -82,16 +82,18 @@ class SMOEstimator:
         self.name = observer.name
         self._gamma0 = gamma0_rad
         self._alpha0 = alpha0_rad
-        self._V = self._q = self._dE = self._beta = 0.0   # last measurement and commands (for sync)
+        self._V = self._dE = self._beta = 0.0   # last V and commands (for stale and missed cycles)
+        self._h_m = self._q_m = self._q_dot_m = 0.0   # last measured h, q and q^' then
+        self._age_s = 0.0                          # how old that measurement is [s]
 
     def reset(self, s: SensorSample) -> None:
         self.obs.reset(s.h_ft, s.q_radps, self._gamma0, self._alpha0)
-        self._V, self._q = s.V_fps, s.q_radps
+        self._V, self._h_m, self._q_m, self._q_dot_m, self._age_s = s.V_fps, s.h_ft, s.q_radps, 0.0, 0.0
 
     def sync(self, n: int, dt_s: float) -> None:
-        """Missed cycles: the model with the last injection, commands and the last V, q held."""
+        """Missed cycles: commands held, the last measurement extrapolated (see `_predict`)."""
         for _ in range(n):
-            self.obs.predict(self._V, self._q, self._dE, self._beta, dt_s)
+            self._predict(dt_s)
 
     def output(self, s: SensorSample, est: Estimate, lag: int = 0) -> None:
         o = self.obs
@@ -108,18 +110,33 @@ class SMOEstimator:
 
     def advance(self, s: SensorSample, elevator_rad: float, throttle: float, dt_s: float,
                 lag: int = 0, fresh: bool = True) -> None:
-        """Injection of a fresh measurement (an old one extrapolated over `lag` cycles with the
-        observer's rates: h + lag dt V sin(gamma^), q + lag dt q^'); held injections otherwise."""
-        o = self.obs
-        self._V, self._q, self._dE, self._beta = s.V_fps, s.q_radps, elevator_rad, throttle
+        """Injection of a fresh measurement; one `lag` cycles old is first extrapolated to the cycle's
+        time with the observer's rates (h + age V sin(gamma^), q + age q^'). A stale cycle (no new
+        sample) predicts."""
+        self._dE, self._beta = elevator_rad, throttle
         if not fresh:
-            o.predict(s.V_fps, s.q_radps, elevator_rad, throttle, dt_s)
-        elif lag:
+            self._predict(dt_s)
+            return
+        o = self.obs
+        self._V = s.V_fps
+        if lag:
             age = lag * dt_s
             o.advance(s.V_fps, s.h_ft + age * s.V_fps * math.sin(o.gamma_hat), s.q_radps + age * o.q_dot,
                       elevator_rad, throttle, dt_s)
         else:
             o.advance(s.V_fps, s.h_ft, s.q_radps, elevator_rad, throttle, dt_s)
+        self._h_m, self._q_m, self._q_dot_m, self._age_s = s.h_ft, s.q_radps, o.q_dot, lag * dt_s
+
+    def _predict(self, dt_s: float) -> None:
+        """One step without a new sample: the last measurement carried forward along the observer's
+        own rates (h_m + age V sin(gamma^), q_m + age q^'_m) is injected, the networks do not adapt.
+        The innovation then decays through the observer's own injection loop: holding the last
+        injection instead would over-correct by k_h / Phi_h * gap (10x for an 8 ms gap)."""
+        o = self.obs
+        self._age_s += dt_s
+        age = self._age_s
+        o.advance(self._V, self._h_m + age * self._V * math.sin(o.gamma_hat), self._q_m + age * self._q_dot_m,
+                  self._dE, self._beta, dt_s, adapt=False)
 
     def reseed(self, s: SensorSample) -> None:
         """After a sensor outage: h^, q^ from the measurements, gamma^, alpha^ kept (no bump)."""

@@ -61,24 +61,10 @@ class _SMOBase:
     def _adapt(self, V: float, q_err: float, sh: float, dt: float) -> None:
         """Network update laws (NN form only); the model form has none."""
 
-    def predict(self, V: float, q: float, dE: float, beta_c: float, dt: float) -> None:
-        """Propagate by dt without a new measurement (a stale or missed cycle): the injections are held
-        at the last errors h~, q~ (in the sliding mode they are the equivalent injection that carries what
-        the model misses, (83), (85)), no adaptation; V, q: the last measurements."""
-        c = self.cfg
-        h_err, q_err = self.h_err, self.q_err
-        sh = sat(h_err / c.phi_h_ft)
-        sq = sat(q_err / c.phi_q_radps)
-        g_model, q_model = self._models(V, self.h_hat, q, dE, beta_c)
-        g_dot = g_model + c.eta3_ob * h_err + c.k_gamma * sh                         # (80) / (98)
-        rate = self.q_hat if self._rate_from_q_hat else q
-        self.h_hat += dt * (V * math.sin(self.gamma_hat) + c.eta1_ob * h_err + c.k_h * sh)   # (78) / (96)
-        self.q_hat += dt * (q_model + c.eta2_ob * q_err + c.k_q * sq)                # (79) / (97)
-        self.gamma_hat += dt * g_dot
-        self.alpha_hat += dt * (rate - g_dot + c.eta4_ob * q_err + c.k_alpha * sq)   # (81) / (99)
-
-    def advance(self, V: float, h: float, q: float, dE: float, beta_c: float, dt: float) -> None:
-        """Propagate the estimates by dt with measurement (V, h, q) and the commands of this sample."""
+    def advance(self, V: float, h: float, q: float, dE: float, beta_c: float, dt: float,
+                adapt: bool = True) -> None:
+        """Propagate the estimates by dt with measurement (V, h, q) and the commands of this sample;
+        adapt=False: no network update (the measurement is an extrapolated one, no new information)."""
         c = self.cfg
         h_err = h - self.h_hat
         q_err = q - self.q_hat
@@ -90,7 +76,7 @@ class _SMOBase:
         g_dot = g_model + c.eta3_ob * h_err + c.k_gamma * sh                         # (80) / (98)
         rate = self.q_hat if self._rate_from_q_hat else q
         a_dot = rate - g_dot + c.eta4_ob * q_err + c.k_alpha * sq                    # (81) / (99)
-        if not self.frozen:
+        if adapt and not self.frozen:
             self._adapt(V, q_err, sh, dt)
         self.h_hat += dt * h_dot
         self.q_hat += dt * q_dot

@@ -127,32 +127,42 @@ class FcsNode:
 
     # -- tasks --------------------------------------------------------------------------------------
     def _control(self, tick: int, now_ns: int) -> None:
+        """The control task. Lockstep / in process: one cycle per sample, at the sample's step. Real
+        time: every tick (the plant's step, the pacer locks the ticker to its grid) runs the law on the
+        newest sample there is, fresh or already used (fcs.law.flight_computer: time base); only
+        before the first sample and in safe mode is there no cycle."""
         ticker = self.exec.ticker
         if ticker is not None:
             self.status.period_error_us = (now_ns - ticker.deadline_ns) / 1000.0
         link = self.link
         if self.realtime:
             link.drain()
-            if link.sample.step < tick:
+            s = link.sample
+            if s.step < tick:
                 self.exec.perf.note_late_sample()  # the sample for this tick is not here (yet)
-            if not link.have_new:
+            if link.have_new:
+                link.have_new = False
+                self._step(s, tick)
+            else:
                 self._watch_sensor_silence(now_ns)
-        if link.have_new:
+                if not self.fc.safe_mode and self.last_step_done >= 0:
+                    self._step(s, tick)            # a cycle on the newest data (its successor is late)
+        elif link.have_new:
             link.have_new = False
-            self._step(link.sample)
+            self._step(link.sample, link.sample.step)
         self.status.compute_us = (self.exec.clock.now_ns() - now_ns) / 1000.0
 
-    def _step(self, s) -> None:
+    def _step(self, s, tick: int) -> None:
         fc = self.fc
         if fc.safe_mode:
             fc.leave_safe_mode(s)
             self._events.event(EV_SAFE_MODE_OFF, s.step)
             self.log(f"sensor samples back at step {s.step}: safe mode off, observer re-seeded")
             self.link.announce_mode(False)  # a mode change is announced at once, not at the next 1 Hz beat
-        cmd = fc.step(s, s.step)
-        self.rec.record(s.step, fc.signals)
+        cmd = fc.step(s, tick)
+        self.rec.record(tick, fc.signals)
         self.link.send_command(cmd)
-        self.last_step_done = s.step
+        self.last_step_done = tick
 
     def _watch_sensor_silence(self, now_ns: int) -> None:
         silence_ns = now_ns - self.link.last_rx_ns

@@ -20,6 +20,7 @@ COLUMNS = (
     ("h_cmd_ft", "h_cmd_ft"), ("V_cmd_fps", "V_cmd_fps"), ("h_filt_ft", "h_d_ft"), ("V_filt_fps", "V_d_fps"),
     ("gamma_d_rad", "gamma_d_rad"), ("gamma_est_rad", "gamma_est_rad"), ("alpha_est_rad", "alpha_est_rad"),
     ("S1", "S1"), ("S2", "S2"), ("S3", "S3"), ("fcs_elevator_rad", "elevator_rad"), ("fcs_throttle", "throttle"),
+    ("elevator_applied_rad", "elevator_applied_rad"),   # the actuator position the sample reported
 )
 FCS_KEYS = tuple(key for key, _ in COLUMNS)
 

@@ -14,13 +14,14 @@ class FcsSignals:
     the filtered demands; gamma_d_rad, gamma_d_dot_radps: the flight-path demand (24) and its rate;
     *_est_*: the estimate the controllers used; h_hat_ft / q_hat_radps: the observer's own h^, q^
     (the measurement for the full-state estimator); S1..S3, z2, z3: DSC surfaces (30), (39), (43) and
-    filters (38), (42); elevator_rad / throttle: the commands sent; safe_mode: 1.0 in safe mode.
+    filters (38), (42); elevator_rad / throttle: the commands sent; elevator_applied_rad: the position
+    the vehicle reported with the sample; safe_mode: 1.0 in safe mode.
     """
 
     __slots__ = ("t_s", "h_cmd_ft", "V_cmd_fps", "h_d_ft", "V_d_fps", "gamma_d_rad", "gamma_d_dot_radps",
                  "gamma_est_rad", "alpha_est_rad", "theta_est_rad", "q_est_radps", "h_est_ft", "V_est_fps",
                  "h_hat_ft", "q_hat_radps", "S1", "S2", "S3", "z2", "z3", "elevator_rad", "throttle",
-                 "safe_mode")
+                 "elevator_applied_rad", "safe_mode")
 
     def __init__(self) -> None:
         for name in FcsSignals.__slots__:

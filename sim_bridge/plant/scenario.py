@@ -3,7 +3,8 @@
 A scenario TOML holds both sides (see sim_bridge/scenarios/). The plant reads the header (name,
 duration_s, dt_s: fcs.law.values.scenario_header, the same rules as the flight computer), `[plant]`
 (preset and/or Table 1 deltas), `[initial]` (offsets from the nominal trim), `[sensors]` (suite,
-preset, seed) and `plant_substeps`; the flight computer's tables (`[commands]`, `[fcs]`) are its
+preset, seed), `[actuators]` (preset ideal | realistic and figures, sim_bridge.plant.actuators) and
+`plant_substeps`; the flight computer's tables (`[commands]`, `[fcs]`) are its
 business (fcs.law.mission), except that the default sensor suite follows `fcs.estimator` (full state
 for `truth`, air data otherwise), read here as a plain string. Every key is checked before anything
 runs; errors name the key. sim_bridge.tools.scenario joins this with the mission.
@@ -18,13 +19,14 @@ from pathlib import Path
 import numpy as np
 
 from fcs.law.values import ScenarioError, choice, integer, number, read_toml, scenario_header, table
+from sim_bridge.plant.actuators import ActuatorSpec, actuator_spec
 from sim_bridge.plant.params import PARAM_NAMES, PlantParams, plant_params
 from sim_bridge.plant.plant_sim import SUITES
 from sim_bridge.plant.sensors import PRESET_NAMES as SENSOR_PRESETS
 from sim_bridge.plant.trim import H_TRIM_FT, V_TRIM_FPS, trim
 
 PLANT_KEYS = frozenset({"name", "description", "duration_s", "dt_s", "plant", "initial", "sensors",
-                        "plant_substeps"})
+                        "actuators", "plant_substeps"})
 # Offsets from the nominal trim: key -> (state index, bound). The bounds keep the start inside the
 # model's envelope (sim_bridge.plant.plant_sim.DIVERGENCE_LIMITS).
 OFFSET_KEYS = {"V_fps": (0, 3000.0), "h_ft": (1, 20000.0), "gamma_deg": (2, 30.0), "alpha_deg": (3, 30.0),
@@ -46,6 +48,8 @@ class PlantScenario:
     sensor_suite: str = "full"
     sensor_preset: str = "ideal"
     sensor_seed: int = 1
+    actuators: ActuatorSpec = field(default_factory=ActuatorSpec)
+    actuator_preset: str = "ideal"
 
     @property
     def n_steps(self) -> int:
@@ -64,10 +68,26 @@ class PlantScenario:
         return x0
 
 
+def _actuators(d: dict, dt_s: float) -> tuple[str, ActuatorSpec]:
+    """The plant's [actuators] table: a preset and figures, checked (errors name the key)."""
+    act_t = d.get("actuators", {})
+    if not isinstance(act_t, dict):
+        raise ScenarioError("[actuators] must be a table")
+    act_t = dict(act_t)
+    preset = act_t.pop("preset", "ideal")
+    if not isinstance(preset, str):
+        raise ScenarioError(f"actuators.preset must be a string, got {preset!r}")
+    try:
+        return preset, actuator_spec(preset, dt_s, **act_t)
+    except ValueError as exc:
+        raise ScenarioError(str(exc)) from exc
+
+
 def plant_scenario_from_dict(d: dict) -> PlantScenario:
     """The plant's part of a scenario dict (the flight computer's tables are not read, nor refused)."""
     name, duration, dt = scenario_header(d)
     substeps = integer("plant_substeps", d.get("plant_substeps", 1), 1, 100)
+    act_preset, actuators = _actuators(d, dt / substeps)
     plant_t = table(d, "plant", {"preset", *PARAM_NAMES})
     preset = plant_t.get("preset", "nominal")
     overrides = {k: v for k, v in plant_t.items() if k != "preset"}
@@ -92,7 +112,8 @@ def plant_scenario_from_dict(d: dict) -> PlantScenario:
         raise ScenarioError("description must be a string")
     return PlantScenario(name=name, description=desc, duration_s=duration, dt_s=dt, plant_substeps=substeps,
                          plant=plant, plant_preset=preset, initial_offsets=offsets, sensor_suite=suite,
-                         sensor_preset=sens_preset, sensor_seed=seed)
+                         sensor_preset=sens_preset, sensor_seed=seed, actuators=actuators,
+                         actuator_preset=act_preset)
 
 
 def builtin_names() -> list[str]:

@@ -47,8 +47,8 @@ class Scenario:
 
 def scenario_from_dict(d: dict, source: str = "") -> Scenario:
     """Both sides of a scenario dict, each checked by its own reader, then the checks across them."""
+    plant = plant_scenario_from_dict(d)   # first: the plant's tables name their own keys when refused
     mission = mission_from_dict(d)
-    plant = plant_scenario_from_dict(d)
     if mission.fcs.estimator == "truth" and plant.sensor_suite != "full":
         raise ScenarioError("sensors.suite must be 'full' for estimator 'truth' (gamma and alpha measured)")
     return Scenario(plant, mission, source)

@@ -33,6 +33,7 @@ class _SMOBase:
         self.cfg = cfg
         self.h_hat = self.q_hat = self.gamma_hat = self.alpha_hat = 0.0
         self.h_err = self.q_err = 0.0
+        self.q_dot = 0.0          # q^' of the last step [rad/s^2] (extrapolates a late q measurement)
         self.frozen = False
         self._rate_from_q_hat = cfg.alpha_rate_source == "q_hat"
 
@@ -60,8 +61,10 @@ class _SMOBase:
     def _adapt(self, V: float, q_err: float, sh: float, dt: float) -> None:
         """Network update laws (NN form only); the model form has none."""
 
-    def advance(self, V: float, h: float, q: float, dE: float, beta_c: float, dt: float) -> None:
-        """Propagate the estimates by dt with measurement (V, h, q) and the commands of this sample."""
+    def advance(self, V: float, h: float, q: float, dE: float, beta_c: float, dt: float,
+                adapt: bool = True) -> None:
+        """Propagate the estimates by dt with measurement (V, h, q) and the commands of this sample;
+        adapt=False: no network update (the measurement is an extrapolated one, no new information)."""
         c = self.cfg
         h_err = h - self.h_hat
         q_err = q - self.q_hat
@@ -73,13 +76,14 @@ class _SMOBase:
         g_dot = g_model + c.eta3_ob * h_err + c.k_gamma * sh                         # (80) / (98)
         rate = self.q_hat if self._rate_from_q_hat else q
         a_dot = rate - g_dot + c.eta4_ob * q_err + c.k_alpha * sq                    # (81) / (99)
-        if not self.frozen:
+        if adapt and not self.frozen:
             self._adapt(V, q_err, sh, dt)
         self.h_hat += dt * h_dot
         self.q_hat += dt * q_dot
         self.gamma_hat += dt * g_dot
         self.alpha_hat += dt * a_dot
         self.h_err, self.q_err = h_err, q_err
+        self.q_dot = q_dot
 
 
 class ModelSMO(_SMOBase):

@@ -36,6 +36,8 @@ from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
 from fcs.law.config import FcsConfig, ukf_correction_period_steps
 from fcs.law.estimation import onboard_model as om
 from fcs.law.input_check import check_sample
+from fcs.law.estimation.ukf_blend import OutputBlend
+from fcs.law.estimation.ukf_tuning import ukf_tuning
 from fcs.law.estimation.ukf_model import (IX_ALPHA, IX_BGYRO, IX_BTH, IX_GAMMA, IX_H, IX_Q, IX_V, N_X,
                                       NominalEngine, derivative, measurement, process_noise_diag,
                                       propagate_heun)
@@ -52,8 +54,9 @@ class UKFEstimator:
     required_valid = VALID_SMO
 
     def __init__(self, cfg: FcsConfig, auto_correct: bool = True) -> None:
-        u = cfg.ukf
+        u = self.tuning = ukf_tuning(cfg)     # cfg.ukf with the sensor datasheet applied
         self.cfg = cfg
+        self._use_measured_q = u.use_measured_q
         self.dt_s = cfg.dt_s
         self.period_steps = ukf_correction_period_steps(cfg)
         self.blend_steps = int(round(u.blend_time_s / cfg.dt_s))
@@ -77,9 +80,8 @@ class UKFEstimator:
         self.engine = NominalEngine(u.engine_xi, u.engine_wn_radps, cfg.trim.throttle)
         self.xf = [0.0] * N_X                  # the filter's mean at the present sample
         self.xf[IX_ALPHA] = cfg.trim.alpha_rad
-        self._off = [0.0] * N_OUT              # output offset still to blend in (V, h, gamma, alpha, q)
-        self._off_step = [0.0] * N_OUT
-        self._off_ticks = 0
+        self._blend = OutputBlend(N_OUT, max(1, self.blend_steps))   # corrections into the output
+        self._off = self._blend.off            # output offset still to blend in (V, h, gamma, alpha, q)
         self._res = [0.0] * 4                  # summed residuals V, h, q, theta over the interval
         self._n_res = 0
         self._n_theta = 0
@@ -88,6 +90,7 @@ class UKFEstimator:
         self._n_prop = 0                       # loop steps propagated since the last correction
         self._last_dE = cfg.trim.elevator_rad
         self._last_thr = cfg.trim.throttle
+        self._d = (0.0,) * N_X                 # the mean's derivative at the last step (extrapolation)
         self._next_step: int | None = None
         self._good = [0.0, 0.0, 0.0, 0.0]      # last accepted V, h, q, theta
         self._good_theta = False
@@ -139,7 +142,12 @@ class UKFEstimator:
         if self.initialised:
             self._init_state(blend=False)
 
-    def output(self, s: SensorSample, est) -> None:
+    def sync(self, n: int, dt_s: float) -> None:
+        """n missed cycles: propagate over them with the commands held (the mean keeps the time base)."""
+        if self._next_step is not None and self.initialised:
+            self._catch_up(self._next_step + n, dt_s)
+
+    def output(self, s: SensorSample, est, lag: int = 0) -> None:
         x, o = self.xf, self._off
         est.V_fps = x[IX_V] - o[IX_V]
         est.h_ft = x[IX_H] - o[IX_H]
@@ -148,13 +156,23 @@ class UKFEstimator:
         est.theta_rad = est.gamma_rad + est.alpha_rad
         est.h_hat_ft = est.h_ft
         est.q_hat_radps = x[IX_Q] - o[IX_Q]
-        if self.cfg.ukf.use_measured_q and self.check(s) < 0:
-            est.q_radps = s.q_radps
+        if self._use_measured_q and self.check(s) < 0:
+            est.q_radps = s.q_radps + lag * self.dt_s * self._d[IX_Q] if lag else s.q_radps
         else:
             est.q_radps = x[IX_Q] - o[IX_Q]
 
-    def advance(self, s: SensorSample, elevator_rad: float, throttle: float, dt_s: float) -> None:
-        """Use sample `s` (if it passes the check) and propagate to the next sample."""
+    def advance(self, s: SensorSample, elevator_rad: float, throttle: float, dt_s: float,
+                lag: int = 0, fresh: bool = True) -> None:
+        """Use sample `s` (if fresh and it passes the check) and propagate to the next cycle.
+
+        The cycle is sample step + lag; a sample `lag` cycles old is compared with the mean taken back
+        by lag * dt along its last derivative (the delays of the measurement model grow by as much)."""
+        if not fresh:
+            if self.initialised:
+                self._catch_up(s.step + lag, dt_s)
+                self._propagate(elevator_rad, throttle, dt_s)
+                self._next_step = s.step + lag + 1
+            return
         reason = self.check(s)
         if not self.initialised:
             if reason >= 0:
@@ -164,17 +182,18 @@ class UKFEstimator:
             self._remember(s)
             self._init_state(blend=False)
             self.initialised = True
-            self._next_step = s.step
-        self._catch_up(s.step, dt_s)
+            self._next_step = s.step + lag
+        now = s.step + lag
+        self._catch_up(now, dt_s)
         if reason >= 0:
             self.input_rejects[reason] += 1
         else:
             self._remember(s)
-            self._accumulate(s)
+            self._accumulate(s, lag * dt_s)
         if self.auto_correct and self._n_prop >= self.period_steps:
-            self.correct(s.step)
+            self.correct(now)
         self._propagate(elevator_rad, throttle, dt_s)
-        self._next_step = s.step + 1
+        self._next_step = now + 1
 
     def networks(self) -> dict:
         return {}
@@ -198,9 +217,7 @@ class UKFEstimator:
             P[i, i] = self.P0[i, i]
         self.ukf.P = P
         self.ukf.x = np.array(x)
-        for i in range(N_OUT):
-            self._off[i] = 0.0
-        self._off_ticks = 0
+        self._blend.clear()
         self.initialised = True
 
     def state(self) -> dict:
@@ -228,9 +245,7 @@ class UKFEstimator:
             self.xf[i] = float(xf[i])
         self.engine.beta, self.engine.beta_dot = float(eng[0]), float(eng[1])
         self._clear_interval()
-        for i in range(N_OUT):
-            self._off[i] = 0.0
-        self._off_ticks = 0
+        self._blend.clear()
         self._next_step = None
         self.initialised = True
 
@@ -296,14 +311,17 @@ class UKFEstimator:
         g[3] = s.theta_rad if self._good_theta else 0.0
         self._have_good = True
 
-    def _accumulate(self, s: SensorSample) -> None:
-        x, r = self.xf, self._res
-        r[0] += s.V_fps - x[IX_V]
-        r[1] += s.h_ft - (x[IX_H] - self._delay_h * x[IX_V] * math.sin(x[IX_GAMMA]))
-        r[2] += s.q_radps - (x[IX_Q] + x[IX_BGYRO])
+    def _accumulate(self, s: SensorSample, age_s: float = 0.0) -> None:
+        """Residuals of sample `s` against the mean; age_s > 0: the sample is that much older than the
+        mean, which is taken back along its last derivative (V, q) or by a longer delay (h, theta)."""
+        x, r, d = self.xf, self._res, self._d
+        back_V, back_q = (age_s * d[IX_V], age_s * d[IX_Q]) if age_s else (0.0, 0.0)
+        r[0] += s.V_fps - (x[IX_V] - back_V)
+        r[1] += s.h_ft - (x[IX_H] - (self._delay_h + age_s) * x[IX_V] * math.sin(x[IX_GAMMA]))
+        r[2] += s.q_radps - (x[IX_Q] - back_q + x[IX_BGYRO])
         self._n_res += 1
         if s.valid & VALID_THETA:
-            r[3] += s.theta_rad - (x[IX_GAMMA] + x[IX_ALPHA] + x[IX_BTH] - self._delay_theta * x[IX_Q])
+            r[3] += s.theta_rad - (x[IX_GAMMA] + x[IX_ALPHA] + x[IX_BTH] - (self._delay_theta + age_s) * x[IX_Q])
             self._n_theta += 1
 
     def _propagate(self, dE: float, throttle: float, dt: float) -> None:
@@ -311,7 +329,7 @@ class UKFEstimator:
         if not x[IX_V] > 1.0:      # the model divides by V; also catches NaN: start again from measurements
             self._covariance_reset()
         beta = self.engine.beta
-        d = derivative(x, dE, om.thrust_lbf(x[IX_V], beta), self._inv_tau)
+        d = self._d = derivative(x, dE, om.thrust_lbf(x[IX_V], beta), self._inv_tau)
         for i in range(N_X):
             x[i] += dt * d[i]
         self.engine.step(throttle, dt)
@@ -319,15 +337,7 @@ class UKFEstimator:
         self._sum_beta += beta
         self._n_prop += 1
         self._last_dE, self._last_thr = dE, throttle
-        if self._off_ticks > 0:
-            o, st = self._off, self._off_step
-            self._off_ticks -= 1
-            if self._off_ticks == 0:
-                for i in range(N_OUT):
-                    o[i] = 0.0
-            else:
-                for i in range(N_OUT):
-                    o[i] -= st[i]
+        self._blend.advance()
 
     def _catch_up(self, step: int, dt: float) -> None:
         """Propagate over samples the estimator never saw (e.g. rejected upstream), commands held."""
@@ -400,16 +410,11 @@ class UKFEstimator:
 
     def _apply(self, x_new: list, blend: bool) -> None:
         """Make x_new the filter's mean; with `blend`, the output reaches it linearly over blend_steps."""
-        x, o = self.xf, self._off
+        x = self.xf
         if blend and all(math.isfinite(v) for v in x):
-            for i in range(N_OUT):
-                o[i] += x_new[i] - x[i]
-                self._off_step[i] = o[i] / self.blend_steps
-            self._off_ticks = self.blend_steps
+            self._blend.add(x, x_new)
         else:
-            for i in range(N_OUT):
-                o[i] = 0.0
-            self._off_ticks = 0
+            self._blend.clear()
         for i in range(N_X):
             x[i] = x_new[i]
 

@@ -5,7 +5,7 @@ Rows (sim_bridge.tools.compare.run.ROWS): truth (gamma, alpha measured; the refe
 ukf (V, h, q) and ukf+ins (V, h, q and the INS pitch theta). Each row flies fig6 (2000 ft step) and
 fig7 (100 ft/s step) on the `nominal` and `paper-corner` plants with the chosen sensor preset (same
 seed for all rows, so every estimator sees the same noise); with `realistic` sensors the UKF is
-configured from the sensor datasheet (compare_run.ukf_overrides_for_sensors). The runs go to the
+configured from the sensor datasheet (fcs.law.estimation.ukf_tuning, inside the law). The runs go to the
 campaign engine (an embedded Dask cluster of `workers` processes, or an existing one by address) and
 arrive as one Parquet row each (results.parquet, as a campaign's); every row's scenario is written as a
 TOML (runs/<scenario>-<plant>-<row>.toml) with the `hsv run` command that re-flies it. Writes

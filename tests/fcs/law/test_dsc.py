@@ -1,4 +1,4 @@
-"""DSCController (fcs/control/dsc.py) against hand-computed steps of eqs (30)-(50).
+"""DSCController (fcs/law/control/dsc.py) against hand-computed steps of eqs (30)-(50).
 
 The reference below is written from the printed equations and the paper's section VII.a constants
 (with ERRATA E1 trim, E7 network domains, E10 warm start): its own Gaussian basis (27) on an even

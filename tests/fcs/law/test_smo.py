@@ -1,4 +1,4 @@
-"""ModelSMO and NNSMO (fcs/estimation/smo.py) against hand-computed steps of eqs (78)-(81), (96)-(99).
+"""ModelSMO and NNSMO (fcs/law/estimation/smo.py) against hand-computed steps of eqs (78)-(81), (96)-(99).
 
 The reference below is written from the printed equations with the nominal constants of section III
 and the gains of sections VI, VII.b, and the ERRATA resolutions the code documents: E1 (C_T slope),

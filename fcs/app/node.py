@@ -204,6 +204,9 @@ class FcsNode:
             "mission": self.m.name,
             "estimator": self.m.fcs.estimator,
             "last_step": self.last_step_done,
+            "law_cycles": self.fc.cycles,
+            "stale_cycles": self.fc.stale_cycles,    # run on a sample already used (its successor late)
+            "late_samples": self.fc.late_samples,    # fresh samples used after their own cycle
             "input_rejects": dict(zip(REASONS, self.fc.input_rejects)),
             "safe_mode_entries": self.safe_entries,
             "estimator_resets": self.estimator_resets,

@@ -162,40 +162,11 @@ class FlightComputer:
         # the command is for this cycle; t_us and stamp_ns echo the sample it was computed from
         cmd.step, cmd.t_us, cmd.stamp_ns = tick, s.t_us, s.stamp_ns
         fresh = s.step != self._last_sample_step
-        if fresh:
-            self._last_sample_step = s.step
-            reason = self._check(s)
-            self._last_rejected = reason >= 0
-            if reason >= 0:
-                self.input_rejects[reason] += 1
-                return cmd  # hold the last command
-        elif self._last_rejected:
-            return cmd      # the same rejected sample again: still holding
-        if not self._started:
-            self.estimator.reset(s)
-            self._started = True
-        elif self._reseed_next:
-            self.estimator.reseed(s)
-            self.begin_transfer(s)
-            self._reseed_next = False
-            self._last_tick = -1
+        if not self._accept(s, fresh):
+            return cmd  # hold the last command
         self.cycles += 1
         dt = self.dt_s
-        # Cycles since the last one: > 1 after a missed cycle or a rejected sample. For short gaps (up
-        # to MAX_CATCH_UP steps) every block catches up, so all keep the vehicle's time base; after a
-        # longer gap (safe mode) they just resume.
-        n_elapsed = tick - self._last_tick if 0 <= self._last_tick < tick else 1
-        if n_elapsed > MAX_CATCH_UP:
-            n_elapsed = 1
-        self._last_tick = tick
-        lag = tick - s.step           # cycles the sample is older than this cycle
-        if lag or not fresh:
-            if lag < 0 or lag > MAX_CATCH_UP:
-                lag = 0
-            if not fresh:
-                self.stale_cycles += 1
-            elif lag:
-                self.late_samples += 1
+        n_elapsed, lag = self._elapsed(s, tick, fresh)
         t = tick * dt
         hf, Vf = self.h_filter, self.V_filter
         est = self.est
@@ -215,22 +186,8 @@ class FlightComputer:
             gd, gd_dot = flight_path_demand(est.h_ft, hf_y, est.V_fps, est.gamma_rad, hf.y_dot, k_hf)  # (24)
         dE = self.dsc.step(est.gamma_rad, est.theta_rad, est.q_radps, est.V_fps, gd, gd_dot, n_elapsed)
         beta_c = self.pi.step(Vf_y, est.V_fps, dt * n_elapsed)
-        adapt = True
-        if self._run_steps < self._startup_steps:  # start-up: from the trim elevator to the law's
-            self._run_steps += n_elapsed
-            w = min(1.0, self._run_steps / self._startup_steps)
-            dE = self.cfg.trim.elevator_rad + w * (dE - self.cfg.trim.elevator_rad)
-            adapt = False
-        if self._fade_w < 1.0:  # bumpless transfer after safe mode or a warm restart
-            w = self._fade_w = min(1.0, self._fade_w + dt * n_elapsed / self.cfg.transfer_time_s)
-            e0, t0 = self._fade_from
-            dE = e0 + w * (dE - e0)
-            beta_c = t0 + w * (beta_c - t0)
-        if self._shaped:
-            if self.limiter is not None:
-                dE = self.limiter.apply(dE, n_elapsed)
-            if self._limit_aware:
-                self.dsc.commit(dE, adapt)
+        if self._shaped or self._fade_w < 1.0:
+            dE, beta_c = self._shape(dE, beta_c, n_elapsed)
         estimator.advance(s, dE, beta_c, dt, lag, fresh)
         h_cmd = self._h_cmd_ft = self.schedule.h_cmd_ft(t)
         V_cmd = self._V_cmd_fps = self.schedule.V_cmd_fps(t)
@@ -240,6 +197,66 @@ class FlightComputer:
         cmd.throttle = beta_c
         self._publish(t, h_cmd, V_cmd, hf_y, Vf_y, gd, gd_dot, dE, beta_c, s.elevator_applied_rad)
         return cmd
+
+    def _accept(self, s: SensorSample, fresh: bool) -> bool:
+        """Input check of a fresh sample (a rejected one is counted and the command held, also while
+        it is the newest there is); start or re-seed the estimator on the first usable one."""
+        if fresh:
+            self._last_sample_step = s.step
+            reason = self._check(s)
+            self._last_rejected = reason >= 0
+            if reason >= 0:
+                self.input_rejects[reason] += 1
+                return False
+        elif self._last_rejected:
+            return False    # the same rejected sample again: still holding
+        if not self._started:
+            self.estimator.reset(s)
+            self._started = True
+        elif self._reseed_next:
+            self.estimator.reseed(s)
+            self.begin_transfer(s)
+            self._reseed_next = False
+            self._last_tick = -1
+        return True
+
+    def _elapsed(self, s: SensorSample, tick: int, fresh: bool) -> tuple[int, int]:
+        """(cycles since the last one, cycles the sample is older than this one). n > 1 after a missed
+        cycle or a rejected sample: for gaps up to MAX_CATCH_UP every block catches up, so all keep the
+        vehicle's time base; after a longer gap (safe mode) they just resume (n = 1)."""
+        n_elapsed = tick - self._last_tick if 0 <= self._last_tick < tick else 1
+        if n_elapsed > MAX_CATCH_UP:
+            n_elapsed = 1
+        self._last_tick = tick
+        lag = tick - s.step
+        if lag or not fresh:
+            if lag < 0 or lag > MAX_CATCH_UP:
+                lag = 0
+            if not fresh:
+                self.stale_cycles += 1
+            elif lag:
+                self.late_samples += 1
+        return n_elapsed, lag
+
+    def _shape(self, dE: float, beta_c: float, n_elapsed: int) -> tuple[float, float]:
+        """The start-up fade from trim (limit-aware law, adaptation held), the bumpless transfer after
+        safe mode or a warm restart, the known elevator limits, and the law told what was sent."""
+        adapt = True
+        if self._run_steps < self._startup_steps:  # start-up: from the trim elevator to the law's
+            self._run_steps += n_elapsed
+            w = min(1.0, self._run_steps / self._startup_steps)
+            dE = self.cfg.trim.elevator_rad + w * (dE - self.cfg.trim.elevator_rad)
+            adapt = False
+        if self._fade_w < 1.0:  # bumpless transfer after safe mode or a warm restart
+            w = self._fade_w = min(1.0, self._fade_w + self.dt_s * n_elapsed / self.cfg.transfer_time_s)
+            e0, t0 = self._fade_from
+            dE = e0 + w * (dE - e0)
+            beta_c = t0 + w * (beta_c - t0)
+        if self.limiter is not None:
+            dE = self.limiter.apply(dE, n_elapsed)
+        if self._limit_aware:
+            self.dsc.commit(dE, adapt)
+        return dE, beta_c
 
     def _publish(self, t, h_cmd, V_cmd, h_d, V_d, gd, gd_dot, dE, beta_c, dE_applied) -> None:
         """The cycle's signals into the record (plain stores, nothing allocated)."""

@@ -37,6 +37,7 @@ from fcs.law.config import FcsConfig, ukf_correction_period_steps
 from fcs.law.estimation import onboard_model as om
 from fcs.law.input_check import check_sample
 from fcs.law.estimation.ukf_blend import OutputBlend
+from fcs.law.estimation.ukf_interval import CorrectionInterval
 from fcs.law.estimation.ukf_tuning import ukf_tuning
 from fcs.law.estimation.ukf_model import (IX_ALPHA, IX_BGYRO, IX_BTH, IX_GAMMA, IX_H, IX_Q, IX_V, N_X,
                                       NominalEngine, derivative, measurement, process_noise_diag,
@@ -82,12 +83,7 @@ class UKFEstimator:
         self.xf[IX_ALPHA] = cfg.trim.alpha_rad
         self._blend = OutputBlend(N_OUT, max(1, self.blend_steps))   # corrections into the output
         self._off = self._blend.off            # output offset still to blend in (V, h, gamma, alpha, q)
-        self._res = [0.0] * 4                  # summed residuals V, h, q, theta over the interval
-        self._n_res = 0
-        self._n_theta = 0
-        self._sum_dE = 0.0
-        self._sum_beta = 0.0
-        self._n_prop = 0                       # loop steps propagated since the last correction
+        self._iv = CorrectionInterval(u.delay_h_s, u.delay_theta_s)   # since the last correction
         self._last_dE = cfg.trim.elevator_rad
         self._last_thr = cfg.trim.throttle
         self._d = (0.0,) * N_X                 # the mean's derivative at the last step (extrapolation)
@@ -115,7 +111,7 @@ class UKFEstimator:
     @property
     def correction_due(self) -> bool:
         """True once a full correction interval has been propagated since the last correction."""
-        return self._n_prop >= self.period_steps
+        return self._iv.n_prop >= self.period_steps
 
     def take_reset_event(self) -> bool:
         """True once after each covariance reset (for a telemetry event); clears the flag."""
@@ -189,8 +185,8 @@ class UKFEstimator:
             self.input_rejects[reason] += 1
         else:
             self._remember(s)
-            self._accumulate(s, lag * dt_s)
-        if self.auto_correct and self._n_prop >= self.period_steps:
+            self._iv.add_sample(s, self.xf, self._d, lag * dt_s)
+        if self.auto_correct and self._iv.n_prop >= self.period_steps:
             self.correct(now)
         self._propagate(elevator_rad, throttle, dt_s)
         self._next_step = now + 1
@@ -256,7 +252,8 @@ class UKFEstimator:
         Returns False if there is nothing to do (no step propagated since the last correction).
         Frozen (safe mode): predict only. A bad covariance re-initialises the filter (reset_event).
         """
-        n = self._n_prop
+        iv = self._iv
+        n = iv.n_prop
         if n == 0:
             return False
         ukf = self.ukf
@@ -264,25 +261,25 @@ class UKFEstimator:
         if not self._healthy(ukf.x, ukf.P):
             self._covariance_reset()
             return True
-        self._fx_dE = self._sum_dE / n
-        self._fx_beta = self._sum_beta / n
+        self._fx_dE = iv.sum_dE / n
+        self._fx_beta = iv.sum_beta / n
         self._fx_centre = self._coarse(ukf.x.tolist(), T_s)
         self._fx_fine = list(self.xf)
         ukf.Q = self._process_noise(T_s)
         prior = list(self.xf)
         try:
             ukf.predict(dt=T_s)
-            if self._n_res > 0 and not self.frozen:
-                with_theta = self._n_theta > 0
+            if iv.n_res > 0 and not self.frozen:
+                with_theta = iv.n_theta > 0
                 z = measurement(prior, with_theta, self._delay_h, self._delay_theta)
-                r = self._res
-                nr = self._n_res
+                r = iv.res
+                nr = iv.n_res
                 R = [self._R_var[0] / nr, self._R_var[1] / nr, self._R_var[2] / nr]
                 for i in range(3):
                     z[i] += r[i] / nr
                 if with_theta:
-                    z[3] += r[3] / self._n_theta
-                    R.append(self._R_var[3] / self._n_theta)
+                    z[3] += r[3] / iv.n_theta
+                    R.append(self._R_var[3] / iv.n_theta)
                 ukf.update(np.array(z), R=np.diag(R), hx=self._hx_theta if with_theta else self._hx)
             ukf.P = 0.5 * (ukf.P + ukf.P.T)
             ok = self._healthy(ukf.x, ukf.P)
@@ -311,19 +308,6 @@ class UKFEstimator:
         g[3] = s.theta_rad if self._good_theta else 0.0
         self._have_good = True
 
-    def _accumulate(self, s: SensorSample, age_s: float = 0.0) -> None:
-        """Residuals of sample `s` against the mean; age_s > 0: the sample is that much older than the
-        mean, which is taken back along its last derivative (V, q) or by a longer delay (h, theta)."""
-        x, r, d = self.xf, self._res, self._d
-        back_V, back_q = (age_s * d[IX_V], age_s * d[IX_Q]) if age_s else (0.0, 0.0)
-        r[0] += s.V_fps - (x[IX_V] - back_V)
-        r[1] += s.h_ft - (x[IX_H] - (self._delay_h + age_s) * x[IX_V] * math.sin(x[IX_GAMMA]))
-        r[2] += s.q_radps - (x[IX_Q] - back_q + x[IX_BGYRO])
-        self._n_res += 1
-        if s.valid & VALID_THETA:
-            r[3] += s.theta_rad - (x[IX_GAMMA] + x[IX_ALPHA] + x[IX_BTH] - (self._delay_theta + age_s) * x[IX_Q])
-            self._n_theta += 1
-
     def _propagate(self, dE: float, throttle: float, dt: float) -> None:
         x = self.xf
         if not x[IX_V] > 1.0:      # the model divides by V; also catches NaN: start again from measurements
@@ -333,9 +317,7 @@ class UKFEstimator:
         for i in range(N_X):
             x[i] += dt * d[i]
         self.engine.step(throttle, dt)
-        self._sum_dE += dE
-        self._sum_beta += beta
-        self._n_prop += 1
+        self._iv.add_step(dE, beta)
         self._last_dE, self._last_thr = dE, throttle
         self._blend.advance()
 
@@ -349,7 +331,7 @@ class UKFEstimator:
             return
         if 0 < gap <= MAX_CATCH_UP_STEPS:
             for _ in range(gap):
-                if self.auto_correct and self._n_prop >= self.period_steps:
+                if self.auto_correct and self._iv.n_prop >= self.period_steps:
                     self.correct(self._next_step)
                 self._propagate(self._last_dE, self._last_thr, dt)
                 self._next_step += 1
@@ -386,10 +368,7 @@ class UKFEstimator:
         return True
 
     def _clear_interval(self) -> None:
-        r = self._res
-        r[0] = r[1] = r[2] = r[3] = 0.0
-        self._n_res = self._n_theta = self._n_prop = 0
-        self._sum_dE = self._sum_beta = 0.0
+        self._iv.clear()
 
     def _initial_mean(self) -> list:
         g = self._good

@@ -13,7 +13,10 @@ the same installed pymavlink, which is what a fresh `pip install -e .` gives.
 
 Cache key: SHA-256 over hsv.xml, every XML it includes (recursively) and the pymavlink version.
 The module file is `hsv_<key[:16]>.py`, so a changed XML or pymavlink gets a new file and an
-old one is never half-overwritten. Generation writes into a private temporary directory on the
+old one is never half-overwritten. Beside it, `hsv_<key[:16]>.<cache tag>.code` holds the module's
+compiled code (marshal, headed by the interpreter's bytecode magic number): compiling the 1.8 MB
+module costs 0.3-1.3 s, which every process start (and a warm restart) would otherwise pay when
+bytecode caching is off (PYTHONDONTWRITEBYTECODE) or __pycache__ is not writable. Generation writes into a private temporary directory on the
 same filesystem and publishes with an atomic `os.replace`; two processes starting at the same
 moment both generate and the second rename replaces an identical, complete file.
 """
@@ -23,6 +26,7 @@ import contextlib
 import hashlib
 import importlib.util
 import io
+import marshal
 import os
 import re
 import shutil
@@ -164,6 +168,32 @@ def generate_dialect(xml_path: Path = DIALECT_XML, out_dir: Path | None = None) 
     return final
 
 
+def _code_cache_path(module_path: Path) -> Path:
+    return module_path.with_name(f"{module_path.stem}.{sys.implementation.cache_tag}.code")
+
+
+def _compiled(module_path: Path):
+    """The generated module's code object: from its code cache when that was written by this
+    interpreter's bytecode version, else compiled and cached (atomic publish; best effort)."""
+    cache = _code_cache_path(module_path)
+    magic = importlib.util.MAGIC_NUMBER
+    try:
+        blob = cache.read_bytes()
+        if blob[:len(magic)] == magic:
+            return marshal.loads(blob[len(magic):])
+    except (OSError, ValueError, EOFError, TypeError):
+        pass  # missing, unreadable or damaged: compile it again
+    code = compile(module_path.read_bytes(), str(module_path), "exec", dont_inherit=True)
+    try:
+        fd, tmp = tempfile.mkstemp(dir=cache.parent, prefix=f".code-{os.getpid()}-")
+        with os.fdopen(fd, "wb") as f:
+            f.write(magic + marshal.dumps(code))
+        os.replace(tmp, cache)
+    except OSError:
+        pass  # a read-only directory: compile at every start, as before
+    return code
+
+
 def load_dialect(xml_path: Path = DIALECT_XML, out_dir: Path | None = None) -> ModuleType:
     """The generated pymavlink dialect module for xml_path (generated at first use, then cached).
 
@@ -183,7 +213,7 @@ def load_dialect(xml_path: Path = DIALECT_XML, out_dir: Path | None = None) -> M
         mod = importlib.util.module_from_spec(spec)
         sys.modules[name] = mod
         try:
-            spec.loader.exec_module(mod)
+            exec(_compiled(path), mod.__dict__)
         except Exception as exc:
             sys.modules.pop(name, None)
             raise DialectError(f"generated dialect {path} failed to import: {exc!r}") from exc

@@ -2,14 +2,34 @@
 
 Altitude: 0.125/(s+0.5)^3, speed: 1/(s+1)^3 (unit DC gain). The state is (y, y', y'') in the
 companion form y''' = -3a y'' - 3a^2 y' - a^3 y + k u; the transition matrix and input vector are
-exp(A dt) and int_0^dt exp(A s) ds B, computed once (scipy's expm at construction, never on the hot
-path); each step is then nine multiply-adds on floats. y' and y'' are the exact derivatives of the
+exp(A dt) and int_0^dt exp(A s) ds B, computed once at construction (never on the hot path) from the
+exponential of the augmented 4x4 matrix (`expm_small`: scaling and squaring of a Taylor series, within a
+few ulp of scipy.linalg.expm for these matrices and without importing scipy, which costs 0.2-0.6 s of a
+warm restart); each step is then nine multiply-adds on floats. y' and y'' are the exact derivatives of the
 filtered demand that the guidance law needs (Assumption 3).
 """
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import expm
+
+
+def expm_small(M: np.ndarray) -> np.ndarray:
+    """exp(M) of a small square matrix: scaled to an infinity norm <= 1/4, Taylor series to machine
+    precision (at most 30 terms; 1/4**19/19! < 1e-29), then squared back (construction only)."""
+    n = len(M)
+    norm = float(np.max(np.sum(np.abs(M), axis=1)))
+    s = int(np.ceil(np.log2(norm / 0.25))) if norm > 0.25 else 0
+    X = M / 2.0 ** s
+    E = np.eye(n)
+    term = np.eye(n)
+    for k in range(1, 30):
+        term = term @ X / k
+        E = E + term
+        if not np.any(np.abs(term) > 1e-17 * np.abs(E)):
+            break
+    for _ in range(s):
+        E = E @ E
+    return E
 
 
 class ThirdOrderFilter:
@@ -24,7 +44,7 @@ class ThirdOrderFilter:
         M = np.zeros((4, 4))
         M[:3, :3] = A
         M[:3, 3] = B
-        E = expm(M * dt_s)  # [[Phi, Gamma], [0, 1]]: exact zero-order-hold discretisation
+        E = expm_small(M * dt_s)  # [[Phi, Gamma], [0, 1]]: exact zero-order-hold discretisation
         self._phi = tuple(tuple(float(v) for v in row) for row in E[:3, :3])
         self._gam = tuple(float(v) for v in E[:3, 3])
         self.dc_gain = gain / a ** 3

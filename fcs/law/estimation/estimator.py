@@ -15,7 +15,6 @@ from typing import Protocol
 
 from fcs.law.config import FcsConfig
 from fcs.law.estimation.smo import ModelSMO, NNSMO
-from fcs.law.estimation.ukf import UKFEstimator
 from fcs.law.records import VALID_FULL_STATE, VALID_SMO, VALID_THETA, SensorSample
 
 
@@ -158,5 +157,6 @@ def make_estimator(cfg: FcsConfig, gamma0_rad: float = 0.0, alpha0_rad: float = 
     if cfg.estimator == "smo-nn":
         return SMOEstimator(NNSMO(cfg.smo, cfg.dt_s), gamma0_rad, alpha0_rad)
     if cfg.estimator == "ukf":
+        from fcs.law.estimation.ukf import UKFEstimator  # filterpy (and scipy.stats): 0.3-1 s, only for the UKF
         return UKFEstimator(cfg, auto_correct=False)  # its correction is a task of its own
     raise ValueError(f"unknown estimator {cfg.estimator!r}")

@@ -7,8 +7,12 @@ then closes the loop over MAVLink 2. Writes fcs_history.npz, fcs_summary.json an
 """
 from __future__ import annotations
 
-import os
-import sys
+import time
+
+T_MODULE_NS = time.monotonic_ns()  # before any other import: start-up is measured from here (fcs.app.startup)
+
+import os  # noqa: E402
+import sys  # noqa: E402
 from dataclasses import replace
 from pathlib import Path
 
@@ -19,6 +23,7 @@ from fcs.app.options import FcsOptions, StartupError, parse_options
 from fcs.app.pacer import Pacer
 from fcs.app.parameters import parameter_list
 from fcs.app.plant_link import PlantLink
+from fcs.app.startup import StartupMarks
 from fcs.icd.key_file import KeyFileError, load_key_file
 from fcs.law.config import ConfigError, load_config
 from fcs.law.mission import Mission, load_mission
@@ -57,34 +62,53 @@ def load_inputs(opts: FcsOptions) -> tuple[Mission, bytes, tuple | None]:
     return mission, key, checkpoint
 
 
+def build_lane(opts: FcsOptions, key: bytes, link: PlantLink, log):
+    """The standby machinery (fcs.app.standby) if this process is one lane of a redundant pair, else None."""
+    if not opts.in_pair:
+        return None
+    from fcs.app.cross_channel import CrossChannelLink
+    from fcs.app.standby import Lane
+    ccdl = None
+    if opts.xch_rate_hz > 0:
+        ccdl = CrossChannelLink(key, opts.lane, link.enc.clock, link.d, opts.cross_channel_bind_port,
+                                opts.cross_channel_port or None)
+    return Lane(opts.lane, ccdl, realtime=opts.mode == "realtime", xch_rate_hz=opts.xch_rate_hz, log=log,
+                standby_spin_margin_us=opts.standby_spin_margin_us)
+
+
 def build_node(mission: Mission, opts: FcsOptions, key: bytes, log, telemetry) -> tuple[FcsNode, PlantLink]:
     """The link and the node the options ask for (telemetry: (sinks, recording id) or None)."""
-    link = PlantLink(key, opts.port, opts.plant_port, lockstep=opts.mode == "lockstep")
+    link = PlantLink(key, opts.port, opts.plant_port, lockstep=opts.mode == "lockstep", lane=opts.lane)
     link.parameters = parameter_list(mission.fcs)
     factory = None
     if telemetry is not None:
         from fcs.app.telemetry import FcsTelemetry  # loads rerun's blueprint API: only when telemetry is on
         sinks, rid = telemetry
-        factory = lambda n: FcsTelemetry(n, sinks, rid, opts.telemetry_rate, not opts.no_blueprint,  # noqa: E731
-                                         f"{mission.name} ({opts.mode})")
+        blueprint = not opts.no_blueprint and opts.resume is None and not opts.standby  # the first primary sends it
+        factory = lambda n: FcsTelemetry(n, sinks, rid, opts.telemetry_rate, blueprint,  # noqa: E731
+                                         f"{mission.name} ({opts.mode}{', lane B' if opts.standby else ''})")
     ckpt = CheckpointWriter(opts.checkpoint_path) if opts.checkpoint_path else None
     features = ("link", "checkpoint") if ckpt is not None else ("link",)
     node = FcsNode(mission, link, MonotonicClock(), features=features, realtime=opts.mode == "realtime",
                    budgets={"control_budget_us": opts.control_budget_us,
                             "estimator_budget_us": opts.estimator_budget_us},
                    sensor_timeout_ms=opts.sensor_timeout_ms, telemetry_rate_hz=opts.telemetry_rate,
-                   telemetry_factory=factory, checkpoint=ckpt, log=log)
+                   telemetry_factory=factory, checkpoint=ckpt, log=log, lane=build_lane(opts, key, link, log))
     return node, link
 
 
 def main(argv: list[str] | None = None) -> int:
+    marks = StartupMarks(T_MODULE_NS)
+    marks.mark("imported")
     log = Log("fcs")
     stop = StopFlag().install()
     try:
         opts = parse_options(argv, __doc__)
         mission, key, checkpoint = load_inputs(opts)
+        marks.mark("inputs")
         run_dir = Path(opts.run_dir)
-        telemetry = telemetry_sinks(opts, run_dir, "fcs.rrd" if opts.resume is None else "fcs-resumed.rrd")
+        rrd = f"fcs{'-b' if opts.standby else ''}{'' if opts.resume is None else '-resumed'}.rrd"
+        telemetry = telemetry_sinks(opts, run_dir, rrd)
         if not telemetry[0].enabled:
             telemetry = None
     except (ScenarioError, KeyFileError, StartupError) as exc:
@@ -96,24 +120,44 @@ def main(argv: list[str] | None = None) -> int:
     except (OSError, ScheduleError) as exc:
         print(f"fcs: error: {exc}", file=sys.stderr)
         return EXIT_FAILED
+    marks.mark("node")
+    ccdl = node.lane.ccdl if node.lane is not None else None
     log(f"mission {mission.name}: estimator {mission.fcs.estimator}, {mission.n_steps} steps at "
-        f"{node.rate_hz} Hz, mode {opts.mode}, plant 127.0.0.1:{opts.plant_port}, own port {link.ep.port}")
+        f"{node.rate_hz} Hz, mode {opts.mode}, plant 127.0.0.1:{opts.plant_port}, own port {link.ep.port}"
+        + (f", lane {'AB'[opts.lane]} (system {link.enc.frame.system_id})" if opts.in_pair else "")
+        + (f", cross-channel port {ccdl.port}" if ccdl is not None else ""))
     if checkpoint is not None:
         node.resume(*checkpoint)
         log(f"resumed from the checkpoint of step {node.resumed_from_step}")
     if opts.ready_file:
-        write_json_atomic(opts.ready_file, {"port": link.ep.port, "pid": os.getpid()})
+        write_json_atomic(opts.ready_file, {"port": link.ep.port, "pid": os.getpid(),
+                                            **({"xch_port": ccdl.port} if ccdl is not None else {})})
+    marks.mark("ready")
     log("task table: " + ", ".join(f"{t.name} {t.rate_hz:g} Hz budget {t.budget_us:g} us" for t in node.tasks))
-    return _fly(node, link, opts, stop, log)
+    return _fly(node, link, opts, stop, log, marks)
 
 
-def _fly(node: FcsNode, link: PlantLink, opts: FcsOptions, stop: StopFlag, log) -> int:
-    """Run the loop the options ask for; write the history, perf and summary whatever happens."""
-    prio = apply_realtime_settings(opts, log)
-    if node.tlm is not None:
+def _start_telemetry(node: FcsNode, opts: FcsOptions, log):
+    """Start the telemetry drain; a warm restart does it in a helper thread (returned, to join), so
+    taking over does not wait for the drain process's start-up (rerun's import: about a second).
+    Until the drain answers, the recorder is not enabled: those rows are only in the history."""
+    def start() -> None:
         node.tlm.start()
         for problem in node.tlm.rec.problems:
             log(f"telemetry: {problem}")
+    if opts.resume is None:
+        start()
+        return None
+    import threading
+    t = threading.Thread(target=start, name="telemetry-start", daemon=True)
+    t.start()
+    return t
+
+
+def _fly(node: FcsNode, link: PlantLink, opts: FcsOptions, stop: StopFlag, log, marks: StartupMarks) -> int:
+    """Run the loop the options ask for; write the history, perf and summary whatever happens."""
+    prio = apply_realtime_settings(opts, log)
+    tlm_start = _start_telemetry(node, opts, log) if node.tlm is not None else None
     pacer = Pacer(node.exec.period_ns, opts.phase_us, link.sample) if opts.mode == "realtime" else None
     code, reason = EXIT_OK, "done"
     try:
@@ -133,16 +177,25 @@ def _fly(node: FcsNode, link: PlantLink, opts: FcsOptions, stop: StopFlag, log) 
         if node.ckpt is not None:
             node.ckpt.close()
         if node.tlm is not None:
+            if tlm_start is not None:
+                tlm_start.join(30.0)
             for problem in node.tlm.close().get("problems", []):
                 log(f"telemetry: {problem}")
+        if link.first_sample_ns:
+            marks.mark("first_sample", link.first_sample_ns)
+        if link.first_command_ns:
+            marks.mark("first_command", link.first_command_ns)
         summary = {"mode": opts.mode, **node.summary(), **link.summary(),
-                   **(pacer.summary() if pacer is not None else {}), "exit_reason": reason}
+                   **(pacer.summary() if pacer is not None else {}), "startup": marks.summary(),
+                   "exit_reason": reason}
         link.close()
-        suffix = "" if opts.resume is None else "_resumed"
+        if node.lane is not None:
+            node.lane.close()
+        tag, suffix = opts.file_tag, "" if opts.resume is None else "_resumed"   # fcs[_b]_history[_resumed].npz
         run_dir = Path(opts.run_dir)
-        save_npz(run_dir / f"fcs_history{suffix}.npz", node.rec.result())
-        save_perf(run_dir / f"fcs_perf{suffix}.npz", node.exec.perf, node.tasks)
-        write_json_atomic(run_dir / f"fcs_summary{suffix}.json", summary)
+        save_npz(run_dir / f"fcs{tag}_history{suffix}.npz", node.rec.result())
+        save_perf(run_dir / f"fcs{tag}_perf{suffix}.npz", node.exec.perf, node.tasks)
+        write_json_atomic(run_dir / f"fcs{tag}_summary{suffix}.json", summary)
     ex = summary["executive"]
     log(f"{reason}: last step {summary['last_step']}, {ex['cycles_run']} cycles, overruns {ex['overruns']}, "
         f"slips {ex['slips']}, late samples {ex['late_samples']}, duplicates answered "

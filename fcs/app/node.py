@@ -12,6 +12,8 @@ start-up by fcs.runtime.executive.schedule; a task whose feature is off is not i
   link          10 Hz            datagram rates, new rejects and estimator resets -> events
   housekeeping  1 Hz             HEARTBEAT, TIMESYNC, HSV_LINK_STATUS, executive events -> log, gc
   checkpoint    1 Hz             adaptive state to the checkpoint writer thread
+  lane          50 Hz            one lane of a redundant pair (fcs.app.standby): HSV_LANE_STATUS to the plant
+  cross_channel 10 Hz            ... and the active lane's state to the standby over the cross-channel link
 
 Safe mode (real time): no valid sample for `sensor_timeout_ms` -> hold the last commands, adaptation
 and integrators frozen; on the next sample the observer is re-seeded and the commands fade back in.
@@ -35,6 +37,8 @@ FCS_TASKS = (
     TaskRow("link", 10, 3, 200.0, needs="link"),
     TaskRow("housekeeping", 1, 7, 600.0, needs="link"),
     TaskRow("checkpoint", 1, 500, 600.0, needs="checkpoint"),
+    TaskRow("lane", 50, 13, 100.0, needs="lane"),
+    TaskRow("cross_channel", "xch_rate_hz", 17, 400.0, needs="cross_channel"),
 )
 LINK_TASK_RATE_HZ = 10.0
 
@@ -83,7 +87,7 @@ class FcsNode:
 
     def __init__(self, mission: Mission, link, clock, *, features=(), budgets=None, realtime: bool = False,
                  sensor_timeout_ms: float = 20.0, telemetry_rate_hz: int = 100, telemetry_factory=None,
-                 checkpoint=None, log=None) -> None:
+                 checkpoint=None, log=None, lane=None) -> None:
         self.m = mission
         self.link = link
         self.fc = FlightComputer(mission.fcs, mission.schedule)
@@ -106,12 +110,16 @@ class FcsNode:
         self.tlm = telemetry_factory(self) if telemetry_factory is not None else None
         if self.tlm is not None:
             feats.add("telemetry")
+        self.lane = lane                # one lane of a redundant pair (fcs.app.standby.Lane), or None
+        lane_tasks = lane.attach(self) if lane is not None else {}
+        feats.update(lane.features if lane is not None else ())
         values = {"estimator_rate_hz": est_rate, "telemetry_rate_hz": telemetry_rate_hz,
+                  "xch_rate_hz": lane.xch_rate_hz if lane is not None else 0.0,
                   "control_budget_us": 300.0, "estimator_budget_us": 650.0, **(budgets or {})}
         self.tasks = task_table(FCS_TASKS, self.rate_hz, values, feats)
         callbacks = {"control": self._control, "estimator": self.fc.estimator_task, "link": self._link,
                      "housekeeping": self._housekeeping, "checkpoint": self._checkpoint,
-                     "telemetry": self.tlm.task if self.tlm is not None else None}
+                     "telemetry": self.tlm.task if self.tlm is not None else None, **lane_tasks}
         self.exec = Executive(self.rate_hz, self.tasks, {t.name: callbacks[t.name] for t in self.tasks}, clock)
         self._events = self.tlm if self.tlm is not None else _Quiet()
 
@@ -149,6 +157,8 @@ class FcsNode:
             self._events.event(EV_SAFE_MODE_OFF, s.step)
             self.log(f"sensor samples back at step {s.step}: safe mode off, observer re-seeded")
             self.link.announce_mode(False)  # a mode change is announced at once, not at the next 1 Hz beat
+        if self.lane is not None:
+            self.lane.before_step(s, s.step)   # the other lane's state (standby), the replay ring
         cmd = fc.step(s, s.step)
         self.rec.record(s.step, fc.signals)
         self.link.send_command(cmd)
@@ -203,4 +213,5 @@ class FcsNode:
             "telemetry": self.tlm.rec.summary() if self.tlm is not None else None,
             "checkpoint": self.ckpt.summary() if self.ckpt is not None else None,
             "resumed_from_step": self.resumed_from_step,
+            "lanes": self.lane.summary() if self.lane is not None else None,
         }

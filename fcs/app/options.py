@@ -29,10 +29,30 @@ class FcsOptions(CommonOptions):
     resume: str | None = None
     no_checkpoint: bool = False
     no_blueprint: bool = False
+    standby: bool = False
+    cross_channel_port: int = 0
+    cross_channel_bind_port: int = 0
+    xch_rate_hz: float = 10.0
+    standby_spin_margin_us: float = 300.0
+
+    @property
+    def lane(self) -> int:
+        """0: the primary flight computer (lane A), 1: the hot standby (lane B, `--standby`)."""
+        return 1 if self.standby else 0
+
+    @property
+    def in_pair(self) -> bool:
+        """One lane of a redundant pair (the standby, or a primary told where its standby is)."""
+        return self.standby or self.cross_channel_port > 0
+
+    @property
+    def file_tag(self) -> str:
+        """Lane B's files carry `_b` (fcs_b_summary.json, ...); lane A's are the usual ones."""
+        return "_b" if self.standby else ""
 
     @property
     def checkpoint_path(self) -> str | None:
-        return None if self.no_checkpoint else str(Path(self.run_dir) / "fcs_checkpoint.bin")
+        return None if self.no_checkpoint else str(Path(self.run_dir) / f"fcs{self.file_tag}_checkpoint.bin")
 
 
 def build_parser(description: str = "") -> argparse.ArgumentParser:
@@ -67,12 +87,29 @@ def build_parser(description: str = "") -> argparse.ArgumentParser:
                    help="do not write RUN_DIR/fcs_checkpoint.bin (default: written atomically at 1 Hz)")
     p.add_argument("--no-blueprint", action="store_true",
                    help="do not send the run's dashboard (by default the fcs sends it: it knows both sides' channels)")
+    g = p.add_argument_group("redundant pair (hot standby)")
+    g.add_argument("--standby", action="store_true",
+                   help="be lane B, the hot standby (system id 3): run the law on every sample, send commands "
+                        "only while the plant's samples say this lane is the active one; files carry _b")
+    g.add_argument("--cross-channel-port", type=int, default=0,
+                   help="the other lane's cross-channel port on 127.0.0.1 (its ready file's xch_port); a primary "
+                        "given it is lane A of a pair. Default 0: learned from the other lane's first frame")
+    g.add_argument("--cross-channel-bind-port", type=int, default=0,
+                   help="own cross-channel UDP port (default 0: any free port, written as xch_port in the ready file)")
+    g.add_argument("--xch-rate-hz", type=float, default=10.0,
+                   help="rate of the active lane's state snapshots to the standby (default 10; 0: no cross-channel "
+                        "link); it must divide the loop rate")
+    g.add_argument("--standby-spin-margin-us", type=float, default=300.0,
+                   help="realtime: --spin-margin-us while this lane is the standby (default 300: it sleeps most "
+                        "of each period and leaves the CPU to the active lane and the plant; the active lane "
+                        "spins with --spin-margin-us)")
     return p
 
 
 RANGES = {"plant_port": (1, 65535), "port": (0, 65535), "control_budget_us": (1.0, 1e6),
           "estimator_budget_us": (1.0, 1e6), "sensor_timeout_ms": (1.0, 60_000.0), "idle_timeout_s": (0.1, 3600.0),
-          "phase_us": (0.0, 1e6)}
+          "phase_us": (0.0, 1e6), "cross_channel_port": (0, 65535), "cross_channel_bind_port": (0, 65535),
+          "xch_rate_hz": (0.0, 1000.0), "standby_spin_margin_us": (0.0, 1e6)}
 
 
 def parse_options(argv: list[str] | None, description: str = "") -> FcsOptions:

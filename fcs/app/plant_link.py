@@ -8,10 +8,16 @@ TIMESYNC, HSV_LINK_STATUS and one of the flight computer's parameters at 1 Hz), 
 HEARTBEAT at once when safe mode starts or ends) and `rates` (updated at 10 Hz) are the node's
 outputs; `send_parameters` sends every parameter once the link is up (fcs.app.parameters). The in-process
 closed loop has an in-memory link with the same attributes (sim_bridge.tools.closed_loop).
+
+Lanes (fcs.app.standby): `lane` 0 is the primary (system 1), 1 the standby (system 3). Every accepted
+sample updates `role` from its PLANT_LANE_B_ACTIVE bit; `send_command` sends only while the plant's
+newest sample says this lane is the active one (else the command is kept, withheld and counted), and
+a resent sample is answered only if it says so. A lone flight computer is lane 0 and always active.
 """
 from __future__ import annotations
 
 from fcs.app.parameters import param_value_message
+from fcs.app.standby import LaneRole
 from fcs.icd import reasons as R
 from fcs.icd.codec import fcs_codec
 from fcs.icd.endpoint import DatagramRates, UdpEndpoint
@@ -24,8 +30,9 @@ from fcs.runtime.executive.clock import monotonic_ns
 class PlantLink:
     """UDP to the plant at 127.0.0.1:plant_port (the peer is fixed: foreign sources are dropped)."""
 
-    def __init__(self, key: bytes, port: int, plant_port: int, lockstep: bool, parameters=()) -> None:
-        self.enc, self.rx = fcs_codec(key)
+    def __init__(self, key: bytes, port: int, plant_port: int, lockstep: bool, parameters=(), lane: int = 0) -> None:
+        self.enc, self.rx = fcs_codec(key, lane=lane)
+        self.role = LaneRole(lane)
         self.d = self.rx.dialect
         self.ep = UdpEndpoint(port, peer=("127.0.0.1", plant_port), lock_peer=True, rx_timestamps=not lockstep)
         self.lockstep = lockstep
@@ -37,6 +44,8 @@ class PlantLink:
         self.last_command: ActuatorCommand | None = None
         self.timesync = TimesyncStats()
         self.commands_sent = 0
+        self.first_sample_ns = 0        # when the first sample / command went through [ns, CLOCK_MONOTONIC]
+        self.first_command_ns = 0
         self.duplicates_answered = 0
         self.rates = DatagramRates(self.ep)     # rx/tx rates, updated by the node's periodic task
         self.counts = self.rx.counts            # datagrams by reason code (fcs.icd.reasons)
@@ -56,10 +65,15 @@ class PlantLink:
                 self.end_seen = True
             else:
                 self.have_new = True
+                self.role.update(self.sample.plant_flags, self.sample.step)
+                if not self.first_sample_ns:
+                    self.first_sample_ns = self.last_rx_ns
                 if self.on_sample is not None:
                     self.on_sample(self.ep.rx_mono_ns)
         elif r == R.DUPLICATE and self.lockstep and self.last_command is not None:
-            if self.ep.send(self.enc.encode_command(self.last_command)):
+            resent = self.rx.decoded
+            self.role.update(resent.plant_flags, resent.step)
+            if self.role.active and self.ep.send(self.enc.encode_command(self.last_command)):
                 self.duplicates_answered += 1
         elif r == R.OTHER:
             self._other()
@@ -79,8 +93,13 @@ class PlantLink:
 
     def send_command(self, cmd: ActuatorCommand) -> bool:
         self.last_command = cmd
+        if not self.role.active:
+            self.role.withheld += 1     # the other lane commands: computed, kept, not sent
+            return False
         if self.ep.send(self.enc.encode_command(cmd)):
             self.commands_sent += 1
+            if not self.first_command_ns:
+                self.first_command_ns = monotonic_ns()
             return True
         return False
 
@@ -120,6 +139,7 @@ class PlantLink:
                              **({"foreign_source": self.ep.foreign_in} if self.ep.foreign_in else {})},
             "steps_skipped": self.rx.steps_skipped,
             "timesync": self.timesync.summary(),
+            "role": self.role.summary(),
         }
 
     def close(self) -> None:

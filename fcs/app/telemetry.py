@@ -13,6 +13,7 @@ import time
 import numpy as np
 
 from fcs.app import node as N
+from fcs.app import standby as SB
 from fcs.icd import telemetry as T
 from fcs.law.signals import FcsSignals
 from fcs.runtime.telemetry.events import EventTable, default_event_table
@@ -34,6 +35,8 @@ def fcs_event_table() -> EventTable:
     t.register(EV_SPEED_STEP, "INFO", "scenario: speed command step {value:+.0f} ft/s")
     t.register(N.EV_ESTIMATOR_RESET, "ERROR", "fcs: estimator covariance non-finite or not positive definite: "
                                               "re-initialised from the measurements (reset {ivalue})")
+    t.register(SB.EV_LANE_ACTIVE, "WARN", "fcs: this lane is now the active one (plant's sample {ivalue})")
+    t.register(SB.EV_LANE_STANDBY, "WARN", "fcs: this lane is now the standby, its commands withheld (sample {ivalue})")
     T.register_reject_events(t, EV_FCS_REJECT_BASE, "fcs")
     return t
 

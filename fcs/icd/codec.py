@@ -39,6 +39,8 @@ FCS_SYSTEM_ID = 1
 FCS_COMPONENT_ID = 1       # MAV_COMP_ID_AUTOPILOT1
 PLANT_SYSTEM_ID = 2
 PLANT_COMPONENT_ID = 1
+STANDBY_SYSTEM_ID = 3      # lane B, the hot-standby flight computer (its own system: one autopilot per system)
+LANE_SYSTEM_IDS = (FCS_SYSTEM_ID, STANDBY_SYSTEM_ID)   # by lane: 0 = A (primary), 1 = B (standby)
 LINK_STATUS_SLOTS = 24     # length of HSV_LINK_STATUS.decode_counts
 
 # wire order of the payload fields (mavgen sorts by type size; checked against the dialect)
@@ -226,6 +228,12 @@ class SensorReceiver(_Receiver):
         self._bind_message("hsv_sensor", _SENSOR_ORDER)
         self._scratch = SensorSample()
 
+    @property
+    def decoded(self) -> SensorSample:
+        """The last sample whose content passed the checks, accepted or not (a DUPLICATE's flags:
+        a resent sample may say that this lane commands now)."""
+        return self._scratch
+
     def _content(self, src, off: int, out: SensorSample) -> int:
         t_us, stamp_ns, h, step, V, q, g, a, th, ea, ta, valid, flags = self._st.unpack_from(src, off)
         s = self._scratch
@@ -262,10 +270,12 @@ class CommandReceiver(_Receiver):
         return r
 
 
-def fcs_codec(secret_key: bytes, clock: SigningClock | None = None) -> tuple[LinkEncoder, SensorReceiver]:
-    """Encoder (as the flight computer) and sensor receiver (from the plant), one shared clock."""
+def fcs_codec(secret_key: bytes, clock: SigningClock | None = None,
+              lane: int = 0) -> tuple[LinkEncoder, SensorReceiver]:
+    """Encoder (as the flight computer of `lane`: 0 primary, 1 standby) and sensor receiver (from the
+    plant), one shared clock."""
     clock = clock if clock is not None else SigningClock()
-    return (LinkEncoder(secret_key, FCS_SYSTEM_ID, FCS_COMPONENT_ID, clock=clock),
+    return (LinkEncoder(secret_key, LANE_SYSTEM_IDS[lane], FCS_COMPONENT_ID, clock=clock),
             SensorReceiver(secret_key, clock=clock))
 
 

@@ -100,23 +100,41 @@ class FlightComputer:
 
     # -- warm restart --------------------------------------------------------------------------
     def state(self) -> dict:
-        """Everything adaptive or dynamic, for a checkpoint (off the hot path: it allocates)."""
+        """Everything adaptive or dynamic, for a checkpoint or the cross-channel link of a standby
+        (off the hot path: it allocates). `cycle` is the cycle's own bookkeeping (last tick, the
+        raw commands held over a step, the bumpless-transfer fade)."""
         d = {"h_filter": self.h_filter.state(), "V_filter": self.V_filter.state(), "pi": self.pi.state(),
              "dsc": self.dsc.state(), "estimator": self.estimator.state(),
-             "cmd": {"elevator_rad": self.cmd.elevator_rad, "throttle": self.cmd.throttle}}
+             "cmd": {"elevator_rad": self.cmd.elevator_rad, "throttle": self.cmd.throttle},
+             "cycle": {"last_tick": float(self._last_tick), "h_cmd_ft": self._h_cmd_ft,
+                       "V_cmd_fps": self._V_cmd_fps, "fade_w": self._fade_w,
+                       "fade_elevator_rad": self._fade_from[0], "fade_throttle": self._fade_from[1]}}
         return d
 
-    def set_state(self, d: dict) -> None:
-        """Restore a checkpoint; the estimator is re-seeded from the first sample that follows."""
+    def set_state(self, d: dict, warm_restart: bool = True) -> None:
+        """Restore `state()`.
+
+        warm_restart (a checkpoint of a process that died): the DSC filters re-initialise and the
+        estimator is re-seeded from the first sample that follows, and the commands fade in from
+        what the vehicle applies. Otherwise (a standby taking the active lane's state over the
+        cross-channel link) everything continues exactly where the other lane is: on the same
+        samples, the two then compute the same commands.
+        """
         self.h_filter.set_state(d["h_filter"])
         self.V_filter.set_state(d["V_filter"])
         self.pi.set_state(d["pi"])
-        self.dsc.set_state(d["dsc"])
+        self.dsc.set_state(d["dsc"], restart_filters=warm_restart)
         self.estimator.set_state(d.get("estimator", {}))  # {} for the full-state estimator
         self.cmd.elevator_rad = float(d["cmd"]["elevator_rad"])
         self.cmd.throttle = float(d["cmd"]["throttle"])
         self._started = True
-        self._reseed_next = True
+        self._reseed_next = warm_restart
+        cyc = d.get("cycle")
+        if cyc is not None and not warm_restart:
+            self._last_tick = int(cyc["last_tick"])
+            self._h_cmd_ft, self._V_cmd_fps = float(cyc["h_cmd_ft"]), float(cyc["V_cmd_fps"])
+            self._fade_w = float(cyc["fade_w"])
+            self._fade_from = (float(cyc["fade_elevator_rad"]), float(cyc["fade_throttle"]))
 
     # -- the cycle -------------------------------------------------------------------------------
     def step(self, s: SensorSample, tick: int) -> ActuatorCommand:

@@ -24,6 +24,7 @@ VALID_SMO = VALID_V | VALID_H | VALID_Q  # the observer's measurements (section 
 # Bits of SensorSample.plant_flags: the vehicle's own status (set by the plant, read by the fcs).
 PLANT_FAILSAFE_HOLD = 1 << 0  # no valid command for the timeout: holding the last one
 PLANT_FAILSAFE_TRIM = 1 << 1  # ... and then commanding trim throttle and elevator
+PLANT_LANE_B_ACTIVE = 1 << 2  # the plant applies the commands of lane B (the standby flight computer), not A's
 PLANT_END_OF_RUN = 1 << 7     # the run is over (the last samples of a run)
 
 # Bits of ActuatorCommand.mode

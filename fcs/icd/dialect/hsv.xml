@@ -41,5 +41,24 @@
       <field type="uint32_t" name="tlog_dropped">Frames dropped by the telemetry-log ring because it was full, dimensionless count.</field>
       <field type="uint32_t[24]" name="decode_counts">Datagrams by decode outcome; index = reason code of fcs/link/reasons.py (0 accepted, 1 other, 2.. rejections), dimensionless counts.</field>
     </message>
+    <message id="51903" name="HSV_LANE_STATUS">
+      <description>Flight computer lane to plant, 50 Hz (every 20 steps in lockstep): the lane's role as the plant's last sample gave it, and how far its law has run; the plant's liveness check of a standby and (lockstep) its flow control.</description>
+      <field type="uint32_t" name="step">Last sensor sample step the lane's law ran on, dimensionless.</field>
+      <field type="uint32_t" name="sync_step">Step of the last cross-channel state the lane applied (4294967295: none), dimensionless.</field>
+      <field type="uint32_t" name="withheld">Commands the lane computed but did not send (it was not the active lane), dimensionless count.</field>
+      <field type="uint32_t" name="steps_skipped">Sample steps the lane never received (lockstep: not in step bit for bit if not 0), dimensionless count.</field>
+      <field type="uint8_t" name="lane">Lane of the sender: 0 primary (A), 1 standby (B), dimensionless.</field>
+      <field type="uint8_t" name="active">1 if the plant's last sample said this lane commands, else 0, dimensionless.</field>
+    </message>
+    <message id="51904" name="HSV_XCH_STATE">
+      <description>Cross-channel data link, active lane to standby lane (not through the plant): one chunk of the active lane's flight-law state (FlightComputer.state(), float64 values in a layout both lanes derive from the same configuration), so that the standby's adaptive state stays equal in real time.</description>
+      <field type="uint32_t" name="step">Sensor sample step after which the state was taken, dimensionless.</field>
+      <field type="uint32_t" name="layout">CRC-32 of the state layout (names and shapes), dimensionless.</field>
+      <field type="uint16_t" name="snapshot">Snapshot counter of the sender, dimensionless.</field>
+      <field type="uint16_t" name="total_len">Length of the whole state in bytes, dimensionless count.</field>
+      <field type="uint8_t" name="chunk">Index of this chunk, dimensionless.</field>
+      <field type="uint8_t" name="n_chunks">Chunks of this snapshot, dimensionless count.</field>
+      <field type="uint8_t[236]" name="data">The state bytes of this chunk (the last one zero-padded), dimensionless.</field>
+    </message>
   </messages>
 </mavlink>

@@ -11,7 +11,8 @@ import pytest
 
 from fcs.icd import dialect_loader as DL
 
-HSV_MESSAGES = {"HSV_SENSOR": 51900, "HSV_ACTUATOR": 51901, "HSV_LINK_STATUS": 51902}
+HSV_MESSAGES = {"HSV_SENSOR": 51900, "HSV_ACTUATOR": 51901, "HSV_LINK_STATUS": 51902, "HSV_LANE_STATUS": 51903,
+                "HSV_XCH_STATE": 51904}
 SI_UNIT_WORDS = ("us", "ns", "m/s", "m", "rad", "rad/s", "dimensionless", "fraction")
 
 
@@ -43,7 +44,7 @@ def test_message_ids_and_names_collide_with_nothing_in_pymavlink_all_xml():
 def test_every_field_description_states_an_si_unit():
     root = ET.parse(DL.DIALECT_XML).getroot()
     fields = root.findall("./messages/message/field")
-    assert len(fields) == 13 + 7 + 6
+    assert len(fields) == 13 + 7 + 6 + 6 + 7
     for f in fields:
         text = (f.text or "").rstrip(". ")
         last = text.rsplit(",", 1)[-1].strip().split()

@@ -123,6 +123,18 @@ class UdpEndpoint:
         self.bytes_out += n
         return True
 
+    def send_to(self, frame, address: tuple[str, int]) -> bool:
+        """Send one datagram to `address` instead of the peer (a second peer, e.g. the plant's standby
+        lane on the same socket); counted like send()."""
+        try:
+            n = self._sock.sendto(frame, address)
+        except OSError:
+            self.send_errors += 1
+            return False
+        self.datagrams_out += 1
+        self.bytes_out += n
+        return True
+
     def recv_nowait(self) -> int:
         """Length of the next pending datagram (now in rx_buf), or -1 if none is pending."""
         sock = self._sock

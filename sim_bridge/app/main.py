@@ -26,6 +26,7 @@ from sim_bridge.app.failsafe import CommandFailsafe
 from sim_bridge.app.fcs_link import FcsLink
 from sim_bridge.app.gcs_options import gcs_key, port_from_options
 from sim_bridge.app.history import save_history
+from sim_bridge.app.lane_links import LaneLinks
 from sim_bridge.app.loops import LinkGaveUp, run_lockstep, run_realtime
 from sim_bridge.app.node import PlantNode
 from sim_bridge.app.options import PlantOptions, StartupError, parse_options
@@ -35,7 +36,12 @@ from sim_bridge.plant.scenario import load_plant_scenario
 def build_node(sc, opts: PlantOptions, key: bytes, log, telemetry, ground_key: bytes | None = None) -> PlantNode:
     """The link and the node the options ask for (telemetry: (sinks, recording id) or None)."""
     run_dir = Path(opts.run_dir)
-    link = FcsLink(key, opts.port, None if opts.no_tlog else str(run_dir / "traffic.tlog"))
+    tlog = None if opts.no_tlog else str(run_dir / "traffic.tlog")
+    if opts.lanes == 2:
+        link = LaneLinks(key, opts.port, tlog, lockstep=opts.mode == "lockstep", switch_ms=opts.lane_switch_ms,
+                         alive_ms=opts.lane_alive_ms, window_steps=opts.standby_window_steps, log=log)
+    else:
+        link = FcsLink(key, opts.port, tlog)
     ground = port_from_options(opts, ground_key, link.params, link.d, run_dir,
                                f"{sc.name} {opts.mode}, {sc.duration_s:g} s")
     factory = None
@@ -45,9 +51,12 @@ def build_node(sc, opts: PlantOptions, key: bytes, log, telemetry, ground_key: b
         factory = lambda n: PlantTelemetry(n, sinks, rid, opts.telemetry_rate, f"{sc.name} ({opts.mode})")  # noqa: E731
     failsafe = (CommandFailsafe(opts.failsafe_timeout_ms, opts.failsafe_grace_ms)
                 if opts.mode == "realtime" else None)
-    return PlantNode(sc, link, MonotonicClock(), features=("link",), failsafe=failsafe,
+    node = PlantNode(sc, link, MonotonicClock(), features=("link",), failsafe=failsafe,
                      telemetry_rate_hz=opts.telemetry_rate, gcs_rate_hz=opts.gcs_rate_hz,
                      telemetry_factory=factory, ground_port=ground, log=log)
+    if opts.lanes == 2 and node.tlm is not None:
+        link.events = node.tlm          # lane switch-overs and refusals as telemetry events
+    return node
 
 
 def main(argv: list[str] | None = None) -> int:

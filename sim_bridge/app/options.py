@@ -31,6 +31,10 @@ class PlantOptions(CommonOptions):
     lockstep_timeout_s: float = 10.0
     failsafe_timeout_ms: float = 50.0
     failsafe_grace_ms: float = 200.0
+    lanes: int = 1
+    lane_switch_ms: float = 20.0
+    lane_alive_ms: float = 500.0
+    standby_window_steps: int = 200
 
 
 def build_parser(description: str = "") -> argparse.ArgumentParser:
@@ -53,12 +57,23 @@ def build_parser(description: str = "") -> argparse.ArgumentParser:
                    help="realtime: hold the last command after this long without a valid one (default 50)")
     p.add_argument("--failsafe-grace-ms", type=float, default=200.0,
                    help="realtime: then command trim throttle and elevator after this further time (default 200)")
+    g = p.add_argument_group("redundant flight computers (sim_bridge.app.lanes)")
+    g.add_argument("--lanes", type=int, default=1, choices=(1, 2),
+                   help="2: a primary (system 1) and a hot standby (system 3, `fcs --standby`) on the same port; "
+                        "the plant applies one lane's commands at a time (default 1)")
+    g.add_argument("--lane-switch-ms", type=float, default=20.0,
+                   help="switch to the standby after the active lane's commands have stopped this long (default 20)")
+    g.add_argument("--lane-alive-ms", type=float, default=500.0,
+                   help="a lane is alive if heard within this time (it sends HSV_LANE_STATUS at 50 Hz; default 500)")
+    g.add_argument("--standby-window-steps", type=int, default=200,
+                   help="lockstep: sample k waits until the standby has run step k - this (default 200)")
     return p
 
 
 RANGES = {"port": (0, 65535), **GCS_RANGES, "connect_timeout_s": (0.1, 3600.0),
           "resend_ms": (0.1, 10_000.0), "lockstep_timeout_s": (0.1, 3600.0), "failsafe_timeout_ms": (1.0, 60_000.0),
-          "failsafe_grace_ms": (0.0, 60_000.0)}
+          "failsafe_grace_ms": (0.0, 60_000.0), "lane_switch_ms": (1.0, 60_000.0), "lane_alive_ms": (10.0, 600_000.0),
+          "standby_window_steps": (20, 100_000)}
 
 
 def parse_options(argv: list[str] | None, description: str = "") -> PlantOptions:

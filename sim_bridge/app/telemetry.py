@@ -15,6 +15,7 @@ import numpy as np
 from fcs.icd import telemetry as T
 from fcs.runtime.telemetry.events import default_event_table
 from fcs.runtime.telemetry.recorder import TelemetryRecorder
+from sim_bridge.app import lane_links as L
 from sim_bridge.app import node as N
 
 EV_PLANT_REJECT_BASE = 70  # + reason code; value: new rejects
@@ -27,6 +28,9 @@ def plant_event_table():
     t.register(N.EV_FAILSAFE_CLEAR, "INFO", "plant failsafe cleared: valid commands again")
     t.register(N.EV_FCS_CONNECTED, "INFO", "plant: flight computer connected")
     t.register(N.EV_DIVERGED, "ERROR", "plant: vehicle left the envelope at t = {value:.3f} s")
+    t.register(L.EV_LANE_TO_A, "ERROR", "plant: lane switch-over to lane A: lane B silent for {value:.1f} ms")
+    t.register(L.EV_LANE_TO_B, "ERROR", "plant: lane switch-over to lane B (standby): lane A silent for {value:.1f} ms")
+    t.register(L.EV_LANE_REFUSED, "WARN", "plant: a command of lane {ivalue} (0 A, 1 B) refused: not the active lane")
     T.register_reject_events(t, EV_PLANT_REJECT_BASE, "plant")
     return t
 

@@ -30,14 +30,21 @@ def add_arguments(p) -> None:
     p.add_argument("--faults", metavar="SPEC",
                    help="lockstep/realtime: put the seeded UDP fault proxy between the processes, e.g. "
                         "loss=0.05,dup=0.02,reorder=0.01,corrupt=0.01,delay_ms=2,outage=20:0.5,seed=1 "
-                        "(up./down. prefixes for one direction)")
+                        "(up./down. prefixes for one direction); with --standby, on the primary's link only")
+    p.add_argument("--standby", action="store_true",
+                   help="lockstep/realtime: a second flight computer, the hot standby (lane B, `fcs --standby`), "
+                        "runs the same law on every sample and takes over when the primary's commands stop")
 
 
 def add_passthrough_arguments(p) -> None:
     p.add_argument("--plant-arg", action="append", default=[], dest="plant_args", metavar="ARG",
                    help="pass one more option to the sim-bridge process (repeatable), e.g. --plant-arg=--resend-ms=2")
     p.add_argument("--fcs-arg", action="append", default=[], dest="fcs_args", metavar="ARG",
-                   help="pass one more option to the fcs process (repeatable), e.g. --fcs-arg=--spin-margin-us=600")
+                   help="pass one more option to the fcs process (repeatable; both lanes with --standby), e.g. "
+                        "--fcs-arg=--spin-margin-us=600")
+    p.add_argument("--standby-arg", action="append", default=[], dest="standby_args", metavar="ARG",
+                   help="pass one more option to the standby fcs only (repeatable, after --fcs-arg), e.g. "
+                        "--standby-arg=--telemetry=rrd")
 
 
 def overrides(args) -> dict:
@@ -59,6 +66,10 @@ def load_checked(args):
 def main(args) -> int:
     sc = load_checked(args)
     if sc is None:
+        return EXIT_BAD_INPUT
+    if args.standby and args.mode == "inprocess":
+        print("hsv: error: --standby needs --mode lockstep or realtime (a standby is a second process)",
+              file=sys.stderr)
         return EXIT_BAD_INPUT
     if args.faults:
         if args.mode == "inprocess":

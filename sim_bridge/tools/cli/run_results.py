@@ -10,6 +10,7 @@ from fcs.runtime.executive.report import format_timing_table, timing_report, wri
 from fcs.runtime.process.lifecycle import EXIT_DIVERGED, EXIT_FAILED, EXIT_OK
 from sim_bridge.app.history import load_history, merge_histories, save_history
 from sim_bridge.tools.cli.rundir import write_json
+from sim_bridge.tools.cli.standby_pair import combine_lanes, lane_line, lane_metrics
 from sim_bridge.tools.cli.summary import format_summary
 from sim_bridge.tools.cli.telemetry_args import merge_run_recording
 from sim_bridge.tools.closed_loop import RunResult
@@ -52,7 +53,11 @@ def collect_results(sc, args, run_dir: Path, plant_rc, fcs_rc, stop_signal, wall
     """Join both processes' outputs into the run folder, print the summary, return hsv's exit code."""
     plant = _read_json(run_dir / "plant_summary.json")
     fcs = _read_json(run_dir / "fcs_summary.json")
-    hist = merge_histories(_read_history(run_dir / "plant_history.npz"), _read_history(run_dir / "fcs_history.npz"))
+    lanes = plant.get("lanes") or {}
+    fcs_hist = _read_history(run_dir / "fcs_history.npz")
+    if lanes:    # a redundant pair: each step from the lane the plant applied
+        fcs_hist = combine_lanes(fcs_hist, _read_history(run_dir / "fcs_b_history.npz"), lanes.get("switches", []))
+    hist = merge_histories(_read_history(run_dir / "plant_history.npz"), fcs_hist)
     if not hist or len(hist.get("t_s", [])) == 0:
         print(f"hsv: error: no history was recorded (plant exit {plant_rc}, fcs exit {fcs_rc}); "
               f"see {run_dir}/plant.log and fcs.log", file=sys.stderr)
@@ -61,6 +66,9 @@ def collect_results(sc, args, run_dir: Path, plant_rc, fcs_rc, stop_signal, wall
     extra = _link_metrics(plant, fcs, tlm, proxy_stats)
     extra.update(plant_exit_code=plant_rc, fcs_exit_code=fcs_rc, stopped_by=stop_signal)
     lines = _summary_lines(args.mode, plant, fcs, tlm, proxy_stats)
+    if lanes:
+        extra["lanes"] = lane_metrics(lanes, fcs, _read_json(run_dir / "fcs_b_summary.json"))
+        lines.append(lane_line(extra["lanes"]))
     if args.mode == "realtime":
         rep = write_timing(run_dir, plant, getattr(args, "floor", None))
         if rep is not None:

@@ -19,6 +19,8 @@ from fcs.runtime.process.lifecycle import EXIT_FAILED
 from sim_bridge.tools.cli.process_pair import ChildProcess, wait_ready_file
 from sim_bridge.tools.cli.run_results import collect_results
 from sim_bridge.tools.cli.rundir import write_json
+from sim_bridge.tools.cli.standby_pair import plant_args as standby_plant_args
+from sim_bridge.tools.cli.standby_pair import start_standby
 from sim_bridge.tools.cli.telemetry_args import process_telemetry_args, recording_id
 from sim_bridge.tools.faults.process_launcher import FaultProxyProcess
 
@@ -31,7 +33,7 @@ def run_two_process(sc, args, run_dir: Path) -> int:
     common = ["--scenario", path, "--mode", mode, "--key-file", str(key_path), "--run-dir", str(run_dir)]
     tlm_plant, tlm_fcs = process_telemetry_args(args)
     args.recording_id = recording_id(tlm_plant)
-    extra_plant = tlm_plant + list(getattr(args, "plant_args", []) or [])
+    extra_plant = tlm_plant + standby_plant_args(args) + list(getattr(args, "plant_args", []) or [])
     extra_fcs = tlm_fcs + list(getattr(args, "fcs_args", []) or [])
     ready = run_dir / "plant.ready"
     requested_stop = {"signal": None}
@@ -40,7 +42,8 @@ def run_two_process(sc, args, run_dir: Path) -> int:
         requested_stop["signal"] = signal.Signals(signum).name
 
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
-    plant = fcs = proxy = None
+    plant = fcs = proxy = fcs_b = None
+    xch = {}
     t0 = time.monotonic()
     try:
         plant = ChildProcess("plant", [sys.executable, "-m", "sim_bridge.app.main", *common, "--port", "0",
@@ -50,6 +53,12 @@ def run_two_process(sc, args, run_dir: Path) -> int:
             print(f"hsv: error: the plant did not start (see {run_dir / 'plant.log'})", file=sys.stderr)
             return EXIT_FAILED
         port = info["port"]
+        if getattr(args, "standby", False):    # lane B first: the primary is told its cross-channel port
+            fcs_b, xch_port = start_standby(args, common, port, run_dir, lambda: requested_stop["signal"])
+            if xch_port is None:
+                return EXIT_FAILED
+            xch = {"fcs_b": fcs_b.pid, "fcs_b_xch_port": xch_port}
+            extra_fcs = extra_fcs + ["--cross-channel-port", str(xch_port)]
         if getattr(args, "faults", None):
             proxy = FaultProxyProcess(args.faults, port, work_dir=run_dir)
             proxy.start()
@@ -57,10 +66,10 @@ def run_two_process(sc, args, run_dir: Path) -> int:
         fcs = ChildProcess("fcs", [sys.executable, "-m", "fcs.app.main", *common, "--plant-port", str(port),
                                    "--ready-file", str(run_dir / "fcs.ready"), *extra_fcs], run_dir / "fcs.log")
         write_json(run_dir / "pids.json", {"plant": plant.pid, "fcs": fcs.pid, "plant_port": info["port"],
-                                           "proxy_port": port if proxy is not None else None})
-        _wait_pair(plant, fcs, lambda: requested_stop["signal"])
+                                           "proxy_port": port if proxy is not None else None, **xch})
+        _wait_pair(plant, [c for c in (fcs, fcs_b) if c is not None], lambda: requested_stop["signal"])
     finally:
-        for child in (fcs, plant):
+        for child in (fcs, fcs_b, plant):
             if child is not None:
                 child.stop()
         proxy_stats = proxy.stop() if proxy is not None else None
@@ -71,22 +80,24 @@ def run_two_process(sc, args, run_dir: Path) -> int:
                            requested_stop["signal"], wall_s, proxy_stats)
 
 
-def _wait_pair(plant, fcs, stop) -> None:
-    """Until both have exited, or stop() says so.
+def _wait_pair(plant, lanes, stop) -> None:
+    """Until all have exited, or stop() says so.
 
-    The plant is the vehicle: if the flight computer dies, the plant flies on in its failsafe until
-    its run ends (real time) or it gives up waiting (lockstep), so that `fcs --resume` can take over.
-    Only a flight computer that refused its input (exit 2) stops the run at once. When the plant
-    ends, the flight computer gets a grace period to see the end of the run, then it is stopped.
+    The plant is the vehicle: if the flight computer dies, the plant flies on (on the standby, or in
+    its failsafe) until its run ends (real time) or it gives up waiting (lockstep), so that
+    `fcs --resume` can take over. Only a flight computer that refused its input (exit 2) stops the
+    run at once. When the plant ends, the flight computers get a grace period to see the end of the
+    run, then they are stopped.
     """
     grace_deadline = None
     while True:
         if stop():
             return
-        p_done, f_done = plant.poll() is not None, fcs.poll() is not None
-        if p_done and f_done:
+        p_done = plant.poll() is not None
+        f_done = [f.poll() is not None for f in lanes]
+        if p_done and all(f_done):
             return
-        if f_done and fcs.returncode == 2:
+        if any(d and f.returncode == 2 for d, f in zip(f_done, lanes)):
             return
         if p_done and grace_deadline is None:
             grace_deadline = time.monotonic() + 5.0

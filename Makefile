@@ -2,6 +2,8 @@
 #   make run    - set up .venv, run the paper's fig6 scenario with both processes over MAVLink (logs/)
 #   make test   - set up .venv, check the layering (import-linter), run the whole test suite
 # For your own loop: make test-fast (no processes, no slow tests; about a minute).
+#   make test-under-load - make test while another process keeps one core busy (the suite is a gate
+#                          only if it passes on a busy machine); prints the wall time
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
@@ -9,7 +11,7 @@ STAMP  := $(VENV)/.installed
 SCENARIO ?= fig6
 MODE     ?= lockstep
 
-.PHONY: run test test-fast lint bench timing venv clean
+.PHONY: run test test-fast test-under-load lint bench timing venv bytecode clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -20,22 +22,36 @@ $(STAMP): pyproject.toml
 
 venv: $(STAMP)
 
-run: $(STAMP)
+# The project's own bytecode, compiled ahead (only what changed): every process of a run imports it,
+# and without it a process start compiles about 10,000 lines (0.1-0.5 s, more on a busy machine;
+# PYTHONDONTWRITEBYTECODE stops Python from caching it by itself).
+bytecode: $(STAMP)
+	@$(BIN)/python -m compileall -q -j 0 fcs sim_bridge > /dev/null
+
+run: bytecode
 	$(BIN)/hsv run --scenario $(SCENARIO) --mode $(MODE)
 
 lint: $(STAMP)
 	$(BIN)/lint-imports
 
-test: lint
+test: lint bytecode
 	$(BIN)/pytest -q
 
-test-fast: lint
+test-fast: lint bytecode
 	$(BIN)/pytest -q -m "not process and not slow"
 
-bench: $(STAMP)
+# `make test` with a busy loop on one core, stopped whatever happens (trap), and the wall time.
+test-under-load: $(STAMP)
+	@$(PYTHON) -c 'while True: pass' & busy=$$!; trap 'kill $$busy 2>/dev/null' EXIT INT TERM; \
+	start=$$(date +%s); echo "test-under-load: busy loop pid $$busy keeps one core busy"; \
+	$(MAKE) --no-print-directory test; rc=$$?; \
+	echo "test-under-load: make test exited $$rc after $$(( $$(date +%s) - start )) s with one core busy"; \
+	exit $$rc
+
+bench: bytecode
 	$(BIN)/hsv bench
 
-timing: $(STAMP)
+timing: bytecode
 	$(BIN)/hsv timing --duration 60 --rate 1000
 
 clean:

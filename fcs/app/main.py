@@ -29,7 +29,7 @@ from fcs.law.config import ConfigError, load_config
 from fcs.law.mission import Mission, load_mission
 from fcs.law.values import ScenarioError, read_toml
 from fcs.runtime.executive import realtime as rt
-from fcs.runtime.executive.clock import MonotonicClock
+from fcs.runtime.executive.clock import MonotonicClock, monotonic_ns
 from fcs.runtime.executive.perf_io import save_perf
 from fcs.runtime.executive.schedule import ScheduleError
 from fcs.runtime.process.files import save_npz, write_json_atomic
@@ -82,11 +82,17 @@ def build_node(mission: Mission, opts: FcsOptions, key: bytes, log, telemetry) -
     link.parameters = parameter_list(mission.fcs)
     factory = None
     if telemetry is not None:
-        from fcs.app.telemetry import FcsTelemetry  # loads rerun's blueprint API: only when telemetry is on
         sinks, rid = telemetry
         blueprint = not opts.no_blueprint and opts.resume is None and not opts.standby  # the first primary sends it
-        factory = lambda n: FcsTelemetry(n, sinks, rid, opts.telemetry_rate, blueprint,  # noqa: E731
-                                         f"{mission.name} ({opts.mode}{', lane B' if opts.standby else ''})")
+
+        def factory(n):
+            from fcs.app.telemetry import FcsTelemetry  # loads rerun's blueprint API: only when telemetry is on
+            return FcsTelemetry(n, sinks, rid, opts.telemetry_rate, blueprint,
+                                f"{mission.name} ({opts.mode}{', lane B' if opts.standby else ''})")
+        if opts.resume is not None:    # a warm restart takes over first, then builds its telemetry
+            from fcs.app.deferred_telemetry import DeferredTelemetry
+            build = factory
+            factory = lambda n: DeferredTelemetry(n, lambda: build(n))  # noqa: E731
     ckpt = CheckpointWriter(opts.checkpoint_path) if opts.checkpoint_path else None
     features = ("link", "checkpoint") if ckpt is not None else ("link",)
     node = FcsNode(mission, link, MonotonicClock(), features=features, realtime=opts.mode == "realtime",
@@ -137,27 +143,46 @@ def main(argv: list[str] | None = None) -> int:
     return _fly(node, link, opts, stop, log, marks)
 
 
-def _start_telemetry(node: FcsNode, opts: FcsOptions, log):
-    """Start the telemetry drain; a warm restart does it in a helper thread (returned, to join), so
-    taking over does not wait for the drain process's start-up (rerun's import: about a second).
-    Until the drain answers, the recorder is not enabled: those rows are only in the history."""
+def _start_telemetry(node: FcsNode, link: PlantLink, opts: FcsOptions, stop: StopFlag, log):
+    """Start the telemetry. A warm restart does it in a helper thread (a join function is returned) once it has
+    taken over (its first command sent, or half a second of samples as a standby): building it and the
+    drain process's start-up (rerun's import: about a second) are off the takeover's path
+    (fcs.app.deferred_telemetry). Meanwhile the GIL's switch interval is 0.5 ms, not 5, so the helper
+    thread's Python work delays the control loop by at most that much at a time."""
     def start() -> None:
         node.tlm.start()
         for problem in node.tlm.rec.problems:
             log(f"telemetry: {problem}")
+
     if opts.resume is None:
         start()
         return None
+
     import threading
-    t = threading.Thread(target=start, name="telemetry-start", daemon=True)
+    give_up = threading.Event()     # the run ended before it took over
+
+    def start_after_takeover() -> None:
+        while not (link.first_command_ns or (link.first_sample_ns and
+                                             monotonic_ns() - link.first_sample_ns > 500_000_000)):
+            if give_up.wait(0.005) or stop.event.is_set():
+                return
+        old = sys.getswitchinterval()
+        sys.setswitchinterval(0.0005)
+        try:
+            start()
+        finally:
+            sys.setswitchinterval(old)
+        log(f"telemetry recording from step {node.tlm.deferred_until_step} (taken over first)")
+
+    t = threading.Thread(target=start_after_takeover, name="telemetry-start", daemon=True)
     t.start()
-    return t
+    return lambda: (give_up.set(), t.join(30.0))
 
 
 def _fly(node: FcsNode, link: PlantLink, opts: FcsOptions, stop: StopFlag, log, marks: StartupMarks) -> int:
     """Run the loop the options ask for; write the history, perf and summary whatever happens."""
     prio = apply_realtime_settings(opts, log)
-    tlm_start = _start_telemetry(node, opts, log) if node.tlm is not None else None
+    tlm_start = _start_telemetry(node, link, opts, stop, log) if node.tlm is not None else None
     pacer = Pacer(node.exec.period_ns, opts.phase_us, link.sample) if opts.mode == "realtime" else None
     code, reason = EXIT_OK, "done"
     try:
@@ -178,7 +203,7 @@ def _fly(node: FcsNode, link: PlantLink, opts: FcsOptions, stop: StopFlag, log, 
             node.ckpt.close()
         if node.tlm is not None:
             if tlm_start is not None:
-                tlm_start.join(30.0)
+                tlm_start()     # wait for the deferred start (or call it off)
             for problem in node.tlm.close().get("problems", []):
                 log(f"telemetry: {problem}")
         if link.first_sample_ns:

@@ -64,5 +64,6 @@ class CommandFailsafe:
         return {"timeout_ms": self.timeout_ns / 1e6, "grace_ms": self.grace_ns / 1e6,
                 "state": STATE_NAMES[self.state], "hold_entries": self.entries[HOLD],
                 "trim_entries": self.entries[TRIM],
+                "transitions": [{"t_mono_ns": t, "from": a, "to": b} for t, a, b in self.transitions[:50]],
                 "first_entry_after_silence_ms": (self.first_entry_delay_ns / 1e6
                                                  if self.first_entry_delay_ns >= 0 else None)}

@@ -39,6 +39,30 @@ def wait_for_file(path: Path, timeout_s: float = 60.0) -> dict:
     raise AssertionError(f"{path} did not appear within {timeout_s} s")
 
 
+def checkpoint_step(run_dir: Path, name: str = "fcs_checkpoint.bin") -> int:
+    """The step of the flight computer's newest checkpoint in run_dir (-1: none yet)."""
+    from fcs.app.checkpoint import CheckpointError, read_checkpoint
+    try:
+        return int(read_checkpoint(run_dir / name)[1]["step"])
+    except (CheckpointError, KeyError, ValueError):
+        return -1
+
+
+def wait_for_step(run_dir: Path, step: int, timeout_s: float = 120.0, name: str = "fcs_checkpoint.bin",
+                  alive=None) -> int:
+    """Until the flight computer's checkpoint (written at 1 Hz of its ticks: steps 500, 1500, ...)
+    says it has run `step`: an event of the run itself, whatever the machine's speed. Returns the step.
+    alive(): optional, False stops the wait (the run ended)."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        k = checkpoint_step(run_dir, name)
+        if k >= step:
+            return k
+        if time.monotonic() > deadline or (alive is not None and not alive()):
+            raise AssertionError(f"{run_dir / name} did not reach step {step} within {timeout_s} s (at {k})")
+        time.sleep(0.005)
+
+
 @contextlib.contextmanager
 def hsv_running(*args: str, run_dir: Path) -> Iterator[tuple[subprocess.Popen, dict]]:
     """`hsv *args` in the background, yielded as (process, pids.json) once both processes are up

@@ -7,7 +7,7 @@ import time
 
 import pytest
 
-from hsv_harness import assert_same_history, hsv, hsv_running, load
+from hsv_harness import assert_same_history, hsv, hsv_running, load, wait_for_step
 from sim_bridge.tools.closed_loop import run_inprocess
 from sim_bridge.tools.scenario import load_scenario
 
@@ -32,9 +32,9 @@ def test_two_lockstep_runs_are_identical_even_with_the_fcs_paused_for_2_s(tmp_pa
     run_b = tmp_path / "b"
     with hsv_running("run", "--scenario", "fig6", "--mode", "lockstep", "--duration", "5", "--out", str(run_b),
                      "--no-plots", run_dir=run_b) as (p, pids):
-        time.sleep(0.8)
+        paused_at = wait_for_step(run_b, 500, alive=lambda: p.poll() is None)  # an event of the run: step 500 of 5000
         os.kill(pids["fcs"], signal.SIGSTOP)
-        time.sleep(2.0)
+        time.sleep(2.0)     # the fault itself: a 2 s pause (the plant resends every 5 ms meanwhile)
         os.kill(pids["fcs"], signal.SIGCONT)
         out, err = p.communicate(timeout=120)
     print(out, err)
@@ -43,7 +43,8 @@ def test_two_lockstep_runs_are_identical_even_with_the_fcs_paused_for_2_s(tmp_pa
     mb, b = load(run_b)
     assert_same_history(a, b)
     assert mb["resends"] > 20  # the plant kept resending while the fcs was stopped
-    print("resends during the 2 s pause:", mb["resends"], "duplicates answered:", mb["duplicates_answered"])
+    print(f"paused after the checkpoint of step {paused_at}; resends during the 2 s pause:", mb["resends"],
+          "duplicates answered:", mb["duplicates_answered"])
 
 
 def test_lockstep_with_loss_and_duplication_gives_the_clean_history(tmp_path):

@@ -9,6 +9,8 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 SCENARIO ?= fig6
+# e.g. make test-under-load PYTEST_ARGS=tests/fcs/law: a quick check of the target itself
+PYTEST_ARGS ?=
 MODE     ?= lockstep
 
 .PHONY: run test test-fast test-under-load lint bench timing venv bytecode clean
@@ -35,7 +37,7 @@ lint: $(STAMP)
 	$(BIN)/lint-imports
 
 test: lint bytecode
-	$(BIN)/pytest -q
+	$(BIN)/pytest -q $(PYTEST_ARGS)
 
 test-fast: lint bytecode
 	$(BIN)/pytest -q -m "not process and not slow"

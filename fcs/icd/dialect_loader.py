@@ -29,9 +29,7 @@ import io
 import marshal
 import os
 import re
-import shutil
 import sys
-import tempfile
 import threading
 from pathlib import Path
 from types import ModuleType
@@ -105,6 +103,7 @@ def _user_cache_dir() -> Path:
 def _writable_dir(path: Path) -> bool:
     try:
         path.mkdir(parents=True, exist_ok=True)
+        import tempfile  # imported where used: off the start-up of every process (a few ms)
         probe = tempfile.NamedTemporaryFile(dir=path, prefix=".probe-", delete=True)
         probe.close()
         return True
@@ -158,6 +157,8 @@ def generate_dialect(xml_path: Path = DIALECT_XML, out_dir: Path | None = None) 
     final = out / f"{xml_path.stem}_{dialect_hash(xml_path)[:16]}.py"
     if final.is_file():
         return final
+    import shutil
+    import tempfile
     work = Path(tempfile.mkdtemp(dir=out, prefix=f".gen-{os.getpid()}-"))
     try:
         tmp_py = work / f"{xml_path.stem}.py"  # mavgen names the dialect after the file stem
@@ -184,6 +185,7 @@ def _compiled(module_path: Path):
     except (OSError, ValueError, EOFError, TypeError):
         pass  # missing, unreadable or damaged: compile it again
     code = compile(module_path.read_bytes(), str(module_path), "exec", dont_inherit=True)
+    import tempfile
     try:
         fd, tmp = tempfile.mkstemp(dir=cache.parent, prefix=f".code-{os.getpid()}-")
         with os.fdopen(fd, "wb") as f:

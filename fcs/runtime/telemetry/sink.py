@@ -20,7 +20,6 @@ from __future__ import annotations
 import argparse
 import os
 import socket
-import subprocess
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -142,6 +141,7 @@ def _spawn_viewer(port: int, memory_limit: str) -> tuple[int | None, str | None]
     # RERUN_APP_ONLY skips the viewer's analytics opt-in banner. Only ever set it for the
     # viewer binary: in a Python process it breaks `import rerun` (rerun-sdk 0.41).
     env = dict(os.environ, RERUN_APP_ONLY="true")
+    import subprocess  # here, not at the top: off every process's start-up (a viewer is rare)
     try:
         proc = subprocess.Popen(
             [exe, "--bind", "127.0.0.1", "--port", str(port), "--memory-limit", memory_limit,

@@ -1,10 +1,12 @@
 """Acceptance of the hot standby (issue 15): `hsv run --standby`, the primary killed, stopped or cut off.
 
-Real time (fig2, 30 s, both lanes and the plant as processes on loopback). The fault comes at an event
+Real time (fig2, 36 s, both lanes and the plant as processes on loopback). The fault comes at an event
 of the run, not after a sleep: once the active lane's checkpoint says it has run step 19,500 (t = 19.5 s;
-checkpoints are written at 1 Hz, so the fault lands between 19.5 and 20.5 s). The lane that is active
-then is the one faulted (the plant's log names it: on a loaded machine a healthy lane can be deposed
-by a stall of the whole machine before the fault, and then the other lane is the primary). Figures
+checkpoints are written at 1 Hz, so the fault lands between 19.5 and 20.5 s, later if the lane skipped
+the tick of a checkpoint under load; the run lasts 36 s so that 10 s follow the takeover whatever).
+The lane that is active then is the one faulted (the plant's log names it: on a loaded machine a
+healthy lane can be deposed by a stall of the whole machine before the fault, and then the other
+lane is the primary). Figures
 measured, the spec, and the gate (with its margin where the figure is a timing one):
 
   takeover gap: the plant's applied commands, from the deposed lane's last to the new lane's first
@@ -42,7 +44,7 @@ from sim_bridge.tools.scenario import load_scenario
 
 pytestmark = [pytest.mark.process, pytest.mark.slow, pytest.mark.realtime]
 
-RT = ("run", "--scenario", "fig2", "--mode", "realtime", "--duration", "30", "--standby", "--no-plots",
+RT = ("run", "--scenario", "fig2", "--mode", "realtime", "--duration", "36", "--standby", "--no-plots",
       "--telemetry", "off")
 FAULT_STEP = 19_500
 TAKEOVER_GATE_MS = 2 * 50.0
@@ -79,7 +81,7 @@ def _fault_run(run: Path, fault) -> tuple[str, int]:
 @pytest.fixture(scope="module")
 def reference():
     """The run without a fault, in process: the altitude reference."""
-    return run_inprocess(load_scenario("fig2", duration_s=30.0)).history
+    return run_inprocess(load_scenario("fig2", duration_s=36.0)).history
 
 
 def _check_takeover(run: Path, lane: str, fault_step: int, ref: dict) -> dict:
@@ -93,6 +95,7 @@ def _check_takeover(run: Path, lane: str, fault_step: int, ref: dict) -> dict:
     k1 = int(sw["first_command_step"])
     kick_deg = float(np.degrees(np.max(np.abs(elev[k1:k1 + 100] - elev[k1 - 1]))))
     k = int(sw["step"])
+    assert k + 10_000 <= min(len(hist["h_ft"]), len(ref["h_ft"])), "less than 10 s after the takeover"
     e_ft = hist["h_ft"][k:k + 10_000] - ref["h_ft"][k:k + 10_000]
     dh_ft, raw_ft = float(np.max(np.abs(e_ft - e_ft[0]))), float(np.max(np.abs(e_ft)))
     fs = plant["failsafe"]

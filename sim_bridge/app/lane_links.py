@@ -79,6 +79,7 @@ class LaneLinks(FcsLink):
         buf = self.ep.rx_buf
         lane = 1 if n > 6 and buf[0] == MAGIC_V2 and buf[5] == STANDBY_SYSTEM_ID else 0
         rx, cmd = self.rxs[lane], self.cmds[lane]
+        prev_step = rx.last_step
         r = rx.decode(buf, n, cmd)
         self.counts[r] += 1
         if not R.is_authentic(r):
@@ -91,6 +92,10 @@ class LaneLinks(FcsLink):
             self._other_of(lane)
             return r
         if not self.arbiter.command(lane, now, cmd.step):
+            # A refused command leaves its lane's step counter where it was: if the lane becomes the active
+            # one again before the next sample (lockstep: a switch back and forth on one step), its answer
+            # to the resent sample is that same step, and must not be taken for a duplicate (a livelock).
+            rx.last_step = prev_step
             if not self._refused_reported[lane]:
                 self._refused_reported[lane] = True
                 self.events.event(EV_LANE_REFUSED, lane)

@@ -38,7 +38,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hsv_harness import assert_same_history, hsv, hsv_running, load, wait_for_step
+from hsv_harness import assert_same_history, checkpoint_step, hsv, hsv_running, load, wait_for_step
 from sim_bridge.tools.closed_loop import run_inprocess
 from sim_bridge.tools.scenario import load_scenario
 
@@ -65,13 +65,11 @@ def active_lane(run: Path) -> str:
 def _fault_run(run: Path, fault) -> tuple[str, int]:
     """A real-time standby run; fault(pid of the active lane, pids) at FAULT_STEP. Returns (lane, step)."""
     with hsv_running(*RT, "--out", str(run), run_dir=run) as (p, pids):
-        lane = "A"
-        for _ in range(3):   # follow the active lane's checkpoint (a stall may have switched it meanwhile)
-            lane = active_lane(run)
-            name = "fcs_checkpoint.bin" if lane == "A" else "fcs_b_checkpoint.bin"
-            step = wait_for_step(run, FAULT_STEP, name=name, alive=lambda: p.poll() is None)
-            if active_lane(run) == lane:
-                break
+        deadline = time.monotonic() + 120.0    # either lane's checkpoint (a lane writes its own while active)
+        while (step := max(checkpoint_step(run), checkpoint_step(run, "fcs_b_checkpoint.bin"))) < FAULT_STEP:
+            assert p.poll() is None and time.monotonic() < deadline, f"no checkpoint of step {FAULT_STEP} (at {step})"
+            time.sleep(0.005)
+        lane = active_lane(run)
         fault(pids["fcs"] if lane == "A" else pids["fcs_b"], pids)
         out, err = p.communicate(timeout=180)
     print(out[-2500:], err[-1500:])

@@ -143,7 +143,9 @@ class LimitAwareDSC(DSCController):
 
     def state(self) -> dict:
         d = super().state()
-        d.update(xi1=self.xi1, xi2=self.xi2, xi3=self.xi3)
+        d.update(xi1=self.xi1, xi2=self.xi2, xi3=self.xi3, u0=self.u0, y_r_dot=self._y_r_dot,
+                 f2=[self.f2.x, self.f2.x_dot], f3=[self.f3.x, self.f3.x_dot], drive=list(self._drive),
+                 xbar2=self.xbar2, xbar3=self.xbar3)
         return d
 
     def set_state(self, d: dict, restart_filters: bool = True) -> None:
@@ -151,3 +153,9 @@ class LimitAwareDSC(DSCController):
         self.xi1 = float(d.get("xi1", 0.0))
         self.xi2 = float(d.get("xi2", 0.0))
         self.xi3 = float(d.get("xi3", 0.0))
+        if not restart_filters and "f2" in d:   # a standby taking the active lane's state: continue exactly
+            self.f2.x, self.f2.x_dot = (float(v) for v in d["f2"])
+            self.f3.x, self.f3.x_dot = (float(v) for v in d["f3"])
+            self.u0, self._y_r_dot = float(d["u0"]), float(d["y_r_dot"])
+            self._drive[:] = [float(v) for v in d["drive"]]
+            self.xbar2, self.xbar3 = float(d["xbar2"]), float(d["xbar3"])

@@ -2,7 +2,7 @@
 
 - controller_step_us: one FlightComputer cycle with the full-state estimator (PI + DSC + its four
   networks + command filters + guidance), timed inside a fig2 closed loop;
-- controller_step_limit_aware_us: the same with the limit-aware law (fcs.control.dsc_limited: command
+- controller_step_limit_aware_us: the same with the limit-aware law (fcs.law.control.dsc_limited: command
   filters, compensation, elevator limiter), the flight computer knowing the realistic actuators, on the
   same fig2 plant (so only the law differs), interleaved with the above;
 - smo_step_us: one NN-form SMO step (96)-(99), fed with a fig6 run's measurements;

@@ -127,6 +127,7 @@ class SMOEstimator(_NoSlowTask):
         self._V = self._dE = self._beta = 0.0   # last V and commands (for stale and missed cycles)
         self._h_m = self._q_m = self._q_dot_m = 0.0   # last measured h, q and q^' then
         self._age_s = 0.0                          # how old that measurement is [s]
+        self._dt_hint = 0.001                      # the cycle [s] (set by advance)
 
     @property
     def frozen(self) -> bool:
@@ -150,9 +151,10 @@ class SMOEstimator(_NoSlowTask):
         est.gamma_rad = o.gamma_hat
         est.alpha_rad = o.alpha_hat
         est.theta_rad = o.gamma_hat + o.alpha_hat
-        if lag:   # the measurement is old: the observer's own h^, q^ are at the cycle's time
-            est.q_radps = o.q_hat
-            est.h_ft = o.h_hat
+        if lag:   # the measurement is old: carried to the cycle's time along the observer's rates (the
+            age = lag * self._dt_hint     # controllers see the measurement's q, h as on fresh cycles)
+            est.q_radps = s.q_radps + age * self._q_dot_m
+            est.h_ft = s.h_ft + age * s.V_fps * math.sin(o.gamma_hat)
         else:
             est.q_radps = s.q_radps
             est.h_ft = s.h_ft
@@ -166,6 +168,7 @@ class SMOEstimator(_NoSlowTask):
         time with the observer's rates (h + age V sin(gamma^), q + age q^'). A stale cycle (no new
         sample) predicts."""
         self._dE, self._beta = elevator_rad, throttle
+        self._dt_hint = dt_s
         if not fresh:
             self._predict(dt_s)
             return

@@ -21,6 +21,7 @@ COLUMNS = (
     ("gamma_d_rad", "gamma_d_rad"), ("gamma_est_rad", "gamma_est_rad"), ("alpha_est_rad", "alpha_est_rad"),
     ("S1", "S1"), ("S2", "S2"), ("S3", "S3"), ("fcs_elevator_rad", "elevator_rad"), ("fcs_throttle", "throttle"),
     ("elevator_applied_rad", "elevator_applied_rad"),   # the actuator position the sample reported
+    ("fcs_sample_step", "sample_step"), ("fcs_cycles_elapsed", "cycles_elapsed"),   # the time base
 )
 FCS_KEYS = tuple(key for key, _ in COLUMNS)
 

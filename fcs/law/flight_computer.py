@@ -220,6 +220,8 @@ class FlightComputer:
         cmd.elevator_rad = dE
         cmd.throttle = beta_c
         self._publish(t, h_cmd, V_cmd, hf_y, Vf_y, gd, gd_dot, dE, beta_c, s.elevator_applied_rad)
+        sig = self.signals
+        sig.sample_step, sig.cycles_elapsed = s.step, n_elapsed
         return cmd
 
     def _accept(self, s: SensorSample, fresh: bool) -> bool:

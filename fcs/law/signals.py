@@ -15,13 +15,15 @@ class FcsSignals:
     *_est_*: the estimate the controllers used; h_hat_ft / q_hat_radps: the observer's own h^, q^
     (the measurement for the full-state estimator); S1..S3, z2, z3: DSC surfaces (30), (39), (43) and
     filters (38), (42); elevator_rad / throttle: the commands sent; elevator_applied_rad: the position
-    the vehicle reported with the sample; safe_mode: 1.0 in safe mode.
+    the vehicle reported with the sample; safe_mode: 1.0 in safe mode; sample_step: the step of the
+    sample the cycle ran on (the cycle's own step when it is on time); cycles_elapsed: cycles since the
+    previous one (1; more after missed cycles, which every block caught up).
     """
 
     __slots__ = ("t_s", "h_cmd_ft", "V_cmd_fps", "h_d_ft", "V_d_fps", "gamma_d_rad", "gamma_d_dot_radps",
                  "gamma_est_rad", "alpha_est_rad", "theta_est_rad", "q_est_radps", "h_est_ft", "V_est_fps",
                  "h_hat_ft", "q_hat_radps", "S1", "S2", "S3", "z2", "z3", "elevator_rad", "throttle",
-                 "elevator_applied_rad", "safe_mode")
+                 "elevator_applied_rad", "safe_mode", "sample_step", "cycles_elapsed")
 
     def __init__(self) -> None:
         for name in FcsSignals.__slots__:

@@ -22,6 +22,7 @@ from fcs.icd.standard import heartbeat
 from fcs.law.records import SensorSample
 from fcs.runtime.executive.executive import Executive
 from fcs.runtime.executive.schedule import LOOP_RATE, TaskRow, task_table
+from sim_bridge.app.command_history import CommandHistory
 from sim_bridge.app.failsafe import TRIM
 from sim_bridge.app.gcs_messages import GcsMessages
 from sim_bridge.app.gcs_status import VehicleStatus
@@ -100,6 +101,7 @@ class PlantNode:
         nominal = trim(PlantParams())
         self.trim_throttle, self.trim_elevator = nominal.beta, nominal.elevator_rad
         self.held_step, self.held_elev, self.held_thr = -1, self.sim.elevator_rad, self.sim.beta_c
+        self._cmds = CommandHistory(self.held_elev, self.held_thr)   # by step: a slip's catch-up
         self.k = 0                    # intervals integrated = index of the next sample
         self.done = False             # the run is over (all steps, or the vehicle diverged)
         self._published = False       # sample 0 has gone out
@@ -141,6 +143,7 @@ class PlantNode:
                 self.late_commands += 1     # its interval has started: applied late
         if cmd.step > self.held_step:
             self.held_step, self.held_elev, self.held_thr = cmd.step, cmd.elevator_rad, cmd.throttle
+            self._cmds.push(cmd.step, cmd.elevator_rad, cmd.throttle)
 
     # -- tasks --------------------------------------------------------------------------------------
     def _vehicle(self, tick: int, now_ns: int) -> None:
@@ -157,7 +160,13 @@ class PlantNode:
         while self.k < tick and self.k < self.n and not self.done:  # normally one interval; more after a slip
             if self.held_step != self.k and fs == 0 and self.failsafe is not None:
                 self.missing_at_deadline += 1
-            self._integrate(elev, thr)
+            if self.held_step > self.k and fs != TRIM:
+                # catching up a slip: step k happened before the newest command was computed (it is for
+                # step held_step); k gets the command that held then
+                e, t = self._cmds.at(self.k)
+                self._integrate(e, t)
+            else:
+                self._integrate(elev, thr)
             if self.k < tick and self.k < self.n and not self.done:
                 self._record_truth()        # a state between two ticks (after a slip)
         if self.done or self.k >= self.n:

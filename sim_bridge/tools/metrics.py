@@ -74,7 +74,8 @@ def compute_metrics(hist: dict[str, np.ndarray], scenario, mode: str, diverged: 
     m["throttle_max"] = _f(np.nanmax(hist["throttle"]))
     m["throttle_min"] = _f(np.nanmin(hist["throttle"]))
     if scenario.uses_observer and "gamma_est_rad" in hist:
-        sel = t >= ESTIMATE_FROM_S
+        # real time: a tick the flight computer did not run has no estimate (NaN row): left out
+        sel = (t >= ESTIMATE_FROM_S) & np.isfinite(hist["gamma_est_rad"]) & np.isfinite(hist["alpha_est_rad"])
         if np.any(sel):
             eg = hist["gamma_rad"][sel] - hist["gamma_est_rad"][sel]
             ea = hist["alpha_rad"][sel] - hist["alpha_est_rad"][sel]

@@ -178,7 +178,7 @@ def test_plant_learns_peer_only_from_authentic_message_and_follows_a_restart(pai
         stranger.close()
 
 
-def test_locked_peer_drops_foreign_datagrams_before_decoding():
+def test_locked_peer_drops_foreign_datagrams_in_the_kernel_and_counts_them():
     plant = UdpEndpoint(0, lock_peer=True)
     fcs = UdpEndpoint(0, peer=("127.0.0.1", plant.port))
     other = UdpEndpoint(0, peer=("127.0.0.1", plant.port))
@@ -186,10 +186,13 @@ def test_locked_peer_drops_foreign_datagrams_before_decoding():
         fcs.send(b"first")
         assert plant.recv_wait(WAIT_S) == 5
         plant.adopt_source()
+        assert plant.filtering  # a locked peer: the kernel admits its address only
         other.send(b"foreign")
         fcs.send(b"again!")
         assert plant.recv_wait(WAIT_S) == 6 and plant.rx_buf[:6] == b"again!"
-        assert plant.foreign_in == 1 and plant.datagrams_in == 2
+        # the foreign datagram never reached the queue: the drop count came with the next datagram
+        assert plant.kernel_drops == 1 and plant.foreign_in == 0 and plant.datagrams_in == 2
+        assert plant.read_kernel_drops() == 1
         assert not plant.adopt_source() and plant.peer == fcs.address
     finally:
         for ep in (plant, fcs, other):

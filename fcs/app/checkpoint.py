@@ -19,7 +19,10 @@ from pathlib import Path
 
 import numpy as np
 
+from fcs.runtime.process.files import PRIVATE_MODE, UnsafeFileError, read_private, write_atomic
+
 FORMAT_VERSION = 1
+MAX_CHECKPOINT_BYTES = 64 << 20
 
 
 class CheckpointError(ValueError):
@@ -84,27 +87,20 @@ def decode_checkpoint(blob: bytes) -> tuple[dict, dict]:
 
 def write_checkpoint(path: str | os.PathLike, state: dict, meta: dict) -> None:
     """state: nested dict of floats and arrays; meta: mission, estimator, step (JSON values).
-    Temp file, fsync, atomic rename: a reader sees the old or the new checkpoint, never half."""
-    path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    blob = encode_checkpoint(state, meta)
-    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
-    try:
-        view = memoryview(blob)
-        while view:
-            view = view[os.write(fd, view):]
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-    os.replace(tmp, path)
+    Temp file (mode 0600, never through a symlink), fsync, atomic rename: a reader sees the old or the
+    new checkpoint, never half."""
+    write_atomic(path, encode_checkpoint(state, meta), PRIVATE_MODE, fsync=True)
 
 
 def read_checkpoint(path: str | os.PathLike) -> tuple[dict, dict]:
-    """(state, meta) of a checkpoint file; CheckpointError if it cannot be read."""
+    """(state, meta) of a checkpoint file; CheckpointError if it cannot be read or trusted (read like
+    the key: a regular file owned by the user, mode 0600, fcs.runtime.process.files.read_private)."""
     try:
-        blob = Path(path).read_bytes()
-    except OSError as exc:
-        raise CheckpointError(f"cannot read checkpoint {path}: {exc.strerror}") from exc
+        blob = read_private(path, MAX_CHECKPOINT_BYTES, "checkpoint")
+    except FileNotFoundError:
+        raise CheckpointError(f"cannot read checkpoint {path}: it does not exist") from None
+    except UnsafeFileError as exc:
+        raise CheckpointError(str(exc)) from None
     try:
         return decode_checkpoint(blob)
     except (ValueError, KeyError, TypeError) as exc:
@@ -143,7 +139,7 @@ class CheckpointWriter:
                     write_checkpoint(self.path, *item)
                     self.written += 1
                     self.last_step = int(item[1].get("step", -1))
-                except OSError as exc:
+                except (OSError, UnsafeFileError) as exc:
                     self.errors += 1
                     self.last_error = str(exc)
             if self._stop:

@@ -1,64 +1,85 @@
-"""The 32-byte MAVLink 2 signing key, kept in a file readable by its owner only.
+"""The 32-byte MAVLink 2 signing key, kept in a file only its owner can read.
 
 A key is never accepted on a command line (it would show in `ps` and shell history): both
 processes are given the *path* of the same key file. The file holds exactly 32 raw bytes.
+
+Writing: a new file only, O_CREAT|O_EXCL|O_NOFOLLOW with mode 0600, so an existing file (planted by
+someone else, or a symlink to another file) is never truncated or written through; replacing a key
+(`overwrite=True`, `hsv keygen --force`) writes a new file beside it and renames it over the old name
+(the old inode, whoever owns it, is not touched). Loading: opened without following a symlink and
+without blocking (a FIFO cannot hang the process), then checked on the open descriptor: a regular
+file, owned by the user, not accessible by group or others, exactly 32 bytes.
 """
 from __future__ import annotations
 
 import os
-import stat
 from pathlib import Path
 
+from fcs.runtime.process.files import UnsafeFileError, read_private
+
 KEY_LEN_BYTES = 32
+_CREATE = os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW | os.O_CLOEXEC
 
 
 class KeyFileError(ValueError):
-    """The key file is missing, has the wrong size or is readable by others (message says which)."""
+    """The key file is missing, unsafe (not a regular file of the user's, readable by others) or has
+    the wrong size; the message says which."""
 
 
-def generate_key_file(path: str | os.PathLike, overwrite: bool = False) -> Path:
-    """Write 32 random bytes (os.urandom) to `path` with mode 0600; refuse to overwrite unless asked."""
-    p = Path(path)
-    flags = os.O_WRONLY | os.O_CREAT | (os.O_TRUNC if overwrite else os.O_EXCL)
+def _create(path: Path, data: bytes) -> None:
+    fd = os.open(path, _CREATE, 0o600)
     try:
-        fd = os.open(p, flags, 0o600)
-    except FileExistsError:
-        raise KeyFileError(f"signing key file {p} already exists; refusing to overwrite it "
-                           f"(pass overwrite=True to replace the key)") from None
-    try:
-        os.fchmod(fd, 0o600)  # O_CREAT honours the umask, and an existing file keeps its mode
-        data = os.urandom(KEY_LEN_BYTES)
-        if os.write(fd, data) != KEY_LEN_BYTES:
-            raise KeyFileError(f"short write to signing key file {p}")
+        os.fchmod(fd, 0o600)  # O_CREAT honours the umask; make the mode exact
+        if os.write(fd, data) != len(data):
+            raise KeyFileError(f"short write to signing key file {path}")
         os.fsync(fd)
     finally:
         os.close(fd)
+
+
+def write_key_file(path: str | os.PathLike, data: bytes, overwrite: bool = False) -> Path:
+    """`data` (32 bytes) as a new key file at `path`, mode 0600 (see the module docstring)."""
+    p = Path(path)
+    if len(data) != KEY_LEN_BYTES:
+        raise KeyFileError(f"a MAVLink 2 signing key is exactly {KEY_LEN_BYTES} bytes")
+    if not overwrite:
+        try:
+            _create(p, data)
+        except FileExistsError:
+            raise KeyFileError(f"signing key file {p} already exists (or is a link); refusing to overwrite "
+                               f"it (hsv keygen --force replaces it with a new file)") from None
+        except OSError as exc:
+            raise KeyFileError(f"cannot create signing key file {p}: {exc.strerror}") from None
+        return p
+    tmp = p.with_name(f".{p.name}.new-{os.getpid()}")
+    try:
+        _create(tmp, data)
+        os.replace(tmp, p)  # replaces the name, never writes into what it pointed to
+    except OSError as exc:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise KeyFileError(f"cannot replace signing key file {p}: {exc.strerror}") from None
     return p
 
 
+def generate_key_file(path: str | os.PathLike, overwrite: bool = False) -> Path:
+    """32 random bytes (os.urandom) in a new key file at `path`, mode 0600; refuses an existing path
+    unless `overwrite` (then a new file replaces the name atomically)."""
+    return write_key_file(path, os.urandom(KEY_LEN_BYTES), overwrite)
+
+
 def load_key_file(path: str | os.PathLike) -> bytes:
-    """The 32-byte key in `path`; refuses a file group/world accessible or not exactly 32 bytes."""
+    """The 32-byte key in `path`; KeyFileError if missing, unsafe or not exactly 32 bytes."""
     p = Path(path)
     try:
-        fd = os.open(p, os.O_RDONLY)
+        data = read_private(p, 4096, "signing key file")
     except FileNotFoundError:
-        raise KeyFileError(f"signing key file {p} does not exist (create one with "
-                           f"`hsv keygen {p}`)") from None
-    except OSError as exc:
-        raise KeyFileError(f"cannot open signing key file {p}: {exc.strerror}") from None
-    try:
-        st = os.fstat(fd)  # of the opened file, so a swap between check and read cannot fool us
-        if not stat.S_ISREG(st.st_mode):
-            raise KeyFileError(f"signing key file {p} is not a regular file")
-        if st.st_mode & (stat.S_IRWXG | stat.S_IRWXO):
-            raise KeyFileError(f"signing key file {p} has mode {stat.S_IMODE(st.st_mode):04o}: it "
-                               f"must not be accessible by group or others (chmod 600 {p})")
-        if st.st_size != KEY_LEN_BYTES:
-            raise KeyFileError(f"signing key file {p} is {st.st_size} bytes; a MAVLink 2 signing "
-                               f"key is exactly {KEY_LEN_BYTES} bytes")
-        data = os.read(fd, KEY_LEN_BYTES + 1)
-    finally:
-        os.close(fd)
+        raise KeyFileError(f"signing key file {p} does not exist (create one with `hsv keygen {p}`)") from None
+    except UnsafeFileError as exc:
+        raise KeyFileError(str(exc)) from None
     if len(data) != KEY_LEN_BYTES:
-        raise KeyFileError(f"signing key file {p}: read {len(data)} bytes, expected {KEY_LEN_BYTES}")
+        raise KeyFileError(f"signing key file {p} is {len(data)} bytes; a MAVLink 2 signing key is exactly "
+                           f"{KEY_LEN_BYTES} bytes")
     return data

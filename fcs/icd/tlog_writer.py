@@ -12,6 +12,8 @@ is full the frame is dropped and counted in `frames_dropped`. A background threa
 records from the ring to the file with unbuffered os.write calls at least every
 flush_period_s (default 0.1 s), so a SIGKILLed process leaves a readable file that ends on a
 record boundary and lacks at most the last flush period. close() writes the rest and fsyncs.
+The file is mode 0600 (it holds the link's signed traffic) and is never written through a symlink
+or into a file of another owner (fcs.runtime.process.files.open_for_writing).
 
 One producer thread only (the loop that sends and receives); the GIL orders the ring writes
 before the published head index.
@@ -23,6 +25,8 @@ import struct
 import threading
 import time
 from pathlib import Path
+
+from fcs.runtime.process.files import PRIVATE_MODE, open_for_writing
 
 _TS = struct.Struct(">Q")
 TS_LEN = 8
@@ -38,7 +42,7 @@ class TlogWriter:
         if not 0.0 < flush_period_s <= 0.2:
             raise ValueError("flush_period_s must be in (0, 0.2] so a killed run loses little")
         self.path = Path(path)
-        self._fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+        self._fd = open_for_writing(self.path, PRIVATE_MODE)
         self._ring = bytearray(capacity_bytes)
         self._cap = capacity_bytes
         self._head = 0   # total bytes ever appended (producer-owned)

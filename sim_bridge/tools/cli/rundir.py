@@ -1,11 +1,24 @@
-"""Run folders under logs/ and atomic JSON writing."""
+"""Run folders under logs/ (or --out), created fresh, and atomic JSON writing.
+
+A run folder is created by this run, mode 0750, and holds nothing it did not write: an existing
+`--out` is accepted only if it is an empty directory (not a symbolic link) owned by the user and
+not writable by group or others; anything else is refused (RunDirError: `hsv run` exits 2, having
+written nothing), so nobody can plant a key, a symlink or a tlog into a run.
+"""
 from __future__ import annotations
 
 import os
+import stat
 import time
 from pathlib import Path
 
 from fcs.runtime.process.files import write_json_atomic
+
+RUN_DIR_MODE = 0o750
+
+
+class RunDirError(ValueError):
+    """The run folder cannot be used; the message says why."""
 
 
 def logs_root() -> Path:
@@ -13,11 +26,44 @@ def logs_root() -> Path:
     return Path(os.environ.get("HSV_LOGS_DIR", "logs"))
 
 
+def check_out_dir(out: str) -> None:
+    """RunDirError unless `out` does not exist yet or is an empty directory that is safely ours.
+    Creates nothing (called before any input of a run is acted on)."""
+    p = Path(out)
+    try:
+        st = os.lstat(p)
+    except FileNotFoundError:
+        return
+    except OSError as exc:
+        raise RunDirError(f"--out {p}: {exc.strerror}") from None
+    if stat.S_ISLNK(st.st_mode):
+        raise RunDirError(f"--out {p} is a symbolic link; give the folder itself (a run folder is created "
+                          f"fresh and never reached through a link)")
+    if not stat.S_ISDIR(st.st_mode):
+        raise RunDirError(f"--out {p} exists and is not a folder")
+    if st.st_uid != os.geteuid():
+        raise RunDirError(f"--out {p} is owned by uid {st.st_uid}, not by this user (uid {os.geteuid()}): "
+                          f"its owner could read the run's key or plant files in it")
+    if st.st_mode & (stat.S_IWGRP | stat.S_IWOTH):
+        raise RunDirError(f"--out {p} is writable by group or others (mode {stat.S_IMODE(st.st_mode):04o}): "
+                          f"they could plant files in it")
+    if any(True for _ in os.scandir(p)):
+        raise RunDirError(f"--out {p} is not empty: a run folder is created fresh (choose a new folder, "
+                          f"or remove this one)")
+
+
 def new_run_dir(label: str, out: str | None = None) -> Path:
-    """`out` if given (created), else logs/<YYYYmmdd-HHMMSS>-<label>[-n]/."""
+    """`out` if given (checked by check_out_dir, created with mode 0750), else a new
+    logs/<YYYYmmdd-HHMMSS>-<label>[-n]/ (mode 0750)."""
     if out:
+        check_out_dir(out)
         p = Path(out)
-        p.mkdir(parents=True, exist_ok=True)
+        p.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            p.mkdir(mode=RUN_DIR_MODE)
+        except FileExistsError:
+            check_out_dir(out)  # the empty folder accepted above, or one made meanwhile: checked again
+        os.chmod(p, RUN_DIR_MODE)
         return p
     root = logs_root()
     root.mkdir(parents=True, exist_ok=True)
@@ -25,10 +71,11 @@ def new_run_dir(label: str, out: str | None = None) -> Path:
     for n in range(1000):
         p = root / (f"{stamp}-{label}" + (f"-{n}" if n else ""))
         try:
-            p.mkdir()
-            return p
+            p.mkdir(mode=RUN_DIR_MODE)
         except FileExistsError:
             continue
+        os.chmod(p, RUN_DIR_MODE)
+        return p
     raise RuntimeError(f"cannot create a run folder under {root}")
 
 

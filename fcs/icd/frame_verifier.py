@@ -11,7 +11,9 @@ timestamps indexed by link_id (-1: stream not seen). Spec rules: a known stream 
 increase; a new stream's first timestamp is accepted if it is at most one minute behind the
 local timestamp (SigningClock.now_10us). The table and the clock are updated only after the
 signature has verified, so a forged frame cannot poison a stream (pymavlink's check_signature
-stores the timestamp before comparing signatures).
+stores the timestamp before comparing signatures). Across restarts (fcs.icd.replay_state): the
+table can be preset from a saved state, and `floor_10us` refuses, on every stream, any frame signed
+at or before it (the newest saved timestamp, or the moment this process started).
 
 One datagram must hold exactly one frame: trailing bytes are BAD_LENGTH. Nothing raises.
 """
@@ -33,7 +35,7 @@ class FrameVerifier:
     """After verify() returned ACCEPTED, the attributes describe the frame: msgid, payload_len,
     full_len (the dialect's payload size for msgid), seq, link_id, sign_timestamp_10us."""
 
-    __slots__ = ("_table", "_key", "peer_system_id", "peer_component_id", "clock", "_stream_ts",
+    __slots__ = ("_table", "_key", "peer_system_id", "peer_component_id", "clock", "_stream_ts", "floor_10us",
                  "msgid", "payload_len", "full_len", "seq", "sysid", "compid", "link_id",
                  "sign_timestamp_10us")
 
@@ -47,6 +49,7 @@ class FrameVerifier:
         self.peer_component_id = check_id("peer_component_id", peer_component_id)
         self.clock = clock if clock is not None else SigningClock()
         self._stream_ts = [-1] * 256
+        self.floor_10us = -1  # frames signed at or before this are replays (fcs.icd.replay_state)
         self.msgid = -1
         self.payload_len = 0
         self.full_len = 0
@@ -90,6 +93,8 @@ class FrameVerifier:
             return R.WRONG_SYSTEM
         link_id, ts_lo, ts_hi = SIGN_TS.unpack_from(buf, end + CRC_LEN)
         ts = ts_lo | (ts_hi << 32)
+        if ts <= self.floor_10us:
+            return R.REPLAY
         last = self._stream_ts[link_id]
         if last >= 0:
             if ts <= last:
@@ -107,3 +112,13 @@ class FrameVerifier:
         self.link_id = link_id
         self.sign_timestamp_10us = ts
         return R.ACCEPTED
+
+    def stream_timestamps(self) -> dict[int, int]:
+        """{link_id: newest accepted timestamp} of the peer's streams seen so far (off the hot path)."""
+        return {i: t for i, t in enumerate(self._stream_ts) if t >= 0}
+
+    def preset_streams(self, streams: dict[int, int]) -> None:
+        """Start from a saved table (a restart with the same key): older frames are replays."""
+        for link_id, ts in streams.items():
+            if 0 <= link_id < 256 and ts > self._stream_ts[link_id]:
+                self._stream_ts[link_id] = int(ts)

@@ -13,12 +13,16 @@ start-up by fcs.runtime.executive.schedule; a task whose feature is off is not i
   housekeeping  1 Hz             HEARTBEAT, TIMESYNC, HSV_LINK_STATUS, executive events -> log, gc
   checkpoint    1 Hz             adaptive state to the checkpoint writer thread
 
-Safe mode (real time): no valid sample for `sensor_timeout_ms` -> hold the last commands, adaptation
-and integrators frozen; on the next sample the observer is re-seeded and the commands fade back in.
+Safe mode (real time): no valid sample for `sensor_timeout_ms`, a stall of this process longer than
+that, or a sample older than that for its tick (fcs.app.watchdog) -> hold the last commands, adaptation
+and integrators frozen; on the next fresh sample the observer is re-seeded and the commands fade back
+in. A cycle that itself ran longer than that sends no command (it would be stale).
 """
 from __future__ import annotations
 
 from fcs.app.recorder import FcsRecorder
+from fcs.app.watchdog import CycleWatchdog
+from fcs.icd.flood import FLOOD_END, FLOOD_ONGOING, FLOOD_START
 from fcs.law.flight_computer import FlightComputer
 from fcs.law.input_check import REASONS
 from fcs.law.mission import Mission
@@ -44,6 +48,10 @@ EV_SAFE_MODE_OFF = 11     # step at which samples came back
 EV_TASK_OVERRUN = 12      # compute [us] (already throttled by the executive)
 EV_SLIP = 13              # ticks skipped
 EV_ESTIMATOR_RESET = 16   # resets so far (the UKF's covariance went bad; re-initialised)
+EV_STALL = 17             # this process did not run for [ms] (a cycle started that late)
+EV_STALE_SAMPLE = 18      # age of a sample too old to act on [ms]
+EV_FLOOD = 19             # unwanted datagrams per second at the fcs's port (fcs.icd.flood)
+EV_FLOOD_END = 20
 
 
 class FcsStatus:
@@ -61,6 +69,8 @@ class FcsStatus:
     rx_rate_hz = property(lambda self: self._node.link.rates.rx_hz)
     tx_rate_hz = property(lambda self: self._node.link.rates.tx_hz)
     foreign_in = property(lambda self: self._node.link.foreign_in)
+    kernel_drops = property(lambda self: self._node.link.kernel_drops)
+    unwanted_hz = property(lambda self: self._node.link.flood.unwanted_hz)
 
 
 class _Quiet:
@@ -114,6 +124,7 @@ class FcsNode:
                      "telemetry": self.tlm.task if self.tlm is not None else None}
         self.exec = Executive(self.rate_hz, self.tasks, {t.name: callbacks[t.name] for t in self.tasks}, clock)
         self._events = self.tlm if self.tlm is not None else _Quiet()
+        self.watchdog = CycleWatchdog(self.exec.period_ns, self.sensor_timeout_ns) if realtime else None
 
     # -- the cycle ----------------------------------------------------------------------------------
     def cycle(self, tick: int) -> bool:
@@ -133,6 +144,7 @@ class FcsNode:
         link = self.link
         if self.realtime:
             link.drain()
+            self._watch(tick, now_ns)
             if link.sample.step < tick:
                 self.exec.perf.note_late_sample()  # the sample for this tick is not here (yet)
             if not link.have_new:
@@ -151,18 +163,44 @@ class FcsNode:
             self.link.announce_mode(False)  # a mode change is announced at once, not at the next 1 Hz beat
         cmd = fc.step(s, s.step)
         self.rec.record(s.step, fc.signals)
-        self.link.send_command(cmd)
+        if self._command_is_current():
+            self.link.send_command(cmd)
         self.last_step_done = s.step
 
+    # -- watchdogs (real time; fcs.app.watchdog) ----------------------------------------------------
+    def _watch(self, tick: int, now_ns: int) -> None:
+        """A stall of this process, or a sample too old for the tick: safe mode, nothing acted on."""
+        w, link = self.watchdog, self.link
+        gap = w.cycle(tick, now_ns)
+        if gap:
+            ms = gap * self.exec.period_ns / 1e6
+            self._events.event(EV_STALL, ms)
+            self._enter_safe_mode(ms)
+        if link.have_new and not w.fresh(link.sample.step, tick, now_ns):
+            link.have_new = False
+            age_ms = (tick - link.sample.step) * self.exec.period_ns / 1e6
+            if not self.fc.safe_mode:
+                self._events.event(EV_STALE_SAMPLE, age_ms)
+            self._enter_safe_mode(age_ms)
+
+    def _command_is_current(self) -> bool:
+        """False if this cycle ran past the sensor timeout (stopped inside the task): do not send."""
+        return self.watchdog is None or not self.watchdog.overdue(self.exec.clock.now_ns())
+
     def _watch_sensor_silence(self, now_ns: int) -> None:
-        silence_ns = now_ns - self.link.last_rx_ns
-        if not self.fc.safe_mode and silence_ns > self.sensor_timeout_ns:
-            self.fc.enter_safe_mode()
-            self.safe_entries += 1
-            self.link.announce_mode(True)
-            self._events.event(EV_SAFE_MODE_ON, silence_ns / 1e6)
-            if len(self.safe_enter_delays_ms) < 100:
-                self.safe_enter_delays_ms.append(silence_ns / 1e6)
+        silence_ns = now_ns - self.watchdog.last_fresh_ns
+        if silence_ns > self.sensor_timeout_ns:
+            self._enter_safe_mode(silence_ns / 1e6)
+
+    def _enter_safe_mode(self, after_ms: float) -> None:
+        if self.fc.safe_mode:
+            return
+        self.fc.enter_safe_mode()
+        self.safe_entries += 1
+        self.link.announce_mode(True)
+        self._events.event(EV_SAFE_MODE_ON, after_ms)
+        if len(self.safe_enter_delays_ms) < 100:
+            self.safe_enter_delays_ms.append(after_ms)
 
     def _link(self, tick: int, now_ns: int) -> None:
         self.link.rates.update(1.0 / LINK_TASK_RATE_HZ)
@@ -172,7 +210,7 @@ class FcsNode:
             self._events.event(EV_ESTIMATOR_RESET, self.estimator_resets)
 
     def _housekeeping(self, tick: int, now_ns: int) -> None:
-        self.link.housekeeping(self.fc.safe_mode, now_ns)
+        self._flood_verdict(self.link.housekeeping(self.fc.safe_mode, now_ns))
         for e in self.exec.events.drain():
             self.log(self.exec.format_event(e))
             if e.code == exec_events.EV_TASK_OVERRUN:
@@ -180,6 +218,15 @@ class FcsNode:
             elif e.code == exec_events.EV_SLIP:
                 self._events.event(EV_SLIP, e.value)
         collect_since_freeze(tick, now_ns)
+
+    def _flood_verdict(self, verdict) -> None:
+        """The flood watch's verdict (fcs.icd.flood) -> event and log line (1 Hz, throttled there)."""
+        if verdict == FLOOD_START or verdict == FLOOD_ONGOING:
+            self._events.event(EV_FLOOD, self.link.flood.unwanted_hz)
+            self.log(f"flood at the fcs's port: {self.link.flood.describe()}")
+        elif verdict == FLOOD_END:
+            self._events.event(EV_FLOOD_END, self.link.flood.peak_hz)
+            self.log(f"flood at the fcs's port over (peak {self.link.flood.peak_hz:.0f}/s)")
 
     def _checkpoint(self, tick: int, now_ns: int) -> None:
         """Adaptive state to the writer thread (1 Hz; allocates a few kB, off the 1 kHz path)."""
@@ -198,6 +245,7 @@ class FcsNode:
             "safe_mode_entries": self.safe_entries,
             "estimator_resets": self.estimator_resets,
             "safe_mode_entry_after_ms": self.safe_enter_delays_ms,
+            "watchdog": self.watchdog.summary() if self.watchdog is not None else None,
             "achieved_rate_hz": round(ex["cycles_run"] / ex["span_s"], 2) if ex["span_s"] else None,
             "executive": ex,
             "telemetry": self.tlm.rec.summary() if self.tlm is not None else None,

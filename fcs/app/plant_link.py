@@ -3,9 +3,12 @@
 `handle(n)` decodes one received datagram (in `ep.rx_buf`): an accepted HSV_SENSOR lands in `sample`
 and sets `have_new`; in lockstep a duplicate of the last sample (the plant resent it: our command
 was lost) is answered with the same command, re-signed; TIMESYNC requests are answered and replies
-measured. `drain()` handles what is pending (real time). `send_command`, `housekeeping` (HEARTBEAT,
-TIMESYNC, HSV_LINK_STATUS and one of the flight computer's parameters at 1 Hz), `announce_mode` (a
-HEARTBEAT at once when safe mode starts or ends) and `rates` (updated at 10 Hz) are the node's
+measured. `drain()` handles what is pending (real time), at most RX_PER_CYCLE datagrams per cycle
+(fcs.icd.endpoint). The socket admits the plant's address only (a kernel filter: datagrams of any
+other source are dropped before they are queued, and counted as kernel drops). `send_command`,
+`housekeeping` (HEARTBEAT, TIMESYNC, HSV_LINK_STATUS and one of the flight computer's parameters at
+1 Hz; the flood watch and the replay state, fcs.icd.flood and fcs.icd.replay_state), `announce_mode`
+(a HEARTBEAT at once when safe mode starts or ends) and `rates` (updated at 10 Hz) are the node's
 outputs; `send_parameters` sends every parameter once the link is up (fcs.app.parameters). The in-process
 closed loop has an in-memory link with the same attributes (sim_bridge.tools.closed_loop).
 """
@@ -15,6 +18,7 @@ from fcs.app.parameters import param_value_message
 from fcs.icd import reasons as R
 from fcs.icd.codec import fcs_codec
 from fcs.icd.endpoint import DatagramRates, UdpEndpoint
+from fcs.icd.flood import FloodMonitor
 from fcs.icd.standard import (CUSTOM_MODE_NORMAL, CUSTOM_MODE_SAFE, TimesyncStats, heartbeat, timesync_reply,
                               timesync_request)
 from fcs.law.records import PLANT_END_OF_RUN, ActuatorCommand, SensorSample
@@ -39,6 +43,8 @@ class PlantLink:
         self.commands_sent = 0
         self.duplicates_answered = 0
         self.rates = DatagramRates(self.ep)     # rx/tx rates, updated by the node's periodic task
+        self.flood = FloodMonitor(self.ep)      # unwanted datagrams per second, updated at 1 Hz
+        self.replay = None                      # fcs.icd.replay_state.ReplayKeeper (set by the process)
         self.counts = self.rx.counts            # datagrams by reason code (fcs.icd.reasons)
         self.parameters = list(parameters)      # the flight computer's gains (fcs.app.parameters.parameter_list)
         self._next_param = 0
@@ -46,6 +52,10 @@ class PlantLink:
     @property
     def foreign_in(self) -> int:
         return self.ep.foreign_in
+
+    @property
+    def kernel_drops(self) -> int:
+        return self.ep.kernel_drops
 
     def handle(self, n: int) -> int:
         """Decode one datagram of length n; returns its reason code."""
@@ -74,7 +84,7 @@ class PlantLink:
                 self.timesync.on_reply(msg, monotonic_ns())
 
     def drain(self) -> None:
-        """Handle every datagram pending now."""
+        """Handle what is pending now, at most RX_PER_CYCLE datagrams (the rest waits for the next cycle)."""
         self.ep.drain(self.handle)
 
     def send_command(self, cmd: ActuatorCommand) -> bool:
@@ -101,8 +111,9 @@ class PlantLink:
         for param in self.parameters:
             self.send_message(param_value_message(self.d, param))
 
-    def housekeeping(self, safe_mode: bool, now_ns: int) -> None:
-        """1 Hz: HEARTBEAT, TIMESYNC request, HSV_LINK_STATUS, and the next parameter in turn."""
+    def housekeeping(self, safe_mode: bool, now_ns: int) -> int:
+        """1 Hz: HEARTBEAT, TIMESYNC request, HSV_LINK_STATUS, the next parameter in turn, the replay
+        state to its writer; returns the flood watch's verdict (fcs.icd.flood)."""
         self.announce_mode(safe_mode)
         self.send_message(timesync_request(self.d, monotonic_ns()))
         self.ep.send(self.enc.encode_link_status(now_ns // 1000, self.ep.datagrams_in, self.ep.datagrams_out,
@@ -110,6 +121,9 @@ class PlantLink:
         if self.parameters:
             self.send_message(param_value_message(self.d, self.parameters[self._next_param % len(self.parameters)]))
             self._next_param += 1
+        if self.replay is not None:
+            self.replay.capture()
+        return self.flood.update()
 
     def summary(self) -> dict:
         return {
@@ -120,6 +134,9 @@ class PlantLink:
                              **({"foreign_source": self.ep.foreign_in} if self.ep.foreign_in else {})},
             "steps_skipped": self.rx.steps_skipped,
             "timesync": self.timesync.summary(),
+            "socket": self.ep.summary(),
+            "flood": self.flood.summary(),
+            "replay_state": self.replay.summary() if self.replay is not None else None,
         }
 
     def close(self) -> None:

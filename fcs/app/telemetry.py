@@ -30,6 +30,12 @@ def fcs_event_table() -> EventTable:
     t.register(N.EV_SAFE_MODE_OFF, "INFO", "fcs: safe mode off at step {ivalue}: observer re-seeded")
     t.register(N.EV_TASK_OVERRUN, "WARN", "fcs: control task overran its budget: {value:.0f} us")
     t.register(N.EV_SLIP, "WARN", "fcs: cycle slip, {ivalue} ticks skipped")
+    t.register(N.EV_STALL, "ERROR", "fcs: stalled for {value:.0f} ms (a cycle started that late): safe mode, "
+                                    "nothing computed from the old state is sent")
+    t.register(N.EV_STALE_SAMPLE, "ERROR", "fcs: sensor sample {value:.0f} ms old for its tick: not used, safe mode")
+    t.register(N.EV_FLOOD, "WARN", "fcs: flood at its port, {value:.0f} unwanted datagrams/s (dropped by the kernel "
+                                   "or read within the budget)")
+    t.register(N.EV_FLOOD_END, "INFO", "fcs: flood at its port over (peak {value:.0f}/s)")
     t.register(EV_ALT_STEP, "INFO", "scenario: altitude command step {value:+.0f} ft")
     t.register(EV_SPEED_STEP, "INFO", "scenario: speed command step {value:+.0f} ft/s")
     t.register(N.EV_ESTIMATOR_RESET, "ERROR", "fcs: estimator covariance non-finite or not positive definite: "

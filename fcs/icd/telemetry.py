@@ -46,6 +46,8 @@ FCS_STATUS_CHANNELS = (
     ("/link/fcs/rx_rate_hz", "fcs rx", _GREEN, "Hz", "rx_rate_hz"),
     ("/link/fcs/tx_rate_hz", "fcs tx", _BLUE, "Hz", "tx_rate_hz"),
     ("/link/fcs/rejects/foreign_source", "fcs rejects foreign_source", _RED, "count", "foreign_in"),
+    ("/link/fcs/kernel_drops", "fcs kernel drops", _RED, "count", "kernel_drops"),
+    ("/link/fcs/unwanted_hz", "fcs unwanted datagrams", _RED, "Hz", "unwanted_hz"),
 )
 NN_COLOURS = (_RED, _GREEN, _BLUE, _ORANGE, _PURPLE, _GREY)
 # (entity path, label, colour, unit, field of the plant node's status record)
@@ -64,6 +66,8 @@ PLANT_STATUS_CHANNELS = (
     ("/link/plant/tx_rate_hz", "plant tx", _GREEN, "Hz", "tx_rate_hz"),
     ("/link/plant/resends", "plant resends", _GREY, "count", "resends"),
     ("/link/plant/late_commands", "late commands", _ORANGE, "count", "late_commands"),
+    ("/link/plant/kernel_drops", "plant kernel drops", _RED, "count", "kernel_drops"),
+    ("/link/plant/unwanted_hz", "plant unwanted datagrams", _RED, "Hz", "unwanted_hz"),
 )
 REJECT_CHANNELS = ("bad_crc", "unsigned", "bad_signature", "replay", "wrong_system", "non_finite",
                    "out_of_range", "stale_step", "duplicate", "truncated", "not_mavlink", "unknown_msgid")
@@ -141,9 +145,10 @@ RUN_PANELS: tuple[PanelSpec, ...] = (
     PanelSpec("Overruns, late samples, modes", ("/fcs/timing/overruns", "/fcs/timing/late_samples",
                                                 "/fcs/mode/", "/vehicle/failsafe")),
     PanelSpec("Link rates [Hz]", ("/link/fcs/rx_rate_hz", "/link/fcs/tx_rate_hz", "/link/plant/rx_rate_hz",
-                                  "/link/plant/tx_rate_hz")),
-    PanelSpec("Link rejects, resends, late commands [count]", (
-        "/link/fcs/rejects/", "/link/plant/rejects/", "/link/plant/resends", "/link/plant/late_commands")),
+                                  "/link/plant/tx_rate_hz", "/link/fcs/unwanted_hz", "/link/plant/unwanted_hz")),
+    PanelSpec("Link rejects, kernel drops, resends, late commands [count]", (
+        "/link/fcs/rejects/", "/link/plant/rejects/", "/link/fcs/kernel_drops", "/link/plant/kernel_drops",
+        "/link/plant/resends", "/link/plant/late_commands")),
     PanelSpec("Telemetry health [count]", (DROPPED_ROWS_PATH, DROPPED_EVENTS_PATH)),
 )
 

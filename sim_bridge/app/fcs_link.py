@@ -5,7 +5,10 @@ message (it speaks first). `handle(n)` decodes one received datagram (in `ep.rx_
 HSV_ACTUATOR lands in `cmd` and is passed to `on_command(cmd, rx_mono_ns)` (the node decides what to
 do with it); authentic frames go to the .tlog; TIMESYNC requests are answered; the flight computer's
 HEARTBEAT (its mode) and PARAM_VALUEs (its gains) are kept for the ground-station port.
-`publish(sample)` sends a sensor sample; `send_message` any standard message.
+`publish(sample)` sends a sensor sample; `send_message` any standard message. `drain()` reads at most
+RX_PER_CYCLE datagrams per cycle (fcs.icd.endpoint); `restrict_to_peer(on)` lets the kernel admit the
+flight computer's address only (the node does so while valid commands flow, fcs.icd.socket_filter);
+`housekeeping()` (1 Hz) runs the flood watch (fcs.icd.flood) and hands the replay state to its writer.
 The in-process closed loop has an in-memory link with the same attributes (sim_bridge.tools.closed_loop).
 """
 from __future__ import annotations
@@ -13,6 +16,7 @@ from __future__ import annotations
 from fcs.icd import reasons as R
 from fcs.icd.codec import plant_codec
 from fcs.icd.endpoint import DatagramRates, UdpEndpoint
+from fcs.icd.flood import FloodMonitor
 from fcs.icd.standard import timesync_reply
 from fcs.icd.tlog_writer import TlogWriter
 from fcs.law.records import ActuatorCommand
@@ -39,7 +43,18 @@ class FcsLink:
         self.fcs_heartbeat_ns = 0       # when it came [ns, CLOCK_MONOTONIC]
         self.params = ParamTable()      # the flight computer's gains, as it sent them (PARAM_VALUE)
         self.rates = DatagramRates(self.ep)     # rx/tx rates, updated by the node's periodic task
+        self.flood = FloodMonitor(self.ep)      # unwanted datagrams per second, updated at 1 Hz
+        self.replay = None                      # fcs.icd.replay_state.ReplayKeeper (set by the process)
         self.counts = self.rx.counts            # datagrams by reason code (fcs.icd.reasons)
+
+    @property
+    def kernel_drops(self) -> int:
+        return self.ep.kernel_drops
+
+    def restrict_to_peer(self, on: bool) -> bool:
+        """Kernel filter: the flight computer's address only (on), or every source (off: a restarted
+        flight computer on a new address must be heard). A system call on a change only."""
+        return self.ep.restrict_to_peer(on)
 
     def handle(self, n: int) -> int:
         """Decode one datagram of length n; authentic ones adopt the peer, go to the tlog and are handled."""
@@ -67,8 +82,17 @@ class FcsLink:
             self.params.set_value(msg.param_id, msg.param_value)
 
     def drain(self) -> None:
-        """Handle every datagram pending now."""
+        """Handle what is pending now, at most RX_PER_CYCLE datagrams (the rest waits for the next cycle)."""
         self.ep.drain(self.handle)
+
+    def housekeeping(self) -> int:
+        """1 Hz: clock offset for kernel stamps, datagram rates, the replay state to its writer; returns
+        the flood watch's verdict (fcs.icd.flood)."""
+        self.ep.refresh_clock_offset()
+        self.rates.update(1.0)
+        if self.replay is not None:
+            self.replay.capture()
+        return self.flood.update()
 
     def record_latency(self, cmd: ActuatorCommand, rx_mono_ns: int) -> None:
         """Sensor-to-actuator latency of `cmd`: its arrival minus the stamp of the sample it answers."""
@@ -104,6 +128,9 @@ class FcsLink:
             "peer_changes": self.ep.peer_changes,
             "tlog_frames": self.tlog.frames_appended if self.tlog else 0,
             "tlog_dropped": self.tlog.frames_dropped if self.tlog else 0,
+            "socket": self.ep.summary(),
+            "flood": self.flood.summary(),
+            "replay_state": self.replay.summary() if self.replay is not None else None,
         }
 
     def close(self) -> None:

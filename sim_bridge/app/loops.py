@@ -1,9 +1,11 @@
 """How the sim-bridge process drives its node: lockstep (deterministic) or real time (the wall clock).
 
 Lockstep: cycle k publishes sample k; the plant then waits for the command for step k, resending the
-sample (freshly signed) every `resend_ms` until it comes, and gives up with a clear error after
-`lockstep_timeout_s`; stale and duplicate commands are refused by step counter at the link, so lost,
-duplicated or reordered datagrams cannot desynchronise the pair. Real time: the executive's ticker on
+sample (freshly signed) every `resend_ms` since it was sent until the command comes - on the step's
+own deadline, whatever else arrives meanwhile (a flood of other datagrams cannot keep a lost command
+from being asked for again) - and gives up with a clear error after `lockstep_timeout_s`; stale and
+duplicate commands are refused by step counter at the link, so lost, duplicated or reordered
+datagrams cannot desynchronise the pair. Real time: the executive's ticker on
 CLOCK_MONOTONIC at the fixed rate whatever the controller does; the node applies the newest command
 and the failsafe watches the silence.
 """
@@ -37,29 +39,46 @@ def wait_for_fcs(link, stop, connect_timeout_s: float, log) -> None:
 
 
 def _await_command(node, link, stop, opts, k: int) -> bool:
-    """Lockstep: until the command for step k is held; False if stopped. Resends sample k meanwhile."""
+    """Lockstep: until the command for step k is held; False if stopped. Resends sample k every
+    resend_ms since it was sent (the step's deadlines), however many other datagrams arrive."""
     resend_s = opts.resend_ms / 1000.0
     spin_s = max(0.0, opts.spin_wait_us) / 1e6
     t_sent = time.monotonic()
+    next_resend = t_sent + resend_s
     while node.held_step != k:
-        n = link.ep.recv_wait(resend_s, spin_s)
-        if n < 0:
-            if stop.is_set():
-                return False
-            if time.monotonic() - t_sent > opts.lockstep_timeout_s:
-                raise LinkGaveUp(f"lockstep: no command for step {k} within {opts.lockstep_timeout_s:.1f} s "
-                                 f"({link.resends} resends so far); giving up")
-            link.resend(node.sample)
+        now = time.monotonic()
+        n = link.ep.recv_wait(max(0.0, next_resend - now), max(0.0, t_sent + spin_s - now))  # spin, then block
+        if n >= 0:
+            _take(node, link, n, k)
+        if node.held_step == k or time.monotonic() < next_resend:
             continue
-        if link.handle(n) == R.ACCEPTED:
-            if link.cmd.step == k:
-                link.record_latency(link.cmd, link.ep.rx_mono_ns)
-            else:
-                # An authentic command for another step cannot answer sample k (a flight computer
-                # bug): forget it, and let the real answer for k still be accepted.
-                node.held_step = k - 1
-                link.rx.last_step = k - 1
+        # The deadline has passed (checked after every datagram, so a flood cannot hold it off): read
+        # what is pending first, within the budget (a plant that woke late finds its command there),
+        # then ask again if the command is still missing.
+        link.ep.drain(lambda m: _take(node, link, m, k))
+        if node.held_step == k:
+            continue
+        now = time.monotonic()
+        if stop.is_set():
+            return False
+        if now - t_sent > opts.lockstep_timeout_s:
+            raise LinkGaveUp(f"lockstep: no command for step {k} within {opts.lockstep_timeout_s:.1f} s "
+                             f"({link.resends} resends so far); giving up")
+        link.resend(node.sample)
+        next_resend += resend_s * (int((now - next_resend) / resend_s) + 1)  # the next deadline ahead
     return True
+
+
+def _take(node, link, n: int, k: int) -> None:
+    """Handle one datagram while waiting for the command for step k."""
+    if link.handle(n) == R.ACCEPTED:
+        if link.cmd.step == k:
+            link.record_latency(link.cmd, link.ep.rx_mono_ns)
+        else:
+            # An authentic command for another step cannot answer sample k (a flight computer
+            # bug): forget it, and let the real answer for k still be accepted.
+            node.held_step = k - 1
+            link.rx.last_step = k - 1
 
 
 def run_lockstep(node, link, stop, opts, log) -> None:

@@ -14,10 +14,12 @@ command for the last sample. The task table (checked at start-up):
   gcs           --gcs-rate-hz     ATTITUDE / VFR_HUD / GLOBAL_POSITION_INT on the HIL link
   ground        loop (1 kHz)      the ground-station port (sim_bridge.app.gcs_port): its reads within their
                                   budget, its streams and answers, from the vehicle's status record
-  housekeeping  1 Hz              HEARTBEAT, clock offset for kernel stamps, link rates, reject events
+  housekeeping  1 Hz              HEARTBEAT, clock offset for kernel stamps, link rates, flood watch,
+                                  replay state, reject events
 """
 from __future__ import annotations
 
+from fcs.icd.flood import FLOOD_END, FLOOD_ONGOING, FLOOD_START
 from fcs.icd.standard import heartbeat
 from fcs.law.records import SensorSample
 from fcs.runtime.executive.executive import Executive
@@ -44,6 +46,8 @@ EV_FAILSAFE_TRIM = 61
 EV_FAILSAFE_CLEAR = 62
 EV_FCS_CONNECTED = 63
 EV_DIVERGED = 64          # time [s]
+EV_FLOOD = 65             # unwanted datagrams per second at the plant's port (fcs.icd.flood)
+EV_FLOOD_END = 66
 DEG = 57.29577951308232
 
 
@@ -69,6 +73,8 @@ class PlantStatus:
     tx_rate_hz = property(lambda self: self._node.link.rates.tx_hz)
     resends = property(lambda self: self._node.link.resends)
     late_commands = property(lambda self: self._node.late_commands)
+    kernel_drops = property(lambda self: self._node.link.kernel_drops)
+    unwanted_hz = property(lambda self: self._node.link.flood.unwanted_hz)
 
 
 class _Quiet:
@@ -105,12 +111,14 @@ class PlantNode:
         self.diverged = ""
         self.late_commands = 0        # commands that arrived after their interval had started
         self.missing_at_deadline = 0  # intervals integrated without their own command
+        self.stale_commands = 0       # refused: they answer a sample older than the failsafe timeout
         self._fs_state = 0
         self.gcs = GcsMessages(link.d) if "link" in features else None
         link.on_command = self._on_command
         self.ground = ground_port
         self.vehicle = VehicleStatus(self.n, link.counts) if ground_port is not None else None
         rate_hz = int(round(1.0 / sc.dt_s))
+        self.max_command_age_steps = failsafe.timeout_ns * rate_hz // 1_000_000_000 if failsafe is not None else 0
         feats = set(features) | ({"ground"} if ground_port is not None else set())
         self.tlm = telemetry_factory(self) if telemetry_factory is not None else None
         if self.tlm is not None:
@@ -132,8 +140,12 @@ class PlantNode:
 
     # -- commands -----------------------------------------------------------------------------------
     def _on_command(self, cmd, rx_mono_ns: int) -> None:
-        """A valid command arrived: hold it if it is newer than the one held."""
+        """A valid command arrived: hold it if it is newer than the one held (real time: unless it
+        answers a sample older than the failsafe timeout)."""
         if self.failsafe is not None:       # real time
+            if cmd.step < self.k - self.max_command_age_steps:
+                self.stale_commands += 1    # computed from state that old: never applied
+                return
             self.link.record_latency(cmd, rx_mono_ns)
             self.failsafe.on_valid_command(rx_mono_ns)
             if cmd.step < self.k:
@@ -148,6 +160,7 @@ class PlantNode:
             self.link.drain()               # everything that arrived since the last tick
             fs = self.failsafe.update(now_ns)
             self._failsafe_events(fs, now_ns)
+            self.link.restrict_to_peer(fs == 0)  # a system call on a change only
         elev, thr = (self.trim_elevator, self.trim_throttle) if fs == TRIM else (self.held_elev, self.held_thr)
         while self.k < tick and self.k < self.n and not self.done:  # normally one interval; more after a slip
             if self.held_step != self.k and fs == 0 and self.failsafe is not None:
@@ -214,9 +227,17 @@ class PlantNode:
     def _housekeeping(self, tick: int, now_ns: int) -> None:
         critical = self.failsafe is not None and self.failsafe.state != 0
         self.link.send_message(heartbeat(self.link.d, critical=critical))
-        self.link.ep.refresh_clock_offset()
-        self.link.rates.update(1.0)
+        self._flood_verdict(self.link.housekeeping())
         self._events.report_rejects()
+
+    def _flood_verdict(self, verdict: int) -> None:
+        """The flood watch's verdict (fcs.icd.flood) -> event and log line (1 Hz, throttled there)."""
+        if verdict == FLOOD_START or verdict == FLOOD_ONGOING:
+            self._events.event(EV_FLOOD, self.link.flood.unwanted_hz)
+            self.log(f"flood at the plant's port: {self.link.flood.describe()}")
+        elif verdict == FLOOD_END:
+            self._events.event(EV_FLOOD_END, self.link.flood.peak_hz)
+            self.log(f"flood at the plant's port over (peak {self.link.flood.peak_hz:.0f}/s)")
 
     def finish(self, flags: int) -> None:
         """Tell the flight computer the run is over (a few times: it may be lost)."""
@@ -237,6 +258,7 @@ class PlantNode:
             "divergence_reason": self.diverged,
             "late_commands": self.late_commands,
             "missing_at_deadline": self.missing_at_deadline,
+            "stale_commands_refused": self.stale_commands,
             "executive": self.exec.summary(),
             "telemetry": self.tlm.rec.summary() if self.tlm is not None else None,
             "gcs": self.ground.summary() if self.ground is not None else None,

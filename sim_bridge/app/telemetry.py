@@ -27,6 +27,9 @@ def plant_event_table():
     t.register(N.EV_FAILSAFE_CLEAR, "INFO", "plant failsafe cleared: valid commands again")
     t.register(N.EV_FCS_CONNECTED, "INFO", "plant: flight computer connected")
     t.register(N.EV_DIVERGED, "ERROR", "plant: vehicle left the envelope at t = {value:.3f} s")
+    t.register(N.EV_FLOOD, "WARN", "plant: flood at its port, {value:.0f} unwanted datagrams/s (dropped by the "
+                                   "kernel or read within the budget)")
+    t.register(N.EV_FLOOD_END, "INFO", "plant: flood at its port over (peak {value:.0f}/s)")
     T.register_reject_events(t, EV_PLANT_REJECT_BASE, "plant")
     return t
 

@@ -26,12 +26,12 @@ _NO_REJECTS = np.zeros(N_REASONS, dtype=np.uint64)
 
 
 class _NoRates:
-    """Datagram rates of a link that has no datagrams."""
+    """Datagram rates (and flood watch) of a link that has no datagrams."""
 
-    rx_hz = tx_hz = 0.0
+    rx_hz = tx_hz = unwanted_hz = 0.0
 
-    def update(self, period_s: float) -> None:
-        pass
+    def update(self, period_s: float = 1.0) -> int:
+        return 0
 
 
 @dataclass
@@ -50,8 +50,8 @@ class _FcsEnd:
     """The flight computer's end of the in-memory link (the attributes FcsNode uses of a link)."""
 
     counts = _NO_REJECTS
-    foreign_in = 0
-    rates = _NoRates()
+    foreign_in = kernel_drops = 0
+    rates = flood = _NoRates()
     last_rx_ns = 0
     end_seen = False
 
@@ -82,8 +82,8 @@ class _PlantEnd:
     counts = _NO_REJECTS
     d = None
     last_latency_ns = 0
-    resends = 0
-    rates = _NoRates()
+    resends = kernel_drops = 0
+    rates = flood = _NoRates()
 
     def __init__(self) -> None:
         self.cmd = ActuatorCommand()

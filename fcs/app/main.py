@@ -3,7 +3,9 @@
 Reads its mission from a scenario TOML (only name, duration_s, dt_s, [commands] and [fcs]; it knows
 nothing of the plant), speaks first to the plant at 127.0.0.1:--plant-port with a signed HEARTBEAT,
 then closes the loop over MAVLink 2. Writes fcs_history.npz, fcs_summary.json and fcs_perf.npz into
---run-dir; logs to stdout. Exit codes: 0 done or stopped by SIGINT/SIGTERM, 1 link failure, 2 bad input.
+--run-dir (mode 0640; the checkpoint 0600), and keeps its replay state beside the key file
+(KEY.replay-1-1.json, fcs.icd.replay_state); logs to stdout. Every input is checked before anything is
+created. Exit codes: 0 done or stopped by SIGINT/SIGTERM, 1 link failure, 2 bad input.
 """
 from __future__ import annotations
 
@@ -14,22 +16,24 @@ from pathlib import Path
 
 from fcs.app.checkpoint import CheckpointError, CheckpointWriter, read_checkpoint
 from fcs.app.loops import PlantSilent, run_lockstep, run_realtime
-from fcs.app.node import FcsNode
+from fcs.app.node import FCS_TASKS, FcsNode
 from fcs.app.options import FcsOptions, StartupError, parse_options
 from fcs.app.pacer import Pacer
 from fcs.app.parameters import parameter_list
 from fcs.app.plant_link import PlantLink
+from fcs.icd.codec import FCS_COMPONENT_ID, FCS_SYSTEM_ID
 from fcs.icd.key_file import KeyFileError, load_key_file
-from fcs.law.config import ConfigError, load_config
+from fcs.icd.replay_state import ReplayKeeper, ReplayStateError, load_replay_state
+from fcs.law.config import ConfigError, load_config, ukf_correction_period_steps
 from fcs.law.mission import Mission, load_mission
 from fcs.law.values import ScenarioError, read_toml
 from fcs.runtime.executive import realtime as rt
 from fcs.runtime.executive.clock import MonotonicClock
 from fcs.runtime.executive.perf_io import save_perf
-from fcs.runtime.executive.schedule import ScheduleError
-from fcs.runtime.process.files import save_npz, write_json_atomic
+from fcs.runtime.executive.schedule import ScheduleError, task_table, validate_schedule
+from fcs.runtime.process.files import RUN_UMASK, save_npz, write_json_atomic
 from fcs.runtime.process.lifecycle import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, Log, StopFlag
-from fcs.runtime.process.options import apply_realtime_settings, telemetry_sinks
+from fcs.runtime.process.options import apply_realtime_settings, check_task_rates, telemetry_sinks
 
 
 def load_inputs(opts: FcsOptions) -> tuple[Mission, bytes, tuple | None]:
@@ -40,9 +44,7 @@ def load_inputs(opts: FcsOptions) -> tuple[Mission, bytes, tuple | None]:
             mission = replace(mission, fcs=load_config(read_toml(opts.config), mission.fcs))
         except ConfigError as exc:
             raise ScenarioError(f"{opts.config}: {exc}") from exc
-    rate_hz = int(round(1.0 / mission.dt_s))
-    if rate_hz % opts.telemetry_rate:
-        raise StartupError(f"--telemetry-rate {opts.telemetry_rate} must divide the loop rate {rate_hz} Hz")
+    check_options_against_mission(opts, mission)
     key = load_key_file(opts.key_file)
     if opts.resume is None:
         return mission, key, None
@@ -55,6 +57,21 @@ def load_inputs(opts: FcsOptions) -> tuple[Mission, bytes, tuple | None]:
         raise StartupError(f"--resume: the checkpoint is of mission {meta.get('mission')!r} with estimator "
                            f"{meta.get('estimator')!r}, not {mission.name!r} with {mission.fcs.estimator!r}")
     return mission, key, checkpoint
+
+
+def check_options_against_mission(opts: FcsOptions, mission: Mission) -> None:
+    """What the options must satisfy for this mission (StartupError naming the option); `hsv run` calls
+    it too, before either process starts."""
+    rate_hz = int(round(1.0 / mission.dt_s))
+    check_task_rates(rate_hz, {"--telemetry-rate": opts.telemetry_rate})
+    est_rate = 1.0 / (ukf_correction_period_steps(mission.fcs) * mission.dt_s) if mission.fcs.estimator == "ukf" else 0.0
+    values = {"estimator_rate_hz": est_rate, "telemetry_rate_hz": opts.telemetry_rate,
+              "control_budget_us": opts.control_budget_us, "estimator_budget_us": opts.estimator_budget_us}
+    features = {"link", "checkpoint", "telemetry"} | ({"estimator"} if est_rate else set())
+    try:  # the same table FcsNode builds, with every optional task in it
+        validate_schedule(rate_hz, task_table(FCS_TASKS, rate_hz, values, features))
+    except ScheduleError as exc:
+        raise StartupError(f"--control-budget-us / --estimator-budget-us: {exc}") from None
 
 
 def build_node(mission: Mission, opts: FcsOptions, key: bytes, log, telemetry) -> tuple[FcsNode, PlantLink]:
@@ -87,15 +104,20 @@ def main(argv: list[str] | None = None) -> int:
         telemetry = telemetry_sinks(opts, run_dir, "fcs.rrd" if opts.resume is None else "fcs-resumed.rrd")
         if not telemetry[0].enabled:
             telemetry = None
-    except (ScenarioError, KeyFileError, StartupError) as exc:
+        replay = load_replay_state(opts.key_file, FCS_SYSTEM_ID, FCS_COMPONENT_ID)
+    except (ScenarioError, KeyFileError, StartupError, ReplayStateError) as exc:
         print(f"fcs: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    os.umask(RUN_UMASK)
     run_dir.mkdir(parents=True, exist_ok=True)
     try:
         node, link = build_node(mission, opts, key, log, telemetry)
     except (OSError, ScheduleError) as exc:
         print(f"fcs: error: {exc}", file=sys.stderr)
         return EXIT_FAILED
+    link.replay = ReplayKeeper(replay, link.rx.verifier, link.enc.clock)
+    log(f"replay state {replay.path.name}: {'loaded' if replay.found else 'none yet (first use of this key)'}; "
+        f"frames signed before now are refused")
     log(f"mission {mission.name}: estimator {mission.fcs.estimator}, {mission.n_steps} steps at "
         f"{node.rate_hz} Hz, mode {opts.mode}, plant 127.0.0.1:{opts.plant_port}, own port {link.ep.port}")
     if checkpoint is not None:
@@ -135,6 +157,8 @@ def _fly(node: FcsNode, link: PlantLink, opts: FcsOptions, stop: StopFlag, log) 
         if node.tlm is not None:
             for problem in node.tlm.close().get("problems", []):
                 log(f"telemetry: {problem}")
+        link.ep.drain_at_close()   # counted, so every datagram that reached the socket is in the summary
+        link.replay.close()        # the newest timestamps, for the next process with this key
         summary = {"mode": opts.mode, **node.summary(), **link.summary(),
                    **(pacer.summary() if pacer is not None else {}), "exit_reason": reason}
         link.close()

@@ -3,12 +3,17 @@
 `FcsConfig()` is the paper's design (plus the ERRATA resolutions, each marked). `load_config(d)`
 takes a nested dict (e.g. parsed TOML) of overrides; unknown keys, wrong types, and values outside
 their documented range are refused with a `ConfigError` naming the dotted key, before anything runs.
+Every number overridden must be finite and within +-MAX_OVERRIDE (1e6; the largest of the paper's
+values is 15,160 ft/s): a gain of 1e308 would overflow the first cycle.
 """
 from __future__ import annotations
 
 import dataclasses
 import math
 from dataclasses import dataclass, field
+
+
+MAX_OVERRIDE = 1.0e6
 
 
 class ConfigError(ValueError):
@@ -313,6 +318,8 @@ def _merge(obj, overrides: dict, prefix: str):
                 raise ConfigError(f"{dotted} must be a number, got {value!r}")
             if isinstance(current, int) and not isinstance(value, int):
                 raise ConfigError(f"{dotted} must be an integer, got {value!r}")
+            if not (math.isfinite(value) and abs(value) <= MAX_OVERRIDE):
+                raise ConfigError(f"{dotted} must be a finite number within +-{MAX_OVERRIDE:g}, got {value!r}")
             changes[key] = type(current)(value)
         elif isinstance(current, str):
             if not isinstance(value, str):

@@ -2,7 +2,9 @@
 
 Listens on a UDP port on 127.0.0.1, waits for the flight computer to speak first (a signed
 HEARTBEAT), then publishes HSV_SENSOR at the sensor rate and applies HSV_ACTUATOR commands.
-Writes plant_history.npz, plant_summary.json and the run's .tlog into --run-dir; logs to stdout.
+Writes plant_history.npz, plant_summary.json (mode 0640) and the run's .tlog (0600) into --run-dir, and
+keeps its replay state beside the key file (KEY.replay-2-1.json, fcs.icd.replay_state); logs to stdout.
+Every input is checked before anything is created.
 With --gcs-port it is also a vehicle for a ground station (MAVProxy, QGroundControl) on its own
 socket: unsigned by default (--gcs-signing), read-only parameters (the flight computer's, as it sends
 them), every command refused, all traffic of that port in gcs.tlog (sim_bridge/app/gcs_port.py).
@@ -14,14 +16,16 @@ import os
 import sys
 from pathlib import Path
 
+from fcs.icd.codec import PLANT_COMPONENT_ID, PLANT_SYSTEM_ID
 from fcs.icd.key_file import KeyFileError, load_key_file
+from fcs.icd.replay_state import ReplayKeeper, ReplayStateError, load_replay_state
 from fcs.law.records import PLANT_END_OF_RUN
 from fcs.law.values import ScenarioError
 from fcs.runtime.executive.clock import MonotonicClock
 from fcs.runtime.executive.perf_io import save_histogram
-from fcs.runtime.process.files import write_json_atomic
+from fcs.runtime.process.files import RUN_UMASK, UnsafeFileError, write_json_atomic
 from fcs.runtime.process.lifecycle import EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_FAILED, EXIT_OK, Log, StopFlag
-from fcs.runtime.process.options import apply_realtime_settings, telemetry_sinks
+from fcs.runtime.process.options import apply_realtime_settings, check_task_rates, telemetry_sinks
 from sim_bridge.app.failsafe import CommandFailsafe
 from sim_bridge.app.fcs_link import FcsLink
 from sim_bridge.app.gcs_options import gcs_key, port_from_options
@@ -30,6 +34,13 @@ from sim_bridge.app.loops import LinkGaveUp, run_lockstep, run_realtime
 from sim_bridge.app.node import PlantNode
 from sim_bridge.app.options import PlantOptions, StartupError, parse_options
 from sim_bridge.plant.scenario import load_plant_scenario
+
+
+def check_options_against_scenario(opts: PlantOptions, sc) -> None:
+    """What the options must satisfy for this scenario (StartupError naming the option); `hsv run` calls
+    it too, before either process starts."""
+    check_task_rates(int(round(1.0 / sc.dt_s)), {"--telemetry-rate": opts.telemetry_rate,
+                                                 "--gcs-rate-hz": opts.gcs_rate_hz if opts.gcs_port else 0})
 
 
 def build_node(sc, opts: PlantOptions, key: bytes, log, telemetry, ground_key: bytes | None = None) -> PlantNode:
@@ -56,20 +67,29 @@ def main(argv: list[str] | None = None) -> int:
     try:
         opts = parse_options(argv, __doc__)
         sc = load_plant_scenario(opts.scenario, opts.duration)
+        check_options_against_scenario(opts, sc)
         key = load_key_file(opts.key_file)
         ground_key = gcs_key(opts, key)
         telemetry = telemetry_sinks(opts, Path(opts.run_dir), "plant.rrd")
         if not telemetry[0].enabled:
             telemetry = None
-    except (ScenarioError, KeyFileError, StartupError) as exc:
+        replay = load_replay_state(opts.key_file, PLANT_SYSTEM_ID, PLANT_COMPONENT_ID)
+    except (ScenarioError, KeyFileError, StartupError, ReplayStateError) as exc:
         print(f"sim-bridge: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    os.umask(RUN_UMASK)
     Path(opts.run_dir).mkdir(parents=True, exist_ok=True)
     try:
         node = build_node(sc, opts, key, log, telemetry, ground_key)
+    except UnsafeFileError as exc:
+        print(f"sim-bridge: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     except OSError as exc:
         print(f"sim-bridge: error: {exc}", file=sys.stderr)
         return EXIT_FAILED
+    node.link.replay = ReplayKeeper(replay, node.link.rx.verifier, node.link.enc.clock)
+    log(f"replay state {replay.path.name}: {'loaded' if replay.found else 'none yet (first use of this key)'}; "
+        f"frames signed before now are refused")
     log(f"scenario {sc.name} ({sc.plant_preset}, {sc.sensor_suite} sensors {sc.sensor_preset}), "
         f"mode {opts.mode}, {sc.n_steps} steps of {sc.dt_s * 1e3:g} ms, listening on 127.0.0.1:{node.link.ep.port}")
     if node.ground is not None:
@@ -104,6 +124,8 @@ def _fly(node: PlantNode, opts: PlantOptions, stop: StopFlag, log) -> int:
         if node.tlm is not None:
             for problem in node.tlm.close().get("problems", []):
                 log(f"telemetry: {problem}")
+        link.ep.drain_at_close()   # counted, so every datagram that reached the socket is in the summary
+        link.replay.close()        # the newest timestamps, for the next process with this key
         summary = {"mode": opts.mode, **_timing(node, ticker), **node.summary(), **link.summary()}
         summary["exit_reason"] = (f"stopped by {stop.signal_name}" if stop.signal_name else
                                   "link gave up" if code == EXIT_FAILED else "done")

@@ -92,6 +92,15 @@ def check_common(args) -> None:
     in_range(args, "pin_cpu", -1, 4095)
 
 
+def check_task_rates(loop_rate_hz: int, rates: dict[str, int]) -> None:
+    """Each option's rate [Hz] (option name -> value) must divide the loop rate (the executive runs a
+    task every loop_rate_hz / rate ticks); StartupError naming the option otherwise."""
+    for name, rate in rates.items():
+        if rate and loop_rate_hz % rate:
+            raise StartupError(f"{name} {rate} must divide the loop rate {loop_rate_hz} Hz "
+                               f"(1 / dt_s of the scenario)")
+
+
 def telemetry_sinks(args, run_dir: Path, rrd_name: str):
     """(SinkConfig, recording id) from --telemetry / --recording-id; StartupError if malformed."""
     try:

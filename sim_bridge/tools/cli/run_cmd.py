@@ -1,14 +1,23 @@
-"""`hsv run`: fly a scenario (in process, or as two processes over MAVLink) and write its run folder."""
+"""`hsv run`: fly a scenario (in process, or as two processes over MAVLink) and write its run folder.
+
+Every input is checked before anything is created: the scenario (both sides), --faults, both
+processes' options as they will be passed (sim_bridge.tools.cli.two_process.check_process_options)
+and --out (a fresh folder: sim_bridge.tools.cli.rundir). A refusal exits 2, naming the key or the
+option, with no run folder, no key and no process left behind.
+"""
 from __future__ import annotations
 
+import os
 import sys
+from pathlib import Path
 
 from fcs.law.config import ConfigError
+from fcs.runtime.process.files import RUN_UMASK
 from fcs.runtime.process.lifecycle import EXIT_BAD_INPUT
 from sim_bridge.tools.cli.run_results import finish
-from sim_bridge.tools.cli.rundir import new_run_dir
+from sim_bridge.tools.cli.rundir import RunDirError, check_out_dir, new_run_dir
 from sim_bridge.tools.cli.telemetry_args import add_telemetry_arguments
-from sim_bridge.tools.cli.two_process import run_two_process
+from sim_bridge.tools.cli.two_process import check_process_options, run_two_process
 from sim_bridge.tools.closed_loop import run_inprocess
 from sim_bridge.tools.faults.spec import FaultSpecError, parse_fault_spec
 from sim_bridge.tools.scenario import ScenarioError, load_scenario, write_resolved_scenario
@@ -56,21 +65,45 @@ def load_checked(args):
         return None
 
 
+def refusal(sc, args) -> str | None:
+    """Why this run cannot start (the message names the key or option), or None; creates nothing."""
+    if args.faults:
+        if args.mode == "inprocess":
+            return "--faults needs --mode lockstep or realtime (there is no link in process)"
+        try:
+            parse_fault_spec(args.faults)
+        except FaultSpecError as exc:
+            return f"--faults: {exc}"
+    if args.mode != "inprocess":
+        problem = check_process_options(sc, args, Path(args.out or logs_placeholder()))
+        if problem:
+            return problem
+    try:
+        if args.out:
+            check_out_dir(args.out)
+    except RunDirError as exc:
+        return str(exc)
+    return None
+
+
+def logs_placeholder() -> str:
+    return os.path.join("logs", "RUN")
+
+
 def main(args) -> int:
     sc = load_checked(args)
     if sc is None:
         return EXIT_BAD_INPUT
-    if args.faults:
-        if args.mode == "inprocess":
-            print("hsv: error: --faults needs --mode lockstep or realtime (there is no link in process)",
-                  file=sys.stderr)
-            return EXIT_BAD_INPUT
-        try:
-            parse_fault_spec(args.faults)
-        except FaultSpecError as exc:
-            print(f"hsv: error: --faults: {exc}", file=sys.stderr)
-            return EXIT_BAD_INPUT
-    run_dir = new_run_dir(f"{sc.name}-{args.mode}", args.out)
+    problem = refusal(sc, args)
+    if problem:
+        print(f"hsv: error: {problem}; nothing was started or written", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    os.umask(RUN_UMASK)  # the run folder 0750, its files 0640 at most (the key, tlogs, checkpoint: 0600)
+    try:
+        run_dir = new_run_dir(f"{sc.name}-{args.mode}", args.out)
+    except RunDirError as exc:
+        print(f"hsv: error: {exc}; nothing was started or written", file=sys.stderr)
+        return EXIT_BAD_INPUT
     write_resolved_scenario(args.scenario, run_dir / "scenario.toml", **overrides(args))
     if args.mode == "inprocess":
         result = run_inprocess(sc)

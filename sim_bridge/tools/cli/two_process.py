@@ -6,6 +6,11 @@ waits for both and stops both cleanly (also on Ctrl-C / SIGTERM: the children ge
 and exit). Then it joins their outputs into the run folder: history.npz (plant truth + commands
 and the flight computer's internals on one step index), metrics.json, plots, timing.json (real
 time), the .tlog and each process's log.
+
+`check_process_options` parses both processes' command lines exactly as they will be given, with the
+processes' own parsers and checks (fcs.app.options, sim_bridge.app.options and their checks against
+the scenario), so `hsv run` refuses a bad option (exit 2, the option named) before it creates the
+run folder, the key or either process.
 """
 from __future__ import annotations
 
@@ -14,8 +19,14 @@ import sys
 import time
 from pathlib import Path
 
+from fcs.app.main import check_options_against_mission
+from fcs.app.options import parse_options as parse_fcs_options
 from fcs.icd.key_file import generate_key_file
 from fcs.runtime.process.lifecycle import EXIT_FAILED
+from fcs.runtime.process.options import StartupError, telemetry_sinks
+from sim_bridge.app.gcs_options import gcs_key
+from sim_bridge.app.main import check_options_against_scenario
+from sim_bridge.app.options import parse_options as parse_plant_options
 from sim_bridge.tools.cli.process_pair import ChildProcess, wait_ready_file
 from sim_bridge.tools.cli.run_results import collect_results
 from sim_bridge.tools.cli.rundir import write_json
@@ -23,16 +34,45 @@ from sim_bridge.tools.cli.telemetry_args import process_telemetry_args, recordin
 from sim_bridge.tools.faults.process_launcher import FaultProxyProcess
 
 
-def run_two_process(sc, args, run_dir: Path) -> int:
-    mode = args.mode
-    key_path = run_dir / "link.key"
-    generate_key_file(key_path, overwrite=True)
+def process_arguments(args, run_dir: Path, plant_port: int = 1) -> tuple[list[str], list[str]]:
+    """(plant's, fcs's) options as `hsv run` passes them, the user's --plant-arg / --fcs-arg last (so
+    they can override); the telemetry options are made once and kept in args (recording id)."""
+    if getattr(args, "_tlm_args", None) is None:
+        args._tlm_args = process_telemetry_args(args)
+        args.recording_id = recording_id(args._tlm_args[0])
+    tlm_plant, tlm_fcs = args._tlm_args
     path = str((run_dir / "scenario.toml").resolve())  # written by `hsv run` with the overrides applied
-    common = ["--scenario", path, "--mode", mode, "--key-file", str(key_path), "--run-dir", str(run_dir)]
-    tlm_plant, tlm_fcs = process_telemetry_args(args)
-    args.recording_id = recording_id(tlm_plant)
-    extra_plant = tlm_plant + list(getattr(args, "plant_args", []) or [])
-    extra_fcs = tlm_fcs + list(getattr(args, "fcs_args", []) or [])
+    common = ["--scenario", path, "--mode", args.mode, "--key-file", str(run_dir / "link.key"),
+              "--run-dir", str(run_dir)]
+    plant = [*common, *tlm_plant, "--port", "0", "--ready-file", str(run_dir / "plant.ready")]
+    fcs = [*common, *tlm_fcs, "--plant-port", str(plant_port), "--ready-file", str(run_dir / "fcs.ready")]
+    return ([*plant, *(getattr(args, "plant_args", []) or [])], [*fcs, *(getattr(args, "fcs_args", []) or [])])
+
+
+def check_process_options(sc, args, run_dir: Path) -> str | None:
+    """None if both processes will accept the options `hsv run` gives them, else the message (naming
+    the option). Reads and writes nothing but a --gcs-key-file given to the plant."""
+    plant_argv, fcs_argv = process_arguments(args, run_dir)
+    side = "sim-bridge"
+    try:
+        plant = parse_plant_options(plant_argv)
+        check_options_against_scenario(plant, sc.plant_side)
+        gcs_key(plant, b"")
+        side = "fcs"
+        fcs = parse_fcs_options(fcs_argv)
+        check_options_against_mission(fcs, sc.mission)
+        telemetry_sinks(fcs, run_dir, "fcs.rrd")
+    except StartupError as exc:
+        return f"{side} option: {exc}"
+    except SystemExit:  # argparse has printed the process's usage and the bad option
+        return f"{side}: the options above are refused (passed with --{'plant' if side != 'fcs' else 'fcs'}-arg?)"
+    return None
+
+
+def run_two_process(sc, args, run_dir: Path) -> int:
+    key_path = run_dir / "link.key"
+    generate_key_file(key_path)  # the run folder is new: O_EXCL, never an existing file
+    plant_argv, _ = process_arguments(args, run_dir)
     ready = run_dir / "plant.ready"
     requested_stop = {"signal": None}
 
@@ -43,8 +83,8 @@ def run_two_process(sc, args, run_dir: Path) -> int:
     plant = fcs = proxy = None
     t0 = time.monotonic()
     try:
-        plant = ChildProcess("plant", [sys.executable, "-m", "sim_bridge.app.main", *common, "--port", "0",
-                                       "--ready-file", str(ready), *extra_plant], run_dir / "plant.log")
+        plant = ChildProcess("plant", [sys.executable, "-m", "sim_bridge.app.main", *plant_argv],
+                             run_dir / "plant.log")
         info = wait_ready_file(ready, plant, timeout_s=60.0, stop=lambda: requested_stop["signal"])
         if info is None:
             print(f"hsv: error: the plant did not start (see {run_dir / 'plant.log'})", file=sys.stderr)
@@ -54,8 +94,8 @@ def run_two_process(sc, args, run_dir: Path) -> int:
             proxy = FaultProxyProcess(args.faults, port, work_dir=run_dir)
             proxy.start()
             port = proxy.listen_port
-        fcs = ChildProcess("fcs", [sys.executable, "-m", "fcs.app.main", *common, "--plant-port", str(port),
-                                   "--ready-file", str(run_dir / "fcs.ready"), *extra_fcs], run_dir / "fcs.log")
+        fcs_argv = process_arguments(args, run_dir, port)[1]
+        fcs = ChildProcess("fcs", [sys.executable, "-m", "fcs.app.main", *fcs_argv], run_dir / "fcs.log")
         write_json(run_dir / "pids.json", {"plant": plant.pid, "fcs": fcs.pid, "plant_port": info["port"],
                                            "proxy_port": port if proxy is not None else None})
         _wait_pair(plant, fcs, lambda: requested_stop["signal"])

@@ -27,6 +27,7 @@ PLANT_KEYS = frozenset({"name", "description", "duration_s", "dt_s", "plant", "i
                         "plant_substeps"})
 # Offsets from the nominal trim: key -> (state index, bound). The bounds keep the start inside the
 # model's envelope (sim_bridge.plant.plant_sim.DIVERGENCE_LIMITS).
+MAX_PARAM = 1.0e6   # any [plant] number (Table 1 deltas are within (-1, 1) besides)
 OFFSET_KEYS = {"V_fps": (0, 3000.0), "h_ft": (1, 20000.0), "gamma_deg": (2, 30.0), "alpha_deg": (3, 30.0),
                "q_degps": (4, 100.0)}
 
@@ -73,7 +74,7 @@ def plant_scenario_from_dict(d: dict) -> PlantScenario:
     overrides = {k: v for k, v in plant_t.items() if k != "preset"}
     for k, v in overrides.items():
         if not isinstance(v, bool):
-            number(f"plant.{k}", v)
+            number(f"plant.{k}", v, -MAX_PARAM, MAX_PARAM)
     try:
         plant = plant_params(preset, **overrides)
     except ValueError as exc:

@@ -1,0 +1,113 @@
+"""Acceptance (issue 14), lockstep: a 2,000,000-datagram flood at the plant's port cannot livelock the run
+(it completes, its history identical to a clean run's), and commands captured from a previous run that
+used the same key file are all refused by a new run (0 accepted), also before the new flight computer
+has spoken (the plant never adopts the replaying socket as its flight computer)."""
+from __future__ import annotations
+
+import json
+import socket
+import sys
+import time
+
+import pytest
+
+from flooder import Flooder
+from fcs.icd.key_file import generate_key_file
+from fcs.icd.tlog_writer import TS_LEN
+from hsv_harness import assert_same_history, hsv, hsv_running, load, wait_for_file
+from sim_bridge.app.history import load_history
+from sim_bridge.plant.scenario import scenario_path
+from sim_bridge.tools.cli.process_pair import ChildProcess
+
+pytestmark = [pytest.mark.process, pytest.mark.slow]
+ACTUATOR_ID, HEARTBEAT_ID = 51901, 0
+
+
+def test_a_2m_datagram_flood_at_the_plant_port_in_lockstep_completes_identical_to_a_clean_run(tmp_path):
+    args = ("run", "--scenario", "fig2", "--mode", "lockstep", "--duration", "20", "--no-plots", "--telemetry", "off")
+    hsv(*args, "--out", str(tmp_path / "clean"), timeout=600)
+    run = tmp_path / "flooded"
+    with hsv_running(*args, "--out", str(run), run_dir=run) as (p, pids):
+        flooder = Flooder(pids["plant_port"], 0, 2_000_000, 60.0, tmp_path)  # as fast as it can
+        try:
+            flood = flooder.wait(120)
+        finally:
+            flooder.kill()
+        still_running = p.poll() is None
+        out, err = p.communicate(timeout=600)
+    assert p.returncode == 0, err[-2000:]
+    m, flooded = load(run)
+    _, clean = load(tmp_path / "clean")
+    assert_same_history(clean, flooded)
+    plant = json.loads((run / "plant_summary.json").read_text())
+    sock = plant["socket"]
+    read = sock["sources"].get(flood["source"], 0)
+    print(f"flood {flood}: the plant read {read}, the kernel dropped {sock['kernel_drops']}; resends "
+          f"{plant['resends']}, budget exhausted {sock['budget_exhausted']}; run still going at the flood's end: "
+          f"{still_running}; speed {plant['x_realtime']}x")
+    assert flood["sent"] == 2_000_000 and still_running
+    assert abs(read + sock["kernel_drops"] - flood["sent"]) <= 0.01 * flood["sent"]
+
+
+def _frames(path, msgids) -> list[bytes]:
+    """Signed frames of these message ids captured in a .tlog (what a sniffer on the link saw)."""
+    data, out, i = path.read_bytes(), [], 0
+    while i + TS_LEN + 12 <= len(data):
+        j = i + TS_LEN
+        n = 12 + data[j + 1] + (13 if data[j + 2] & 1 else 0)
+        frame = data[j:j + n]
+        if int.from_bytes(frame[7:10], "little") in msgids and frame[5] == 1:  # sent by the fcs (system 1)
+            out.append(frame)
+        i = j + n
+    return out
+
+
+def _pair(key, run_dir, before_fcs=lambda port: None, during=lambda port: None):
+    """A hand-started lockstep pair (the README's manual recipe) with `key`; returns (plant rc, fcs rc)."""
+    scen = str(scenario_path("fig2"))
+    common = ["--scenario", scen, "--mode", "lockstep", "--key-file", str(key), "--run-dir", str(run_dir),
+              "--duration", "3"]
+    run_dir.mkdir()
+    plant = ChildProcess("plant", [sys.executable, "-m", "sim_bridge.app.main", *common, "--port", "0",
+                                   "--ready-file", str(run_dir / "plant.ready")], run_dir / "plant.log")
+    fcs = None
+    try:
+        port = wait_for_file(run_dir / "plant.ready")["port"]
+        before_fcs(port)
+        fcs = ChildProcess("fcs", [sys.executable, "-m", "fcs.app.main", *common, "--plant-port", str(port)],
+                           run_dir / "fcs.log")
+        during(port)
+        return plant.proc.wait(300), fcs.proc.wait(60)
+    finally:
+        for c in (fcs, plant):
+            if c is not None:
+                c.stop()
+
+
+def test_commands_captured_from_a_previous_run_with_the_same_key_are_all_refused(tmp_path):
+    (tmp_path / "keys").mkdir(mode=0o700)
+    key = generate_key_file(tmp_path / "keys" / "link.key")  # `hsv keygen`: one key for hand-started runs
+    assert _pair(key, tmp_path / "run1") == (0, 0)
+    captured = _frames(tmp_path / "run1" / "traffic.tlog", {ACTUATOR_ID, HEARTBEAT_ID})
+    assert len(captured) > 3000
+    sent = {"n": 0}
+
+    def replay(port: int) -> None:
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+            for k, f in enumerate(captured):
+                s.sendto(f, ("127.0.0.1", port))
+                sent["n"] += 1
+                if k % 200 == 199:
+                    time.sleep(0.002)  # stay within the socket's buffer: every one is read and judged
+
+    # run 2: the replays come before the new flight computer speaks, and again while it flies
+    assert _pair(key, tmp_path / "run2", before_fcs=replay, during=replay) == (0, 0)
+    plant = json.loads((tmp_path / "run2" / "plant_summary.json").read_text())
+    rejects = plant["rejects"]
+    print(f"replayed {sent['n']} frames of run 1; run 2's plant: {rejects}, peer changes {plant['peer_changes']}, "
+          f"kernel drops {plant['socket']['kernel_drops']}")
+    assert plant["peer_changes"] == 0                        # never adopted the replaying socket
+    assert rejects["accepted"] == 3000                       # its own flight computer's commands, one per step
+    assert rejects["replay"] + plant["socket"]["kernel_drops"] == sent["n"] and plant["socket"]["kernel_drops"] == 0
+    assert_same_history(load_history(tmp_path / "run1" / "plant_history.npz"),
+                        load_history(tmp_path / "run2" / "plant_history.npz"))

@@ -78,10 +78,12 @@ class FlightComputer:
         self.signals.safe_mode = 1.0
 
     def leave_safe_mode(self, s: SensorSample) -> None:
-        """Re-seed the observer from the measurements and resume; commands continue from the held ones."""
+        """Re-seed from the measurements and resume: the observer, and the DSC filters (38), (42) (they
+        did not run while no sample came: as after a warm restart); commands fade in from the held ones."""
         self.safe_mode = False
         self.set_adaptation_frozen(False)
         self.estimator.reseed(s)
+        self.dsc.restart_filters()
         self.begin_transfer(s)
         self.cmd.mode = MODE_NORMAL
         self.signals.safe_mode = 0.0

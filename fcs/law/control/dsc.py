@@ -6,7 +6,9 @@ approximate g1^-1 f1 (33), g1^-1 (34), g3^-1 f3 (46) and g3^-1 (47), evaluated a
 together as one bank (fcs.law.control.rbf_bank); velocity enters them normalised by V_norm_fps. The first-order filters (38), (42) are discretised exactly
 (z += (1 - exp(-dt/tau)) (xbar - z)); the weights by explicit Euler.
 
-`frozen` stops all adaptation (safe mode); the filters keep running so the transfer back is bumpless.
+`frozen` stops all adaptation (safe mode); the filters keep running while samples come, so the transfer
+back is bumpless. After a gap without samples (a sensor outage, a stall of the process) the filters are
+stale: `restart_filters()` re-initialises them from the next sample, keeping the weights.
 """
 from __future__ import annotations
 
@@ -103,6 +105,14 @@ class DSCController:
         self.z2, self.z3 = float(d["z2"]), float(d["z3"])
         self.started = not restart_filters and bool(d["started"])
         self.weights_loaded = True
+
+    def restart_filters(self) -> None:
+        """After a gap in which the controller did not run (safe mode): the filters (38), (42)
+        re-initialise from the next sample, as after a warm restart; the weights are kept (a controller
+        that never ran keeps its warm start of the weights, ERRATA E10)."""
+        if self.started:
+            self.started = False
+            self.weights_loaded = True
 
     def networks(self) -> dict:
         return {"gf1": self.gf1, "g1": self.g1, "gf3": self.gf3, "g3": self.g3}

@@ -70,6 +70,31 @@ def test_leaving_safe_mode_reseeds_h_and_q_keeps_the_angles_and_fades_in_from_th
     assert f.cmd.mode == 0 and f._fade_w == 1.0
 
 
+def test_after_a_gap_without_samples_the_dsc_filters_restart_from_the_fresh_sample_and_keep_the_weights():
+    """A stall or outage: the filters (38), (42) last ran a second ago; on leaving safe mode they
+    re-initialise from the fresh sample (z2 = xbar2, z3 = xbar3: no derivative kick), the weights stay."""
+    f = fc()
+    for k in range(200):
+        f.step(sample(k, h_ft=110000.0 + 0.05 * k), k)
+    f.enter_safe_mode()  # then 1 s without a sample
+    w = f.dsc.gf3.theta.copy()
+    back = sample(1200, h_ft=110030.0, gamma_rad=0.002, q_radps=0.003)
+    f.leave_safe_mode(back)
+    assert np.array_equal(w, f.dsc.gf3.theta)
+    f.step(back, 1200)
+    assert f.dsc.z2_dot == 0.0 and f.dsc.z3_dot == 0.0  # the filters started at this sample's xbar2, xbar3
+
+
+def test_safe_mode_before_the_first_sample_keeps_the_warm_start_of_the_weights():
+    f, g = fc(), fc()
+    f.enter_safe_mode()  # no sample yet at start
+    f.leave_safe_mode(sample(0))
+    assert not f.dsc.weights_loaded
+    f.step(sample(0), 0)
+    g.step(sample(0), 0)
+    assert np.array_equal(f.dsc.gf1.theta, g.dsc.gf1.theta) and f.dsc.z2 == g.dsc.z2
+
+
 def test_command_filters_keep_the_vehicles_time_base_across_a_missed_sample():
     a, b = fc("truth"), fc("truth")
     for k in range(100):

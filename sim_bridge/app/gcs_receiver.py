@@ -1,5 +1,5 @@
-"""The ground-station port's receiving side: its own socket (fcs.icd.endpoint.UdpEndpoint), a read
-budget, and a count of every datagram.
+"""The ground-station port's receiving side: its own socket (fcs.icd.endpoint.UdpEndpoint), read with
+the endpoint's budgeted `drain` like the HIL link's sockets, and a count of every datagram.
 
 Bounded: at most `rx_per_step` datagrams per call and `rx_per_s` per second (a token bucket, burst
 max(rx_per_step, rx_per_s / 10)); the rest waits in the kernel (a 64 KiB receive buffer, RCVBUF_BYTES),
@@ -10,7 +10,7 @@ port's .tlog and, if they are to be answered, to `on_frame(reader, buf, src)`.
 """
 from __future__ import annotations
 
-from fcs.icd.endpoint import NONE, UdpEndpoint
+from fcs.icd.endpoint import UdpEndpoint
 from sim_bridge.app.gcs_frames import OK, REJECT_NAMES, GcsFrameReader
 
 RCVBUF_BYTES = 64 * 1024
@@ -38,36 +38,30 @@ class GcsReceiver:
         return self.ep.datagrams_in
 
     def receive(self, now_ns: int) -> None:
-        """Read and handle what the budgets allow now (one call per plant step)."""
+        """Read and handle what the budgets allow now (one call per plant step): the endpoint's
+        budgeted drain, its budget the smaller of rx_per_step and the tokens left."""
         if self._t_tokens < 0:
             self._t_tokens = now_ns
         self._tokens = min(self.burst, self._tokens + (now_ns - self._t_tokens) * self.rx_per_s * 1e-9)
         self._t_tokens = now_ns
-        ep = self.ep
-        for _ in range(self.rx_per_step):
-            if self._tokens < 1.0:
-                if ep.pending():
-                    self.budget_deferrals += 1
-                return
-            n = ep.recv_nowait()
-            if n == NONE:
-                return
-            if n >= 0:
-                self._tokens -= 1.0
-                self._handle(n, ep.last_source, answer=True)
+        budget = min(self.rx_per_step, int(self._tokens))
+        if budget < 1:
+            if self.ep.pending():
+                self.budget_deferrals += 1
+            return
+        self._tokens -= self.ep.drain(self._answer, budget)
 
     def read_rest(self) -> None:
-        """End of the run: read and count (without answering) what is still queued; then the exact
-        kernel drop count."""
-        ep = self.ep
-        for _ in range(1_000_000):  # bounded: the kernel holds at most RCVBUF_BYTES of datagrams
-            n = ep.recv_nowait()
-            if n == NONE:
-                break
-            if n >= 0:
-                self.read_at_end += 1
-                self._handle(n, ep.last_source, answer=False)
-        ep.read_kernel_drops()
+        """End of the run: read and count (without answering) what is still queued (bounded: the
+        kernel holds at most RCVBUF_BYTES of datagrams); then the exact kernel drop count."""
+        self.read_at_end += self.ep.drain(self._count_only, 1_000_000)
+        self.ep.read_kernel_drops()
+
+    def _answer(self, n: int) -> None:
+        self._handle(n, self.ep.last_source, answer=True)
+
+    def _count_only(self, n: int) -> None:
+        self._handle(n, self.ep.last_source, answer=False)
 
     def _handle(self, n: int, src, answer: bool) -> None:
         buf = self.ep.rx_buf
@@ -90,6 +84,7 @@ class GcsReceiver:
         return {"datagrams": ep.datagrams_in, "by_kind": dict(sorted(self.by_kind.items())),
                 "rejected": self.rejected, "not_for_us": not_for_us, "read_at_end_unanswered": self.read_at_end,
                 "kernel_dropped": ep.kernel_drops, "rcvbuf_bytes": ep.rcvbuf_bytes,
-                "budget_deferrals": self.budget_deferrals, "recv_errors": ep.recv_errors,
+                "budget_deferrals": self.budget_deferrals, "budget_exhausted": ep.budget_exhausted,
+                "recv_errors": ep.recv_errors,
                 "budget_per_step": self.rx_per_step, "budget_per_s": self.rx_per_s,
                 "sources": ep.summary()["sources"]}

@@ -79,12 +79,20 @@ class FlightComputer:
 
     def leave_safe_mode(self, s: SensorSample) -> None:
         """Re-seed from the measurements and resume: the observer, and the DSC filters (38), (42) (they
-        did not run while no sample came: as after a warm restart); commands fade in from the held ones."""
+        did not run while no sample came: as after a warm restart); commands fade in from the held ones,
+        by as much of the transfer time as the gap lasted (a gap of transfer_time_s or more: the whole
+        fade; a 25 ms stall: 5 % of it), never from further back than a fade still in progress. So
+        repeated short stalls (a starved process) cannot keep the controller's authority near zero
+        while the unstable short period grows."""
         self.safe_mode = False
         self.set_adaptation_frozen(False)
         self.estimator.reseed(s)
         self.dsc.restart_filters()
+        w = self._fade_w
         self.begin_transfer(s)
+        if self._last_tick >= 0:
+            gap_s = (s.step - self._last_tick) * self.dt_s
+            self._fade_w = min(w, max(0.0, 1.0 - gap_s / self.cfg.transfer_time_s))
         self.cmd.mode = MODE_NORMAL
         self.signals.safe_mode = 0.0
 

@@ -99,11 +99,12 @@ class _PlantEnd:
         pass
 
 
-def run_inprocess(sc: Scenario, wrap_estimator=None, after_step=None) -> RunResult:
+def run_inprocess(sc: Scenario, wrap_estimator=None, after_step=None, skip_cycle=None) -> RunResult:
     """Fly scenario `sc` in one process; stops early (diverged) when the plant leaves the envelope.
 
     wrap_estimator(estimator) -> estimator: e.g. a timing wrapper (sim_bridge.tools.compare.run);
     after_step(k, plant_sim, flight_computer): called once the plant has integrated step k.
+    skip_cycle(k, flight_computer) -> bool: True to leave out control cycle k (a stalled flight computer).
     """
     link = _PlantEnd()
     plant = PlantNode(sc.plant_side, link, MonotonicClock())
@@ -119,7 +120,8 @@ def run_inprocess(sc: Scenario, wrap_estimator=None, after_step=None) -> RunResu
             after_step(k - 1, plant.sim, fc)
         if plant.done:
             break
-        fcs.cycle(k)                    # the control task answers sample k
+        if skip_cycle is None or not skip_cycle(k, fc):
+            fcs.cycle(k)                # the control task answers sample k
     wall = time.perf_counter() - t0
     hist = merge_histories(plant.hist.result(), fcs.rec.result())
     return RunResult(sc, "inprocess", hist, bool(plant.diverged), plant.diverged, plant.k, wall,

@@ -54,6 +54,23 @@ def hsv_running(*args: str, run_dir: Path) -> Iterator[tuple[subprocess.Popen, d
             p.kill()
 
 
+def wait_for_flight_step(run_dir: Path, step: int, timeout_s: float = 120.0) -> int:
+    """Wait until the flight computer has flown `step` (its 1 Hz checkpoint, fcs_checkpoint.bin, says
+    so: an event of the run, not a guess at how fast it goes); returns the checkpoint's step."""
+    from fcs.app.checkpoint import CheckpointError, read_checkpoint
+    deadline = time.monotonic() + timeout_s
+    path = run_dir / "fcs_checkpoint.bin"
+    while time.monotonic() < deadline:
+        try:
+            at = int(read_checkpoint(path)[1]["step"])
+            if at >= step:
+                return at
+        except CheckpointError:
+            pass  # not written yet
+        time.sleep(0.02)
+    raise AssertionError(f"the flight computer did not reach step {step} within {timeout_s} s")
+
+
 def load(run_dir: Path) -> tuple[dict, dict]:
     metrics = json.loads((run_dir / "metrics.json").read_text())
     with np.load(run_dir / "history.npz") as z:

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import socket
+import stat
 import sys
 import time
 
@@ -88,7 +89,9 @@ def test_commands_captured_from_a_previous_run_with_the_same_key_are_all_refused
     (tmp_path / "keys").mkdir(mode=0o700)
     key = generate_key_file(tmp_path / "keys" / "link.key")  # `hsv keygen`: one key for hand-started runs
     assert _pair(key, tmp_path / "run1") == (0, 0)
-    captured = _frames(tmp_path / "run1" / "traffic.tlog", {ACTUATOR_ID, HEARTBEAT_ID})
+    tlog = tmp_path / "run1" / "traffic.tlog"
+    assert stat.S_IMODE(tlog.stat().st_mode) == 0o600  # hand-started too: no other user can capture from it
+    captured = _frames(tlog, {ACTUATOR_ID, HEARTBEAT_ID})
     assert len(captured) > 3000
     sent = {"n": 0}
 

@@ -162,3 +162,30 @@ def test_private_files_are_written_0600_never_through_a_symlink_nor_into_another
     write_atomic(tmp_path / "state.json", b"{}", 0o600)
     assert stat.S_IMODE((tmp_path / "state.json").stat().st_mode) == 0o600
     assert read_private(tmp_path / "state.json", 10, "state") == b"{}"
+
+
+PRIVATE = {"link.key", "traffic.tlog", "fcs_checkpoint.bin"}  # and the replay state beside the key
+
+
+def _modes(run) -> dict[str, int]:
+    return {p.name: stat.S_IMODE(p.lstat().st_mode) for p in run.rglob("*")}
+
+
+@pytest.mark.process
+def test_a_runs_files_are_not_world_readable_and_the_key_tlog_checkpoint_and_replay_state_are_0600(tmp_path):
+    """The issue found traffic.tlog 0644: a sniffer's capture for replays. Every file of a run (.rrd
+    telemetry included) is 0640 at most, the private ones 0600, the folder 0750."""
+    from hsv_harness import hsv
+    run = tmp_path / "run"
+    hsv("run", "--scenario", "fig2", "--mode", "lockstep", "--duration", "1.5", "--out", str(run), "--no-plots",
+        "--telemetry", "on", timeout=300)
+    modes = _modes(run)
+    print({k: oct(v) for k, v in sorted(modes.items())})
+    assert stat.S_IMODE(run.stat().st_mode) == 0o750
+    assert PRIVATE <= set(modes) and any(n.endswith(".rrd") for n in modes)
+    replay = [n for n in modes if n.startswith("link.key.replay-")]
+    assert len(replay) == 2  # one per process identity
+    for name, mode in modes.items():
+        assert mode & 0o027 == 0, (name, oct(mode))
+        if name in PRIVATE or name in replay:
+            assert mode == 0o600, (name, oct(mode))

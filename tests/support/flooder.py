@@ -25,7 +25,8 @@ def flood(port: int, rate_hz: float, count: int, max_s: float, out: str) -> None
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.bind(("127.0.0.1", 0))
         src = s.getsockname()
-        Path(out + ".started").write_text(json.dumps({"source": f"{src[0]}:{src[1]}"}))
+        Path(out + ".started.tmp").write_text(json.dumps({"source": f"{src[0]}:{src[1]}"}))
+        os.replace(out + ".started.tmp", out + ".started")  # atomically: the test reads it once it exists
         t0 = time.perf_counter()
         end = t0 + max_s
         send = s.sendto
@@ -66,7 +67,7 @@ class Flooder:
             if time.monotonic() > deadline or self.proc.poll() is not None:
                 raise AssertionError("the flood process did not start")
             time.sleep(0.01)
-        self.source = json.loads(started.read_text())["source"]
+        self.source = json.loads(started.read_text())["source"]  # written atomically by the flood process
 
     def wait(self, timeout_s: float) -> dict:
         self.proc.wait(timeout_s)

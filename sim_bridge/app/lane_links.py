@@ -148,6 +148,11 @@ class LaneLinks(FcsLink):
         self.status_step[lane] = step
         self.status_skipped[lane] = skipped
 
+    def restrict_to_peer(self, on: bool) -> bool:
+        """No kernel filter with two lanes: the socket's one-peer filter would shut the other lane out
+        (each lane's receiver still refuses what is not its own; the receive budget bounds a flood)."""
+        return False
+
     def drain(self, *args, **kwargs) -> None:
         """Everything pending (real time), then arbitrate."""
         super().drain(*args, **kwargs)

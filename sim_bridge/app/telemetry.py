@@ -31,6 +31,9 @@ def plant_event_table():
     t.register(L.EV_LANE_TO_A, "ERROR", "plant: lane switch-over to lane A: lane B silent for {value:.1f} ms")
     t.register(L.EV_LANE_TO_B, "ERROR", "plant: lane switch-over to lane B (standby): lane A silent for {value:.1f} ms")
     t.register(L.EV_LANE_REFUSED, "WARN", "plant: a command of lane {ivalue} (0 A, 1 B) refused: not the active lane")
+    t.register(N.EV_FLOOD, "WARN", "plant: flood at its port, {value:.0f} unwanted datagrams/s (dropped by the "
+                                   "kernel or read within the budget)")
+    t.register(N.EV_FLOOD_END, "INFO", "plant: flood at its port over (peak {value:.0f}/s)")
     T.register_reject_events(t, EV_PLANT_REJECT_BASE, "plant")
     return t
 

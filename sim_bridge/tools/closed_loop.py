@@ -26,12 +26,12 @@ _NO_REJECTS = np.zeros(N_REASONS, dtype=np.uint64)
 
 
 class _NoRates:
-    """Datagram rates of a link that has no datagrams."""
+    """Datagram rates (and flood watch) of a link that has no datagrams."""
 
-    rx_hz = tx_hz = 0.0
+    rx_hz = tx_hz = unwanted_hz = 0.0
 
-    def update(self, period_s: float) -> None:
-        pass
+    def update(self, period_s: float = 1.0) -> int:
+        return 0
 
 
 @dataclass
@@ -50,8 +50,8 @@ class _FcsEnd:
     """The flight computer's end of the in-memory link (the attributes FcsNode uses of a link)."""
 
     counts = _NO_REJECTS
-    foreign_in = 0
-    rates = _NoRates()
+    foreign_in = kernel_drops = 0
+    rates = flood = _NoRates()
     last_rx_ns = 0
     end_seen = False
 
@@ -82,8 +82,8 @@ class _PlantEnd:
     counts = _NO_REJECTS
     d = None
     last_latency_ns = 0
-    resends = 0
-    rates = _NoRates()
+    resends = kernel_drops = 0
+    rates = flood = _NoRates()
 
     def __init__(self) -> None:
         self.cmd = ActuatorCommand()
@@ -99,11 +99,12 @@ class _PlantEnd:
         pass
 
 
-def run_inprocess(sc: Scenario, wrap_estimator=None, after_step=None) -> RunResult:
+def run_inprocess(sc: Scenario, wrap_estimator=None, after_step=None, skip_cycle=None) -> RunResult:
     """Fly scenario `sc` in one process; stops early (diverged) when the plant leaves the envelope.
 
     wrap_estimator(estimator) -> estimator: e.g. a timing wrapper (sim_bridge.tools.compare.run);
     after_step(k, plant_sim, flight_computer): called once the plant has integrated step k.
+    skip_cycle(k, flight_computer) -> bool: True to leave out control cycle k (a stalled flight computer).
     """
     link = _PlantEnd()
     plant = PlantNode(sc.plant_side, link, MonotonicClock())
@@ -119,7 +120,8 @@ def run_inprocess(sc: Scenario, wrap_estimator=None, after_step=None) -> RunResu
             after_step(k - 1, plant.sim, fc)
         if plant.done:
             break
-        fcs.cycle(k)                    # the control task answers sample k
+        if skip_cycle is None or not skip_cycle(k, fc):
+            fcs.cycle(k)                # the control task answers sample k
     wall = time.perf_counter() - t0
     hist = merge_histories(plant.hist.result(), fcs.rec.result())
     return RunResult(sc, "inprocess", hist, bool(plant.diverged), plant.diverged, plant.k, wall,

@@ -27,7 +27,7 @@ from sim_bridge.tools.campaign.report import build_report
 from sim_bridge.tools.campaign.session import CampaignSession
 from sim_bridge.tools.campaign.spec import CampaignSpec, SpecError, load_spec, parse_spec, spec_file
 from sim_bridge.tools.campaign.store import ResultStore
-from sim_bridge.tools.cli.rundir import new_run_dir, write_json
+from sim_bridge.tools.cli.rundir import RunDirError, new_run_dir, write_json
 
 EXIT_OK, EXIT_INCOMPLETE, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 FORMAT = 1
@@ -46,10 +46,13 @@ class Options:
 def open_new(spec_path: str, out: str | None) -> tuple[CampaignSpec, Path]:
     spec = load_spec(spec_path)
     check_campaign(spec)
-    folder = new_run_dir(f"campaign-{spec.name}", out)
-    if (folder / "campaign.json").exists():
-        raise SpecError(f"{folder} already holds a campaign: continue it with --resume {folder}, or choose "
+    if out is not None and (Path(out) / "campaign.json").exists():
+        raise SpecError(f"{out} already holds a campaign: continue it with --resume {out}, or choose "
                         "another --out")
+    try:
+        folder = new_run_dir(f"campaign-{spec.name}", out)
+    except RunDirError as exc:
+        raise SpecError(str(exc)) from None
     write_json(folder / "campaign.json", {"format": FORMAT, "name": spec.name, "digest": spec.digest,
                                           "spec": spec.raw, "base_scenario": spec.base_raw,
                                           "source_digest": source_digest()})

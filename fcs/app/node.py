@@ -160,7 +160,14 @@ class FcsNode:
             s = link.sample
             if s.step < tick:
                 self.exec.perf.note_late_sample()  # the sample for this tick is not here (yet)
-            if link.have_new:
+            elif s.step > tick:
+                # this cycle woke so late that the plant's next sample is already here: the cycle is for
+                # that step (the vehicle's time; a law run 1 ms off its sample's time puts V sin(gamma) x
+                # 1 ms into the SMO's h~, half a foot in a climb), and the tick it reaches is not run twice
+                tick = s.step
+            if tick <= self.last_step_done:
+                pass                               # its step has had its cycle
+            elif link.have_new:
                 link.have_new = False
                 self._step(s, tick)
             else:

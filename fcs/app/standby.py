@@ -36,8 +36,8 @@ STATUS_RATE_HZ = 50
 XCH_RATE_HZ = 10
 
 # Events of a lane (rendered by fcs.app.telemetry's table); value: the step.
-EV_LANE_ACTIVE = 17
-EV_LANE_STANDBY = 18
+EV_LANE_ACTIVE = 21
+EV_LANE_STANDBY = 22
 _ELEVATOR_COL = FCS_KEYS.index("fcs_elevator_rad")
 _DEG = 57.29577951308232
 

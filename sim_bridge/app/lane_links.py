@@ -33,9 +33,9 @@ from sim_bridge.app.fcs_link import FcsLink
 from sim_bridge.app.lanes import LANE_NAMES, LaneArbiter
 
 # Events (rendered by sim_bridge.app.telemetry's table); value in the comment.
-EV_LANE_TO_A = 65          # silence of lane B when deposed [ms]
-EV_LANE_TO_B = 66          # silence of lane A when deposed [ms]
-EV_LANE_REFUSED = 67       # lane (0 A, 1 B) whose command was refused: it is not the active lane
+EV_LANE_TO_A = 67          # silence of lane B when deposed [ms]
+EV_LANE_TO_B = 68          # silence of lane A when deposed [ms]
+EV_LANE_REFUSED = 69       # lane (0 A, 1 B) whose command was refused: it is not the active lane
 _STATUS = struct.Struct("<IIIIBB")
 
 

@@ -79,20 +79,8 @@ def hsv_running(*args: str, run_dir: Path) -> Iterator[tuple[subprocess.Popen, d
 
 
 def wait_for_flight_step(run_dir: Path, step: int, timeout_s: float = 120.0) -> int:
-    """Wait until the flight computer has flown `step` (its 1 Hz checkpoint, fcs_checkpoint.bin, says
-    so: an event of the run, not a guess at how fast it goes); returns the checkpoint's step."""
-    from fcs.app.checkpoint import CheckpointError, read_checkpoint
-    deadline = time.monotonic() + timeout_s
-    path = run_dir / "fcs_checkpoint.bin"
-    while time.monotonic() < deadline:
-        try:
-            at = int(read_checkpoint(path)[1]["step"])
-            if at >= step:
-                return at
-        except CheckpointError:
-            pass  # not written yet
-        time.sleep(0.02)
-    raise AssertionError(f"the flight computer did not reach step {step} within {timeout_s} s")
+    """Wait until the flight computer has flown `step` (wait_for_step on its checkpoint)."""
+    return wait_for_step(run_dir, step, timeout_s)
 
 
 def load(run_dir: Path) -> tuple[dict, dict]:
@@ -110,10 +98,16 @@ def assert_same_history(a: dict, b: dict, keys=None) -> None:
         assert np.array_equal(a[k], b[k], equal_nan=True), (k, np.nanmax(np.abs(a[k] - b[k])))
 
 
-def attacked_lockstep_run(tmp_path: Path, duration_s: float, attack, extra: tuple = ()) -> tuple[dict, dict, dict]:
+def attacked_lockstep_run(tmp_path: Path, duration_s: float, attack, extra: tuple = (),
+                          pause_fcs: bool = False) -> tuple[dict, dict, dict]:
     """A clean lockstep fig2 run, then the same run while attack(run_dir, key, send) sends datagrams
     to the plant's port (send(datagram)). Returns (metrics of the attacked run, its history, the
-    clean history); the attacked run must end normally."""
+    clean history); the attacked run must end normally. pause_fcs: the flight computer is stopped
+    (SIGSTOP) once it is flying and until the attack is over, so the run cannot end before every
+    datagram of the attack has reached the plant, however fast the machine (lockstep: the plant waits,
+    resending, and reads its socket meanwhile)."""
+    import os
+    import signal
     import socket
 
     from fcs.icd.key_file import load_key_file
@@ -125,8 +119,15 @@ def attacked_lockstep_run(tmp_path: Path, duration_s: float, attack, extra: tupl
     try:
         pids = wait_for_file(run / "pids.json")
         key = load_key_file(run / "link.key")
-        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
-            attack(run, key, lambda d: sock.sendto(d, ("127.0.0.1", pids["plant_port"])))
+        if pause_fcs:
+            wait_for_step(run, 500, alive=lambda: p.poll() is None)   # flying
+            os.kill(pids["fcs"], signal.SIGSTOP)
+        try:
+            with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+                attack(run, key, lambda d: sock.sendto(d, ("127.0.0.1", pids["plant_port"])))
+        finally:
+            if pause_fcs:
+                os.kill(pids["fcs"], signal.SIGCONT)
         out, err = p.communicate(timeout=300)
     finally:
         if p.poll() is None:

@@ -97,7 +97,10 @@ def test_two_processes_generating_at_the_same_moment(tmp_path):
         assert p.returncode == 0, stderr
     files = {r[0].split()[0] for r in results}
     assert len(files) == 1 and all(r[0].split()[1] == "51900" for r in results)
-    assert [p.name for p in out.iterdir()] == [Path(files.pop()).name]
+    module = Path(files.pop())
+    names = sorted(p.name for p in out.iterdir())
+    # one module, and beside it at most its compiled-code cache; no temporary file of either process left
+    assert names in ([module.name], sorted([module.name, f"{module.stem}.{sys.implementation.cache_tag}.code"]))
 
 
 def test_falls_back_to_user_cache_when_package_dir_unwritable(tmp_path, monkeypatch):

@@ -123,7 +123,9 @@ def test_hostile_datagrams_at_the_plant_socket_are_counted_and_change_nothing(tm
             if k % 100 == 99:
                 time.sleep(0.004)  # keep within the socket's buffer: the kernel should drop few, if any
 
-    m, attacked, clean = attacked_lockstep_run(tmp_path, 12, attack, ("--plant-arg=--lockstep-timeout-s=30",))
+    # the fcs is paused during the attack: the run cannot end before the plant has seen all of it
+    m, attacked, clean = attacked_lockstep_run(tmp_path, 12, attack, ("--plant-arg=--lockstep-timeout-s=60",),
+                                               pause_fcs=True)
     summary = json.loads((tmp_path / "attacked" / "plant_summary.json").read_text())
     drops = summary["socket"]["kernel_drops"]  # this socket's own drop counter (SO_RXQ_OVFL, /proc/net/udp)
     assert_same_history(clean, attacked)

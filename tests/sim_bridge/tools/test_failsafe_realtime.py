@@ -50,6 +50,8 @@ def test_outage_of_half_a_second_trips_both_failsafes_and_control_resumes(tmp_pa
     resumed = np.isfinite(hist["fcs_elevator_rad"][(t > 21.0) & (t < 29.0)])
     assert resumed.mean() > 0.5  # control resumed (a noisy machine may miss some samples)
     ref = run_inprocess(load_scenario("fig2", duration_s=30.0)).history
+    n = min(len(t), len(ref["h_ft"]))  # a real-time run may end a step short (its last interval slipped)
+    t, hist, ref = t[:n], {"h_ft": hist["h_ft"][:n]}, {"h_ft": ref["h_ft"][:n]}
     before = np.max(np.abs(hist["h_ft"][(t > 15) & (t < 20)] - ref["h_ft"][(t > 15) & (t < 20)]))
     after = np.max(np.abs(hist["h_ft"][(t >= 20) & (t < 30)] - ref["h_ft"][(t >= 20) & (t < 30)]))
     print(f"altitude vs the in-process reference: before the outage {before:.1f} ft, after {after:.1f} ft")

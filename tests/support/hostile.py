@@ -38,10 +38,12 @@ def command(step: int, elevator: float = -0.007, throttle: float = 0.18) -> Actu
 class Hostile:
     """Makers of bad datagrams aimed at the plant (commands) or at the fcs (samples)."""
 
-    def __init__(self, key: bytes, to_plant: bool, seed: int = 1) -> None:
+    def __init__(self, key: bytes, to_plant: bool, seed: int = 1, sys_id: int | None = None) -> None:
+        """sys_id: the sender the frames claim (default: the flight computer's lane A, or the plant)."""
         self.rng = random.Random(seed)
         self.to_plant = to_plant
-        sys_id, comp = (FCS_SYSTEM_ID, FCS_COMPONENT_ID) if to_plant else (PLANT_SYSTEM_ID, PLANT_COMPONENT_ID)
+        own, comp = (FCS_SYSTEM_ID, FCS_COMPONENT_ID) if to_plant else (PLANT_SYSTEM_ID, PLANT_COMPONENT_ID)
+        sys_id = own if sys_id is None else sys_id
         self.insider = LinkEncoder(key, sys_id, comp, link_id=7)
         self.wrong_sys = LinkEncoder(key, 99, comp, link_id=7)
         self.wrong_key = LinkEncoder(bytes(32), sys_id, comp)

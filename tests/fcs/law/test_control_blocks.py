@@ -125,3 +125,16 @@ def test_the_bank_computes_each_network_exactly_like_the_reference():
         bank.adapt()
         for ref, net in zip(refs, bank.nets):
             assert np.allclose(net.theta, ref.theta, rtol=1e-12, atol=1e-15)
+
+
+def test_the_tabulated_zoh_of_the_papers_filters_is_scipys_to_the_bit():
+    """fcs.law.control.zoh_table holds what scipy.linalg.expm gives (regenerate it with zoh_discretise
+    if a filter or the loop rate of the paper's configuration changes)."""
+    from fcs.law.config import FcsConfig
+    from fcs.law.control.command_filter import zoh_discretise
+    from fcs.law.control.zoh_table import ZOH
+    cfg = FcsConfig()
+    keys = {(f.gain, f.pole_radps, cfg.dt_s) for f in (cfg.altitude_filter, cfg.speed_filter)}
+    assert keys <= set(ZOH)
+    for key, table in ZOH.items():
+        assert zoh_discretise(*key) == table

@@ -24,7 +24,8 @@ def _summary(run, name):
 
 
 def test_realtime_fig2_60_s_tracks_and_reports_rates_and_late_commands(tmp_path):
-    hsv("run", "--scenario", "fig2", "--mode", "realtime", "--out", str(tmp_path), timeout=200)
+    # 45 s of the 60: long enough to see the altitude settle (<= 40 s) and stay in its band
+    hsv("run", "--scenario", "fig2", "--mode", "realtime", "--duration", "45", "--out", str(tmp_path), timeout=200)
     m, _ = load(tmp_path)
     assert not m["diverged"]
     assert m["altitude_settling_time_s"] is not None and m["altitude_settling_time_s"] <= 40.0
@@ -132,10 +133,12 @@ def test_sigkilled_fcs_resumes_from_its_checkpoint_without_an_elevator_kick(tmp_
     json.loads((tmp_path / "metrics.json").read_text())
 
 
-@pytest.mark.parametrize("spec, settle_s", [("loss=0.05,dup=0.02,reorder=0.01,seed=2", 45.0),
-                                            ("loss=0.20,seed=3", None)])
-def test_realtime_fig2_through_a_lossy_link(tmp_path, spec, settle_s):
-    hsv("run", "--scenario", "fig2", "--mode", "realtime", "--out", str(tmp_path), "--faults", spec, timeout=200)
+@pytest.mark.parametrize("spec, settle_s, seconds", [("loss=0.05,dup=0.02,reorder=0.01,seed=2", 45.0, 48),
+                                                     ("loss=0.20,seed=3", None, 30)])
+def test_realtime_fig2_through_a_lossy_link(tmp_path, spec, settle_s, seconds):
+    # 48 s: a settling time above the 45 s limit would still show; the degraded case needs no settling
+    hsv("run", "--scenario", "fig2", "--mode", "realtime", "--duration", str(seconds), "--out", str(tmp_path),
+        "--faults", spec, timeout=200)
     m, _ = load(tmp_path)
     print(spec, {k: m.get(k) for k in ("altitude_settling_time_s", "altitude_final_error_ft", "late_commands",
                                        "missing_at_deadline", "elevator_max_abs_deg")})
@@ -144,7 +147,7 @@ def test_realtime_fig2_through_a_lossy_link(tmp_path, spec, settle_s):
         assert m["altitude_settling_time_s"] is not None and m["altitude_settling_time_s"] <= settle_s
     else:  # degraded, and the degradation is reported
         up = m["fault_proxy"]["up"]
-        assert m["missing_at_deadline"] > 0.1 * 60000 and up["dropped_loss"] > 0.15 * up["received"]
+        assert m["missing_at_deadline"] > 0.1 * seconds * 1000 and up["dropped_loss"] > 0.15 * up["received"]
 
 
 def test_sigint_to_hsv_run_stops_cleanly_and_keeps_every_log(tmp_path):

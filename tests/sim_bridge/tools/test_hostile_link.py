@@ -77,6 +77,43 @@ def test_forged_commands_are_all_rejected_and_the_history_is_unchanged(tmp_path)
     assert sum(m["plant_rejects"].get(k, 0) for k in sent) + drops == sum(sent.values()) and drops <= 250
 
 
+@pytest.mark.process
+def test_forged_commands_claiming_the_standbys_ids_are_refused_and_the_standby_never_commands(tmp_path):
+    """A redundant pair in lockstep (`--standby`): commands that claim lane B's ids (system 3) but are
+    unsigned or signed with another key are refused by kind like any forged command; the standby,
+    healthy primary, sends no command of its own and no switch-over happens; the history is a clean
+    run's."""
+    from fcs.icd.codec import STANDBY_SYSTEM_ID
+    from hsv_harness import wait_for_step
+    sent = {"unsigned": 0, "bad_signature": 0}
+
+    def attack(run, key, send):
+        wait_for_step(run, 500)                     # both lanes flying
+        h = Hostile(key, to_plant=True, seed=3, sys_id=STANDBY_SYSTEM_ID)
+        for i in range(600):
+            kind = ("unsigned", "bad_signature")[i % 2]
+            send(h.make(kind, step=10**6 + i))
+            sent[kind] += 1
+            if i % 100 == 99:
+                time.sleep(0.004)                   # within the socket's buffer: each one is judged
+
+    m, attacked, clean = attacked_lockstep_run(tmp_path, 5, attack, ("--standby",))
+    assert_same_history(clean, attacked)
+    run = tmp_path / "attacked"
+    plant = json.loads((run / "plant_summary.json").read_text())
+    drops = plant["socket"]["kernel_drops"]
+    rejects = m["plant_rejects"]
+    lanes = plant["lanes"]
+    fcs_b = json.loads((run / "fcs_b_summary.json").read_text())
+    print(f"sent {sent}; plant rejects {rejects}; kernel drops {drops}; lanes {lanes}; "
+          f"lane B sent {fcs_b['commands_sent']} commands, withheld {fcs_b['role']}")
+    assert rejects.get("accepted", 0) == 5000                            # lane A's commands, one a step
+    assert sum(rejects.get(k, 0) for k in sent) + drops == sum(sent.values()) and drops <= 150
+    assert lanes["rejects_by_lane"]["B"] == sent                          # judged by lane B's receiver
+    assert lanes["switch_overs"] == 0 and fcs_b["commands_sent"] == 0
+    assert lanes["commands_applied"]["B"] == 0 and lanes["commands_refused_not_active"]["B"] == 0
+
+
 def _mutations(valid: list[bytes], insider: Hostile, rng: random.Random, n: int):
     """n hostile datagrams: bit flips and truncations of valid frames, signed NaN/absurd payloads,
     wrong system ids, other kinds of junk (all must be rejected)."""

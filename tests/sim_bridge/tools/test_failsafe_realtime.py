@@ -24,8 +24,8 @@ def _summary(run, name):
 
 
 def test_realtime_fig2_60_s_tracks_and_reports_rates_and_late_commands(tmp_path):
-    # 45 s of the 60: long enough to see the altitude settle (<= 40 s) and stay in its band
-    hsv("run", "--scenario", "fig2", "--mode", "realtime", "--duration", "45", "--out", str(tmp_path), timeout=200)
+    # the whole 60 s: the final-error figure (<= 15 ft) is the paper's at 60 s (at 45 s it is 15.8 ft)
+    hsv("run", "--scenario", "fig2", "--mode", "realtime", "--out", str(tmp_path), timeout=200)
     m, _ = load(tmp_path)
     assert not m["diverged"]
     assert m["altitude_settling_time_s"] is not None and m["altitude_settling_time_s"] <= 40.0

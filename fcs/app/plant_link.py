@@ -51,6 +51,7 @@ class PlantLink:
         self.first_sample_ns = 0        # when the first sample / command went through [ns, CLOCK_MONOTONIC]
         self.first_command_ns = 0
         self.duplicates_answered = 0
+        self.on_resend_withheld = None          # lockstep standby: called for a resend it does not answer
         self.rates = DatagramRates(self.ep)     # rx/tx rates, updated by the node's periodic task
         self.flood = FloodMonitor(self.ep)      # unwanted datagrams per second, updated at 1 Hz
         self.replay = None                      # fcs.icd.replay_state.ReplayKeeper (set by the process)
@@ -83,8 +84,11 @@ class PlantLink:
         elif r == R.DUPLICATE and self.lockstep and self.last_command is not None:
             resent = self.rx.decoded
             self.role.update(resent.plant_flags, resent.step)
-            if self.role.active and self.ep.send(self.enc.encode_command(self.last_command)):
-                self.duplicates_answered += 1
+            if self.role.active:
+                if self.ep.send(self.enc.encode_command(self.last_command)):
+                    self.duplicates_answered += 1
+            elif self.on_resend_withheld is not None:
+                self.on_resend_withheld()   # the standby: no command, but a sign of life (lane status)
         elif r == R.OTHER:
             self._other()
         return r

@@ -125,6 +125,9 @@ class Lane:
         self.node, self.fc, self.link = node, node.fc, node.link
         self.layout = StateLayout(self.fc.state())
         self.status_enc = LaneStatusEncoder(self.link.enc.frame, self.link.d)
+        # lockstep: a standby's ticks stop with the samples when the primary dies (the plant resends the
+        # same one), and with them its 50 Hz status; answering each resend with a status keeps it eligible
+        self.link.on_resend_withheld = self._send_status
         if self.ccdl is not None:
             self.ccdl.hello()
         return {"lane": self._status_task, "cross_channel": self._xch_task}
@@ -232,10 +235,13 @@ class Lane:
                 d.pop(min(d))
 
     # -- tasks ------------------------------------------------------------------------------------------
-    def _status_task(self, tick: int, now_ns: int) -> None:
-        link, node = self.link, self.node
-        link.ep.send(self.status_enc.encode(node.last_step_done, self.sync_step, link.role.withheld,
+    def _send_status(self) -> None:
+        link = self.link
+        link.ep.send(self.status_enc.encode(self.node.last_step_done, self.sync_step, link.role.withheld,
                                             link.rx.steps_skipped, self.index, link.role.active))
+
+    def _status_task(self, tick: int, now_ns: int) -> None:
+        self._send_status()
         self._status_runs += 1
         if self.ccdl is not None and self._status_runs % STATUS_RATE_HZ == 0:
             self.ccdl.hello()       # 1 Hz: a restarted other lane learns our address again

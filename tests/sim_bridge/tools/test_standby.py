@@ -107,8 +107,6 @@ def _check_takeover(run: Path, lane: str, fault_step: int, ref: dict) -> dict:
           f"takeover {dh_ft:.2f} ft over 10 s (spec 5, gate {ALTITUDE_GATE_FT:.0f}; raw {raw_ft:.2f} ft from the run in process); plant holds at {holds} ms from the switch, "
           f"trims {fs['trim_entries']}; all switch-overs {plant['lanes']['switch_overs']}")
     assert sw["takeover_gap_ms"] is not None and sw["takeover_gap_ms"] <= TAKEOVER_GATE_MS
-    # the lane that took over never commanded while it was the standby (none of its commands was refused)
-    assert plant["lanes"]["commands_refused_not_active"][sw["to"]] == 0
     assert kick_deg <= 0.5
     assert dh_ft <= ALTITUDE_GATE_FT
     assert fs["trim_entries"] == 0

@@ -214,26 +214,6 @@ class FcsNode:
         """False if this cycle ran past the sensor timeout (stopped inside the task): do not send."""
         return self.watchdog is None or not self.watchdog.overdue(self.exec.clock.now_ns())
 
-    # -- watchdogs (real time; fcs.app.watchdog) ----------------------------------------------------
-    def _watch(self, tick: int, now_ns: int) -> None:
-        """A stall of this process, or a sample too old for the tick: safe mode, nothing acted on."""
-        w, link = self.watchdog, self.link
-        gap = w.cycle(tick, now_ns)
-        if gap:
-            ms = gap * self.exec.period_ns / 1e6
-            self._events.event(EV_STALL, ms)
-            self._enter_safe_mode(ms)
-        if link.have_new and not w.fresh(link.sample.step, tick, now_ns):
-            link.have_new = False
-            age_ms = (tick - link.sample.step) * self.exec.period_ns / 1e6
-            if not self.fc.safe_mode:
-                self._events.event(EV_STALE_SAMPLE, age_ms)
-            self._enter_safe_mode(age_ms)
-
-    def _command_is_current(self) -> bool:
-        """False if this cycle ran past the sensor timeout (stopped inside the task): do not send."""
-        return self.watchdog is None or not self.watchdog.overdue(self.exec.clock.now_ns())
-
     def _watch_sensor_silence(self, now_ns: int) -> None:
         silence_ns = now_ns - self.watchdog.last_fresh_ns
         if silence_ns > self.sensor_timeout_ns:

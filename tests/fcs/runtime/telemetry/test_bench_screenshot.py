@@ -6,7 +6,7 @@ import pytest
 
 from sim_bridge.tools.bench.telemetry import run_telemetry_benchmark
 from fcs.runtime.telemetry.readback import read_rrd
-from fcs.runtime.telemetry.screenshot import ScreenshotUnavailable, render_screenshot
+from fcs.runtime.telemetry.screenshot import ScreenshotUnavailable, render_screenshot, vulkan_drivers
 from synthetic_telemetry import run_synthetic
 
 KEYS = ("push_median_ns", "push_p99_ns", "push_hot_median_ns", "noop_call_median_ns",
@@ -43,8 +43,10 @@ def test_render_screenshot_of_a_recorded_dashboard(tmp_path):
     try:
         render_screenshot(rrd, png)
     except ScreenshotUnavailable as exc:
-        assert "mesa-vulkan-drivers" in str(exc) or "rerun" in str(exc)
-        pytest.skip(f"this machine cannot render: {exc}")
+        if vulkan_drivers():  # a driver is there: failing to render is a defect, not a missing package
+            raise
+        assert "mesa-vulkan-drivers" in str(exc)
+        pytest.skip(f"no Vulkan driver on this machine (apt-get install mesa-vulkan-drivers): {exc}")
     header = png.read_bytes()[:24]
     assert header[:8] == b"\x89PNG\r\n\x1a\n"
     width, height = struct.unpack(">II", header[16:24])

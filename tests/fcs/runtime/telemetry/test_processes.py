@@ -54,14 +54,13 @@ def test_sigkill_leaves_a_complete_rrd_up_to_the_last_push_and_no_shared_memory(
     proc = start_synthetic(rrd, "fcs", 60.0, "rid-kill", progress)
     try:
         deadline = time.monotonic() + 30.0
-        while time.monotonic() < deadline:  # wait until ~2 s of telemetry were pushed
-            if progress.exists() and read_progress(progress)[0] >= 2_000_000_000:
+        while time.monotonic() < deadline:  # wait until ~2.3 s of telemetry were pushed
+            if progress.exists() and read_progress(progress)[0] >= 2_300_000_000:
                 break
             assert proc.poll() is None, proc.stderr.read()
             time.sleep(0.05)
         else:
-            pytest.fail("child did not reach 2 s of simulated time within 30 s")
-        time.sleep(0.3)
+            pytest.fail("child did not reach 2.3 s of simulated time within 30 s")
         proc.send_signal(signal.SIGKILL)
         t_kill_wall = time.time_ns()
         proc.wait(timeout=10)

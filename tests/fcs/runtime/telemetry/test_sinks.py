@@ -166,7 +166,10 @@ def test_serve_lets_a_viewer_attach_late_without_losing_data(tmp_path):
                     timeline = wait_for_recording(viewer, timeout_s=5)
                 views = {v.name for v in viewer.get_state().views}
         except ScreenshotUnavailable as exc:
-            pytest.skip(f"no headless viewer on this machine: {exc}")
+            from fcs.runtime.telemetry.screenshot import vulkan_drivers
+            if vulkan_drivers():  # a driver is there: a viewer that does not come up is a defect
+                raise
+            pytest.skip(f"no Vulkan driver for the headless viewer (apt-get install mesa-vulkan-drivers): {exc}")
     finally:
         rec.close()
     assert timeline.start == 0 and timeline.end == 599_000_000  # from the very first row

@@ -2,6 +2,7 @@
 #   make run    - set up .venv, run the paper's fig6 scenario with both processes over MAVLink (logs/)
 #   make test   - set up .venv, check the layering (import-linter), run the whole test suite
 # For your own loop: make test-fast (no processes, no slow tests; about a minute).
+#   make acceptance - the acceptance figures that need minutes of real time or many runs (not in CI)
 #   make test-under-load - make test while another process keeps one core busy (the suite is a gate
 #                          only if it passes on a busy machine); prints the wall time
 PYTHON ?= python3
@@ -13,7 +14,7 @@ SCENARIO ?= fig6
 PYTEST_ARGS ?=
 MODE     ?= lockstep
 
-.PHONY: run test test-fast test-under-load lint bench timing venv bytecode clean
+.PHONY: run test acceptance test-fast test-under-load lint bench timing venv bytecode clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -37,10 +38,14 @@ lint: $(STAMP)
 	$(BIN)/lint-imports
 
 test: lint bytecode
-	$(BIN)/pytest -q --durations=15 $(PYTEST_ARGS)
+	$(BIN)/pytest -q --durations=15 -m "not acceptance" $(PYTEST_ARGS)
+
+# The acceptance figures that need minutes of real time or many runs (not in CI; see README, Tests).
+acceptance: lint bytecode
+	$(BIN)/pytest -q --durations=30 -m acceptance $(PYTEST_ARGS)
 
 test-fast: lint bytecode
-	$(BIN)/pytest -q -m "not process and not slow"
+	$(BIN)/pytest -q -m "not process and not slow and not acceptance"
 
 # `make test` with a busy loop on one core, stopped whatever happens (trap), and the wall time.
 test-under-load: $(STAMP)

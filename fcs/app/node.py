@@ -25,7 +25,7 @@ from __future__ import annotations
 from fcs.app.recorder import FcsRecorder
 from fcs.app.watchdog import CycleWatchdog
 from fcs.icd.flood import FLOOD_END, FLOOD_ONGOING, FLOOD_START
-from fcs.law.flight_computer import FlightComputer
+from fcs.law.flight_computer import make_flight_computer
 from fcs.law.input_check import REASONS
 from fcs.law.mission import Mission
 from fcs.runtime.executive import events as exec_events
@@ -100,7 +100,7 @@ class FcsNode:
                  checkpoint=None, log=None, lane=None) -> None:
         self.m = mission
         self.link = link
-        self.fc = FlightComputer(mission.fcs, mission.schedule)
+        self.fc = make_flight_computer(mission.fcs, mission.schedule)
         self.rec = FcsRecorder(mission.n_steps)
         self.status = FcsStatus(self)
         self.realtime = realtime

@@ -117,6 +117,9 @@ class FcsConfig:
 
     dt_s: float = 0.001
     estimator: str = "truth"  # truth | smo-model | smo-nn | ukf
+    # "compiled": each control cycle one numba call (fcs.law.kernels); "reference": the pure NumPy/Python
+    # law (fcs.law.flight_computer.FlightComputer), the checked reference the compiled one is tested against.
+    kernels: str = "compiled"
     # Bumpless transfer: after safe mode or a warm restart the commands fade linearly from what the
     # vehicle applies (its actuator position feedback) to the controllers' over this time [s].
     transfer_time_s: float = 0.5
@@ -140,6 +143,7 @@ class FcsConfig:
 
 
 ESTIMATORS = ("truth", "smo-model", "smo-nn", "ukf")
+KERNELS = ("compiled", "reference")
 WEIGHT_INITS = ("zero", "trim")
 DSC_LAWS = ("auto", "paper", "limit-aware")
 GUIDANCE_LAWS = ("paper", "feedforward")
@@ -160,6 +164,8 @@ def _check(cfg: FcsConfig) -> None:
     positive("transfer_time_s", cfg.transfer_time_s)
     if cfg.estimator not in ESTIMATORS:
         raise ConfigError(f"estimator must be one of {', '.join(ESTIMATORS)}, got {cfg.estimator!r}")
+    if cfg.kernels not in KERNELS:
+        raise ConfigError(f"kernels must be one of {', '.join(KERNELS)}, got {cfg.kernels!r}")
     for name in ("altitude_filter", "speed_filter"):
         f = getattr(cfg, name)
         positive(f"{name}.gain", f.gain)

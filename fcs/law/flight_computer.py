@@ -24,6 +24,8 @@ one tick apart) runs exactly the paper's per-sample arithmetic.
 """
 from __future__ import annotations
 
+import numpy as np
+
 from fcs.law.config import FcsConfig
 from fcs.law.control.command_filter import ThirdOrderFilter
 from fcs.law.control.commands import CommandSchedule
@@ -36,7 +38,7 @@ from fcs.law.estimation import onboard_model as om
 from fcs.law.estimation.estimator import Estimate, make_estimator
 from fcs.law.input_check import REASONS, check_sample
 from fcs.law.records import MODE_NORMAL, MODE_SAFE, ActuatorCommand, SensorSample
-from fcs.law.signals import FcsSignals
+from fcs.law.signals import SIGNAL_NAMES, FcsSignals
 
 MAX_CATCH_UP = 100  # cycles: a longer gap (safe mode, 20 ms of sensor silence in the fcs process) resumes
 
@@ -86,10 +88,18 @@ class FlightComputer:
         self._fade_from = (cfg.trim.elevator_rad, cfg.trim.throttle)
         self._h_cmd_ft, self._V_cmd_fps = schedule.h0_ft, schedule.V0_fps  # raw commands, held over a step
         self.signals = FcsSignals()  # the last cycle's signals, read by name (recorder, telemetry)
+        self._signal_array = np.zeros(len(SIGNAL_NAMES))
         sig = self.signals
         sig.h_cmd_ft = sig.h_d_ft = schedule.h0_ft
         sig.V_cmd_fps = sig.V_d_fps = schedule.V0_fps
         sig.elevator_rad, sig.throttle = cfg.trim.elevator_rad, cfg.trim.throttle
+
+    kernels = "reference"
+
+    @property
+    def signal_array(self) -> np.ndarray:
+        """The last cycle's signals as one array (fcs.law.signals.SIGNAL_NAMES order), filled when read."""
+        return self.signals.fill(self._signal_array)
 
     # -- input check ---------------------------------------------------------------------------
     def _check(self, s: SensorSample) -> int:
@@ -305,3 +315,12 @@ class FlightComputer:
         sig.h_hat_ft, sig.q_hat_radps = est.h_hat_ft, est.q_hat_radps
         sig.S1, sig.S2, sig.S3, sig.z2, sig.z3 = dsc.S1, dsc.S2, dsc.S3, dsc.z2, dsc.z3
         sig.elevator_rad, sig.throttle, sig.elevator_applied_rad = dE, beta_c, dE_applied
+
+
+def make_flight_computer(cfg: FcsConfig, schedule: CommandSchedule):
+    """The flight computer `cfg.kernels` asks for: this reference, or its compiled twin
+    (fcs.law.kernels.flight_computer.CompiledFlightComputer: the same interface, one numba call a cycle)."""
+    if cfg.kernels == "reference":
+        return FlightComputer(cfg, schedule)
+    from fcs.law.kernels.flight_computer import CompiledFlightComputer  # numba and the kernels: only compiled
+    return CompiledFlightComputer(cfg, schedule)

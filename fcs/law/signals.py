@@ -1,10 +1,15 @@
-"""The flight computer's signals of the last cycle: one typed record, read by name.
+"""The flight computer's signals of the last cycle: one typed record, read by name, or as one array.
 
 `FlightComputer.step` fills it at the end of every cycle (plain float stores, nothing allocated);
 the recorder (fcs.app.recorder), the telemetry (fcs.app.telemetry) and the tools read its fields by
 name, checked against `FcsSignals.__slots__` when they are built. Units in the names (paper units).
+`SIGNAL_NAMES` is the one index order of the signals as an array (`fc.signal_array`: the compiled
+flight computer's kernel writes that array and `SignalView` reads it by name; the reference fills it
+from its record when asked).
 """
 from __future__ import annotations
+
+import numpy as np
 
 
 class FcsSignals:
@@ -37,3 +42,35 @@ class FcsSignals:
             if n not in cls.__slots__:
                 raise ValueError(f"unknown flight-computer signal {n!r}; known: {', '.join(cls.__slots__)}")
         return names
+
+    def fill(self, out: np.ndarray) -> np.ndarray:
+        """The record's values into `out` (SIGNAL_NAMES order)."""
+        out[:] = [getattr(self, n) for n in SIGNAL_NAMES]
+        return out
+
+
+SIGNAL_NAMES: tuple[str, ...] = FcsSignals.__slots__
+SIGNAL_INDEX = {name: i for i, name in enumerate(SIGNAL_NAMES)}
+
+
+def _reader(i: int):
+    return property(lambda self: self._mv[i], lambda self, v: self._mv.__setitem__(i, v))
+
+
+class SignalView:
+    """The signals of an array (SIGNAL_NAMES order), read by name like FcsSignals (a memoryview read
+    each, about 60 ns); `check_names` as FcsSignals'."""
+
+    __slots__ = ("_mv", "array")
+    check_names = FcsSignals.check_names
+
+    def __init__(self, array: np.ndarray) -> None:
+        if array.shape != (len(SIGNAL_NAMES),) or array.dtype != np.float64:
+            raise ValueError(f"a signal array is float64 of shape ({len(SIGNAL_NAMES)},)")
+        self.array = array
+        self._mv = memoryview(array)
+
+
+for _i, _n in enumerate(SIGNAL_NAMES):
+    setattr(SignalView, _n, _reader(_i))
+del _i, _n

@@ -20,7 +20,7 @@ from sim_bridge.plant.actuators import ActuatorSpec
 from sim_bridge.plant.integrator import PlantIntegrator
 from sim_bridge.plant.model import IX_ALPHA, IX_GAMMA, IX_H, IX_Q, IX_V
 from sim_bridge.plant.params import PlantParams
-from sim_bridge.plant.sensors import make_sensor_model
+from sim_bridge.plant.sensors import make_sensor_model, sensor_spec
 
 SUITES = {
     "full": VALID_V | VALID_H | VALID_GAMMA | VALID_ALPHA | VALID_Q | VALID_THETA,  # section IV
@@ -124,7 +124,14 @@ class PlantSim:
 
 
 def make_plant(sc) -> PlantSim:
-    """The plant of a scenario (sim_bridge.plant.scenario.PlantScenario, or anything with its fields)."""
+    """The plant of a scenario (sim_bridge.plant.scenario.PlantScenario, or anything with its fields): with
+    `plant_kernels` "compiled" (the default) sim_bridge.plant.kernels.plant_sim.CompiledPlantSim, else this
+    reference."""
+    if getattr(sc, "plant_kernels", "compiled") == "compiled":
+        from sim_bridge.plant.kernels.plant_sim import CompiledPlantSim   # numba: only the compiled plant
+        spec = None if sc.sensor_preset == "ideal" else sensor_spec(sc.sensor_preset)
+        return CompiledPlantSim(sc.plant, sc.initial_state(), sc.dt_s, sc.sensor_suite, sc.plant_substeps, spec,
+                                sc.sensor_seed, sc.initial_inputs(), sc.actuators)
     sensor_model = make_sensor_model(sc.sensor_preset, sc.dt_s, sc.sensor_seed)
     return PlantSim(sc.plant, sc.initial_state(), sc.dt_s, sc.sensor_suite, sc.plant_substeps,
                     sensor_model, sc.initial_inputs(), sc.actuators)

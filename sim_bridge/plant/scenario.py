@@ -2,7 +2,7 @@
 
 A scenario TOML holds both sides (see sim_bridge/scenarios/). The plant reads the header (name,
 duration_s, dt_s: fcs.law.values.scenario_header, the same rules as the flight computer), `[plant]`
-(preset and/or Table 1 deltas), `[initial]` (offsets from the nominal trim), `[sensors]` (suite,
+(preset and/or Table 1 deltas; `kernels`: "compiled" (default) or "reference", the plant's arithmetic), `[initial]` (offsets from the nominal trim), `[sensors]` (suite,
 preset, seed), `[actuators]` (preset ideal | realistic and figures, sim_bridge.plant.actuators) and
 `plant_substeps`; the flight computer's tables (`[commands]`, `[fcs]`) are its
 business (fcs.law.mission), except that the default sensor suite follows `fcs.estimator` (full state
@@ -29,6 +29,7 @@ PLANT_KEYS = frozenset({"name", "description", "duration_s", "dt_s", "plant", "i
                         "actuators", "plant_substeps"})
 # Offsets from the nominal trim: key -> (state index, bound). The bounds keep the start inside the
 # model's envelope (sim_bridge.plant.plant_sim.DIVERGENCE_LIMITS).
+KERNELS = ("compiled", "reference")   # [plant] kernels
 MAX_PARAM = 1.0e6   # any [plant] number (Table 1 deltas are within (-1, 1) besides)
 OFFSET_KEYS = {"V_fps": (0, 3000.0), "h_ft": (1, 20000.0), "gamma_deg": (2, 30.0), "alpha_deg": (3, 30.0),
                "q_degps": (4, 100.0)}
@@ -51,6 +52,7 @@ class PlantScenario:
     sensor_seed: int = 1
     actuators: ActuatorSpec = field(default_factory=ActuatorSpec)
     actuator_preset: str = "ideal"
+    plant_kernels: str = "compiled"       # [plant] kernels: compiled (sim_bridge.plant.kernels) | reference
 
     @property
     def n_steps(self) -> int:
@@ -89,9 +91,10 @@ def plant_scenario_from_dict(d: dict) -> PlantScenario:
     name, duration, dt = scenario_header(d)
     substeps = integer("plant_substeps", d.get("plant_substeps", 1), 1, 100)
     act_preset, actuators = _actuators(d, dt / substeps)
-    plant_t = table(d, "plant", {"preset", *PARAM_NAMES})
+    plant_t = table(d, "plant", {"preset", "kernels", *PARAM_NAMES})
     preset = plant_t.get("preset", "nominal")
-    overrides = {k: v for k, v in plant_t.items() if k != "preset"}
+    kernels = choice("plant.kernels", plant_t.get("kernels", "compiled"), KERNELS)
+    overrides = {k: v for k, v in plant_t.items() if k not in ("preset", "kernels")}
     for k, v in overrides.items():
         if not isinstance(v, bool):
             number(f"plant.{k}", v, -MAX_PARAM, MAX_PARAM)
@@ -114,7 +117,7 @@ def plant_scenario_from_dict(d: dict) -> PlantScenario:
     return PlantScenario(name=name, description=desc, duration_s=duration, dt_s=dt, plant_substeps=substeps,
                          plant=plant, plant_preset=preset, initial_offsets=offsets, sensor_suite=suite,
                          sensor_preset=sens_preset, sensor_seed=seed, actuators=actuators,
-                         actuator_preset=act_preset)
+                         actuator_preset=act_preset, plant_kernels=kernels)
 
 
 def builtin_names() -> list[str]:

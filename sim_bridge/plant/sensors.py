@@ -195,6 +195,13 @@ class SensorModel:
         out.theta_rad = last[IC_THETA]
 
 
+def sensor_spec(preset: str) -> SensorSpec:
+    """The figures of a sensor preset other than `ideal` (which has no model)."""
+    if preset not in PRESETS:
+        raise ValueError(f"unknown sensor preset {preset!r}; known: {', '.join(PRESET_NAMES)}")
+    return PRESETS[preset]
+
+
 def make_sensor_model(preset: str, dt_s: float, seed: int, spec: SensorSpec | None = None):
     """The sensor model of `preset` (None for `ideal`: truth goes straight into the sample).
 
@@ -204,6 +211,4 @@ def make_sensor_model(preset: str, dt_s: float, seed: int, spec: SensorSpec | No
         return SensorModel(spec, dt_s, seed)
     if preset == "ideal":
         return None
-    if preset not in PRESETS:
-        raise ValueError(f"unknown sensor preset {preset!r}; known: {', '.join(PRESET_NAMES)}")
-    return SensorModel(PRESETS[preset], dt_s, seed)
+    return SensorModel(sensor_spec(preset), dt_s, seed)

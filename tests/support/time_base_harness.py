@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from fcs.law.flight_computer import FlightComputer
+from fcs.law.flight_computer import make_flight_computer
 from fcs.law.records import ActuatorCommand, SensorSample
 from fcs.icd.wire_units import quantise_command, quantise_sensor
 from fcs.app.node import FCS_TASKS
@@ -38,7 +38,7 @@ def fly_every_tick(sc, pattern: np.ndarray | None = None, skip_ticks=(), probe=N
     skip_ticks: ticks without a cycle (a slip: the plant holds the last command);
     probe(k, fc): called after the cycle of tick k."""
     plant = make_plant(sc)
-    fc = FlightComputer(sc.fcs, sc.schedule)
+    fc = make_flight_computer(sc.fcs, sc.schedule)   # the kernels the scenario asks for, as in process
     rate = fc.estimator.correct_rate_hz          # the estimator task's row of the fcs task table
     div = int(round(1.0 / (rate * sc.dt_s))) if rate else 0
     off = next(r.offset for r in FCS_TASKS if r.name == "estimator") % div if div else 0

@@ -1,0 +1,142 @@
+"""How the project compiles its kernels: numba nopython, cached on disk by the content of the sources.
+
+`KernelSet(package_dir)` is one package's kernels (the law's, fcs/law/kernels; the plant's,
+sim_bridge/plant/kernels). Its decorators:
+  - `set.kernel(signatures)`: an entry point called from Python, with its signatures given (numba
+    compiles them, or loads them from the cache, when the module is imported: never at a call) and
+    recorded, so `unexpected_signatures()` can tell when a call brought a new type (a recompile);
+  - `set.helper`: a function only kernels call (compiled into its callers).
+Both are nopython, no fastmath (no reassociation, no FMA contraction: the same operations in the same
+order give the same bits as the Python reference), error_model "numpy" (a division by zero gives
+inf / nan like numpy instead of raising inside a control cycle).
+
+The cache. numba keys a cached function on its own file only: an edited helper in another file would
+leave its callers' cached machine code stale. So every set caches under a folder named by the SHA-256
+of all the package's .py files (`digest`): any edit gives a fresh folder, and `prune()` removes the
+others. The folder is in the package's __pycache__ (the worktree's own), or under ~/.cache/hsv-hil if
+that is not writable; NUMBA_CACHE_DIR, if set, is used as the root instead.
+"""
+from __future__ import annotations
+
+import hashlib
+import importlib
+import os
+import shutil
+import time
+from pathlib import Path
+
+import numba
+from numba.core import event
+
+JIT_OPTIONS = {"fastmath": False, "error_model": "numpy"}   # njit: nopython
+
+
+def source_digest(package_dir: Path) -> str:
+    """SHA-256 (hex, first 16) of every .py file under package_dir, names and contents, sorted."""
+    h = hashlib.sha256()
+    for p in sorted(package_dir.rglob("*.py")):
+        if "__pycache__" in p.parts:
+            continue
+        h.update(p.relative_to(package_dir).as_posix().encode())
+        h.update(p.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def _writable(folder: Path) -> bool:
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        probe = folder / f".probe-{os.getpid()}"
+        probe.write_bytes(b"")
+        probe.unlink()
+        return True
+    except OSError:
+        return False
+
+
+def cache_root(package_dir: Path) -> Path:
+    """Where a set's digest folders live (see the module docstring)."""
+    user = os.environ.get("NUMBA_CACHE_DIR")
+    if user:
+        return Path(user) / "hsv-hil" / package_dir.name
+    in_tree = package_dir / "__pycache__" / "numba"
+    if _writable(in_tree):
+        return in_tree
+    return Path.home() / ".cache" / "hsv-hil" / "numba" / package_dir.parent.name
+
+
+class KernelSet:
+    """The compiled kernels of one package; see the module docstring."""
+
+    def __init__(self, name: str, package_dir: Path, modules: tuple[str, ...]) -> None:
+        self.name = name
+        self.modules = modules      # the kernel modules (importing them compiles or loads their kernels)
+        self.loaded_s: float | None = None
+        self.package_dir = Path(package_dir)
+        self.digest = source_digest(self.package_dir)
+        self.root = cache_root(self.package_dir)
+        self.cache_dir = self.root / self.digest
+        self.kernels: dict[str, tuple[object, int]] = {}   # name -> (dispatcher, signatures declared)
+        self.helper = numba.njit(**JIT_OPTIONS)
+
+    def kernel(self, signatures):
+        """Decorator: an entry point compiled (or loaded from the cache) for `signatures` at import."""
+        sigs = list(signatures) if isinstance(signatures, (list, tuple)) else [signatures]
+
+        def decorate(fn):
+            old = numba.config.CACHE_DIR
+            numba.config.CACHE_DIR = str(self.cache_dir)   # read when the dispatcher's cache is made
+            try:
+                disp = numba.njit(sigs, cache=True, **JIT_OPTIONS)(fn)
+            finally:
+                numba.config.CACHE_DIR = old
+            self.kernels[f"{fn.__module__}.{fn.__name__}"] = (disp, len(sigs))
+            return disp
+        return decorate
+
+    def warm_up(self) -> float:
+        """Compile or load every kernel of the set (import its modules); the seconds it took, 0.0 if done."""
+        if self.loaded_s is not None:
+            return 0.0
+        t0 = time.perf_counter()
+        for name in self.modules:
+            importlib.import_module(name)
+        self.loaded_s = time.perf_counter() - t0
+        return self.loaded_s
+
+    def unexpected_signatures(self) -> list[str]:
+        """Kernels that have more signatures than declared: a call brought a new type and numba compiled."""
+        return [f"{name}: {len(d.signatures)} signatures, {n} declared"
+                for name, (d, n) in self.kernels.items() if len(d.signatures) != n]
+
+    def prune(self) -> list[Path]:
+        """Remove the cache folders of other digests (older sources); returns what was removed."""
+        gone = []
+        if self.root.is_dir():
+            for p in self.root.iterdir():
+                if p.is_dir() and p.name != self.digest:
+                    shutil.rmtree(p, ignore_errors=True)
+                    gone.append(p)
+        return gone
+
+
+class CompileWatch(event.Listener):
+    """Counts numba compilations while installed (`with CompileWatch() as w: ...; w.compiles`). A cache
+    load is not a compilation; a new signature, a changed type or a stale cache is."""
+
+    def __init__(self) -> None:
+        self.compiles: list[str] = []
+
+    def on_start(self, ev) -> None:
+        disp = ev.data.get("dispatcher") if isinstance(ev.data, dict) else None
+        self.compiles.append(getattr(getattr(disp, "py_func", None), "__qualname__", repr(disp)))
+
+    def on_end(self, ev) -> None:
+        pass
+
+    def __enter__(self) -> "CompileWatch":
+        event.register("numba:compile", self)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        event.unregister("numba:compile", self)
+

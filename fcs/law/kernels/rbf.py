@@ -1,0 +1,85 @@
+"""Compiled RBF banks of eq (27): several networks evaluated and adapted together (fcs.law.control.rbf_bank).
+
+A bank lives in the buffer (fcs.law.kernels.layout): a descriptor at `d` (BANK_HEAD: networks, rows,
+inputs and the offsets of its arrays x, xi, theta, out, s; then BANK_NET per network: dims, centres per
+dimension, first input, first row, 1/(2 sigma^2), 1/(sqrt(2 pi) sigma), dt Gamma, 1 - dt Gamma eta,
+offset of the axis values), its arrays after it.
+
+The basis. The centres are an even grid, so each Gaussian is a product over the dimensions:
+    psi_j = exp(-||x - zeta_j||^2 / (2 sigma^2)) / (sqrt(2 pi) sigma)
+          = 1/(sqrt(2 pi) sigma) * prod_i exp(-(x_i - zeta_j,i)^2 / (2 sigma^2)),
+one exp per dimension and axis value (the DSC's four networks: 31 instead of 118; an exp is most of a
+network's cost), expanded over the grid in the reference's centre order (itertools.product: the first
+dimension slowest). The reference evaluates the same psi_j from the expanded square
+(zeta.x / sigma^2 - ...) with numpy's BLAS: the two agree to rounding (about 1e-15 relative), not to the
+bit. Outputs theta_b^T xi_b and the update laws theta_b += dt Gamma_b (s_b xi_b - eta_b theta_b) are
+the reference's, per network, in row order.
+"""
+from __future__ import annotations
+
+import math
+
+from fcs.law.kernels.kset import LAW
+from fcs.law.kernels.layout import BANK_HEAD, BANK_NET
+
+
+@LAW.helper
+def basis(b, d):
+    """xi of every network of the bank at d for its inputs x (eq 27)."""
+    x0, xi0 = int(b[d + 3]), int(b[d + 4])
+    for k in range(int(b[d])):
+        n = d + BANK_HEAD + BANK_NET * k
+        dims, m, col, row = int(b[n]), int(b[n + 1]), int(b[n + 2]), xi0 + int(b[n + 3])
+        inv2s2, axis = b[n + 4], int(b[n + 8])
+        fac = axis + m                      # m scratch values after the axis values
+        b[row] = b[n + 5]                   # 1/(sqrt(2 pi) sigma)
+        size = 1
+        for i in range(dims):
+            xv = b[x0 + col + i]
+            for c in range(m):
+                dz = xv - b[axis + c]
+                b[fac + c] = math.exp(-(dz * dz) * inv2s2)
+            for p in range(size - 1, -1, -1):
+                v = b[row + p]
+                for c in range(m - 1, -1, -1):
+                    b[row + p * m + c] = v * b[fac + c]
+            size *= m
+
+
+@LAW.helper
+def outputs(b, d):
+    """theta_b^T xi_b of every network, into the bank's out."""
+    xi0, th0, out0 = int(b[d + 4]), int(b[d + 5]), int(b[d + 6])
+    for k in range(int(b[d])):
+        n = d + BANK_HEAD + BANK_NET * k
+        row, size = int(b[n + 3]), int(b[n + 1]) ** int(b[n])
+        acc = 0.0
+        for j in range(row, row + size):
+            acc += b[th0 + j] * b[xi0 + j]
+        b[out0 + k] = acc
+
+
+@LAW.helper
+def adapt(b, d):
+    """theta_b = theta_b (1 - dt Gamma_b eta_b) + (s_b xi_b) dt Gamma_b for every network (explicit Euler)."""
+    xi0, th0, s0 = int(b[d + 4]), int(b[d + 5]), int(b[d + 7])
+    for k in range(int(b[d])):
+        n = d + BANK_HEAD + BANK_NET * k
+        row, size = int(b[n + 3]), int(b[n + 1]) ** int(b[n])
+        s, gain, decay = b[s0 + k], b[n + 6], b[n + 7]
+        for j in range(row, row + size):
+            b[th0 + j] = b[th0 + j] * decay + (s * b[xi0 + j]) * gain
+
+
+@LAW.helper
+def set_min_norm_output(b, d, k, target):
+    """Network k: the smallest-norm theta with theta^T xi = target for the present basis (warm start)."""
+    xi0, th0 = int(b[d + 4]), int(b[d + 5])
+    n = d + BANK_HEAD + BANK_NET * k
+    row, size = int(b[n + 3]), int(b[n + 1]) ** int(b[n])
+    xx = 0.0
+    for j in range(row, row + size):
+        xx += b[xi0 + j] * b[xi0 + j]
+    f = target / xx
+    for j in range(row, row + size):
+        b[th0 + j] = b[xi0 + j] * f

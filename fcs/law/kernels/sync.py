@@ -1,0 +1,108 @@
+"""Copies between a compiled flight computer's buffer and its reference twin, by the layout's names.
+
+The reference objects are the canonical form of the state: checkpoints, the cross-channel state, safe
+mode, warm restarts and the UKF's filterpy correction run on them (`Twin.call`), so a checkpoint
+written by one kernel mode restores in the other and those rare paths behave as the reference by
+construction; the 1 kHz cycle runs on the buffer. `Twin` binds a reference FlightComputer and a buffer:
+`pull()` copies the buffer into the objects (before a reference call), `push()` the objects into the
+buffer (after it); `groups` restricts a copy to part of the state (the estimator's, for its task).
+"""
+from __future__ import annotations
+
+import operator
+
+import numpy as np
+
+from fcs.law.kernels.layout import ENTRIES, OFF
+
+_NONE = -1.0   # an int-or-None field's None
+
+
+def groups_of(ref) -> frozenset:
+    """The layout groups a reference flight computer has (layout.ENTRIES)."""
+    g = {"fc", "dsc", "est"}
+    if ref.limiter is not None:
+        g.add("limiter")
+    if ref._limit_aware:
+        g.add("limit")
+    if ref.estimator.name.startswith("smo"):
+        g.add("smo")
+    if ref.estimator.name == "ukf":
+        g.add("ukf")
+    return frozenset(g)
+
+
+def _path(name: str) -> tuple[str, str]:
+    parent, _, attr = name.rpartition(".")
+    return parent, attr
+
+
+class Twin:
+    """A reference flight computer `ref` and the buffer `b` of its compiled twin (banks: params.build_buffer)."""
+
+    def __init__(self, ref, b: np.ndarray, banks: dict) -> None:
+        self.ref, self.b = ref, b
+        self.groups = groups_of(ref)
+        self._entries = []           # (group, owner getter, attr, kind, offset, size)
+        for name, size, kind, *grp in ENTRIES:
+            if kind in ("p", "k") or grp[0] not in self.groups:
+                continue
+            parent, attr = _path(name)
+            owner = operator.attrgetter(parent) if parent else (lambda r: r)
+            self._entries.append((grp[0], owner, attr, kind, OFF[name], size))
+        self._arrays = []            # (group, array getter, offset, size)
+        for bank, offs in banks.items():
+            grp = "dsc" if bank.startswith("dsc") else "smo"
+            for arr, at in offs.items():
+                get = operator.attrgetter(f"{bank}.{arr}")
+                self._arrays.append((grp, get, at, get(ref).size))
+
+    def push(self, groups=None) -> None:
+        """The reference objects' state into the buffer."""
+        r, b = self.ref, self.b
+        for grp, owner, attr, kind, at, size in self._entries:
+            if groups is not None and grp not in groups:
+                continue
+            v = getattr(owner(r), attr)
+            if size == 1:
+                b[at] = _NONE if v is None else float(v)
+            else:
+                b[at:at + size] = v
+        for grp, get, at, size in self._arrays:
+            if groups is None or grp in groups:
+                b[at:at + size] = get(r)
+
+    def pull(self, groups=None) -> None:
+        """The buffer into the reference objects (lists and arrays in place: others hold them)."""
+        r, b = self.ref, self.b
+        for grp, owner, attr, kind, at, size in self._entries:
+            if groups is not None and grp not in groups:
+                continue
+            o = owner(r)
+            if kind == "f":
+                setattr(o, attr, float(b[at]))
+            elif kind == "i":
+                setattr(o, attr, int(b[at]))
+            elif kind == "b":
+                setattr(o, attr, bool(b[at]))
+            elif kind == "n":
+                setattr(o, attr, None if b[at] == _NONE else int(b[at]))
+            elif kind == "T":
+                setattr(o, attr, tuple(float(v) for v in b[at:at + size]))
+            elif kind == "L":
+                getattr(o, attr)[:] = b[at:at + size].tolist()
+            elif kind == "I":
+                getattr(o, attr)[:] = [int(v) for v in b[at:at + size]]
+            else:
+                raise ValueError(f"layout kind {kind!r}")
+        for grp, get, at, size in self._arrays:
+            if groups is None or grp in groups:
+                np.copyto(get(r), b[at:at + size])
+
+    def call(self, fn, groups=None):
+        """fn(ref) on the reference objects with the buffer's state, then their state back into the buffer."""
+        self.pull(groups)
+        try:
+            return fn(self.ref)
+        finally:
+            self.push(groups)

@@ -24,17 +24,17 @@ for p in (ROOT, SUPPORT):
 
 
 @functools.lru_cache(maxsize=None)
-def _paper_run(name: str, estimator: str | None = None):
+def _paper_run(name: str, estimator: str | None = None, kernels: str | None = None):
+    from kernel_modes import with_kernels
     from sim_bridge.tools.closed_loop import run_inprocess
-    from sim_bridge.tools.scenario import load_scenario
-    over = {"fcs": {"estimator": estimator}} if estimator else {}
-    sc = load_scenario(name, **over)
+    sc = with_kernels(name, kernels, fcs={"estimator": estimator} if estimator else None)
     return sc, run_inprocess(sc)
 
 
 @pytest.fixture(scope="session")
 def paper_run():
-    """paper_run(name, estimator=None) -> (scenario, RunResult), cached for the session."""
+    """paper_run(name, estimator=None, kernels=None) -> (scenario, RunResult), cached for the session
+    (kernels None: the scenario's own, compiled by default)."""
     return _paper_run
 
 

@@ -42,7 +42,7 @@ class CompiledFlightComputer:
         self._ref = ref
         self.cfg, self.schedule, self.dt_s = cfg, schedule, cfg.dt_s
         b, banks = build_buffer(ref)
-        self._b = b
+        self._b, self._banks = b, banks
         self._twin = Twin(ref, b, banks)
         self._twin.push()
         self._mv = memoryview(b)

@@ -14,16 +14,22 @@ SCENARIO ?= fig6
 PYTEST_ARGS ?=
 MODE     ?= lockstep
 
-.PHONY: run test acceptance test-fast test-under-load lint bench timing venv bytecode clean
+.PHONY: run test acceptance test-fast test-under-load lint bench timing venv bytecode kernels clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
 	$(BIN)/pip install --quiet -e '.[test]'
 	$(BIN)/pip install --quiet --no-deps MAVProxy==1.8.75   # headless: its vtk/opencv (map, camera) not needed
+	$(BIN)/hsv kernels
 	touch $(STAMP)
 
 venv: $(STAMP)
+
+# The law's and the plant's numba kernels compiled ahead (docs/kernels.md): about a minute after the
+# kernels' sources change, a second from the cache otherwise; no process compiles at start-up.
+kernels: $(STAMP)
+	@$(BIN)/hsv kernels
 
 # The project's own bytecode, compiled ahead (only what changed): every process of a run imports it,
 # and without it a process start compiles about 10,000 lines (0.1-0.5 s, more on a busy machine;
@@ -31,20 +37,20 @@ venv: $(STAMP)
 bytecode: $(STAMP)
 	@$(BIN)/python -m compileall -q -j 0 fcs sim_bridge > /dev/null
 
-run: bytecode
+run: bytecode kernels
 	$(BIN)/hsv run --scenario $(SCENARIO) --mode $(MODE)
 
 lint: $(STAMP)
 	$(BIN)/lint-imports
 
-test: lint bytecode
+test: lint bytecode kernels
 	$(BIN)/pytest -q --durations=15 -m "not acceptance" $(PYTEST_ARGS)
 
 # The acceptance figures that need minutes of real time or many runs (not in CI; see README, Tests).
-acceptance: lint bytecode
+acceptance: lint bytecode kernels
 	$(BIN)/pytest -q --durations=30 -m acceptance $(PYTEST_ARGS)
 
-test-fast: lint bytecode
+test-fast: lint bytecode kernels
 	$(BIN)/pytest -q -m "not process and not slow and not acceptance"
 
 # `make test` with a busy loop on one core, stopped whatever happens (trap), and the wall time.
@@ -55,10 +61,10 @@ test-under-load: $(STAMP)
 	echo "test-under-load: make test exited $$rc after $$(( $$(date +%s) - start )) s with one core busy"; \
 	exit $$rc
 
-bench: bytecode
+bench: bytecode kernels
 	$(BIN)/hsv bench
 
-timing: bytecode
+timing: bytecode kernels
 	$(BIN)/hsv timing --duration 60 --rate 1000
 
 clean:

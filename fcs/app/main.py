@@ -136,6 +136,10 @@ def main(argv: list[str] | None = None) -> int:
     except (ScenarioError, KeyFileError, StartupError, ReplayStateError) as exc:
         print(f"fcs: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    if mission.fcs.kernels == "compiled":       # numba and the compiled law: loaded now, never in the loop
+        from fcs.law.kernels.kset import LAW
+        log(LAW.load_for_process())
+    marks.mark("kernels")
     os.umask(RUN_UMASK)
     run_dir.mkdir(parents=True, exist_ok=True)
     try:

@@ -86,6 +86,9 @@ def main(argv: list[str] | None = None) -> int:
     except (ScenarioError, KeyFileError, StartupError, ReplayStateError) as exc:
         print(f"sim-bridge: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    if sc.plant_kernels == "compiled":          # numba and the compiled plant: loaded now, never in the loop
+        from sim_bridge.plant.kernels.kset import PLANT
+        log(PLANT.load_for_process())
     os.umask(RUN_UMASK)
     Path(opts.run_dir).mkdir(parents=True, exist_ok=True)
     try:

@@ -19,8 +19,8 @@ from fcs.law.values import ScenarioError, read_toml
 from sim_bridge.plant.scenario import PlantScenario, builtin_names, plant_scenario_from_dict, scenario_path
 from sim_bridge.tools.toml_write import dumps
 
-__all__ = ["Scenario", "ScenarioError", "builtin_names", "load_scenario", "scenario_data", "scenario_from_dict",
-           "scenario_path", "write_resolved_scenario"]
+__all__ = ["Scenario", "ScenarioError", "builtin_names", "load_scenario", "load_scenario_with", "scenario_data",
+           "scenario_from_dict", "scenario_path", "write_resolved_scenario"]
 
 
 @dataclass(frozen=True)
@@ -66,6 +66,22 @@ def load_scenario(name_or_path: str, **overrides) -> Scenario:
     """A built-in scenario by name or a TOML file by path; top-level `overrides` (e.g.
     duration_s=10, fcs={...}) replace the file's values before checking."""
     path, data = scenario_data(name_or_path, **overrides)
+    return scenario_from_dict(data, str(path))
+
+
+def load_scenario_with(name_or_path: str, kernels: str | None = None, **tables) -> Scenario:
+    """A scenario with `tables` merged into the file's own (fcs={"estimator": ...} adds to its [fcs] table;
+    a scalar such as duration_s replaces) and, if given, `kernels` ("compiled" | "reference") for both the
+    law ([fcs] kernels) and the plant ([plant] kernels)."""
+    path, data = scenario_data(name_or_path)
+    for key, extra in tables.items():
+        if isinstance(extra, dict) and isinstance(data.get(key), dict):
+            data[key] = {**data[key], **extra}
+        elif extra is not None:
+            data[key] = extra
+    if kernels is not None:
+        data["fcs"] = {**data.get("fcs", {}), "kernels": kernels}
+        data["plant"] = {**data.get("plant", {}), "kernels": kernels}
     return scenario_from_dict(data, str(path))
 
 

@@ -71,6 +71,7 @@ class KernelSet:
         self.name = name
         self.modules = modules      # the kernel modules (importing them compiles or loads their kernels)
         self.loaded_s: float | None = None
+        self.load_line: str | None = None
         self.package_dir = Path(package_dir)
         self.digest = source_digest(self.package_dir)
         self.root = cache_root(self.package_dir)
@@ -102,6 +103,17 @@ class KernelSet:
             importlib.import_module(name)
         self.loaded_s = time.perf_counter() - t0
         return self.loaded_s
+
+    def load_for_process(self) -> str:
+        """warm_up() at a process's start, before its loop; the one log line that says how long it took
+        (the same line again once loaded)."""
+        if self.load_line is None:
+            with CompileWatch() as watch:
+                seconds = self.warm_up()
+            how = ("compiled: no cache of these sources (`make kernels` compiles ahead)" if watch.compiles
+                   else "loaded from the cache")
+            self.load_line = f"kernels: the {self.name}'s {how} in {seconds:.2f} s, before the loop (sources {self.digest})"
+        return self.load_line
 
     def unexpected_signatures(self) -> list[str]:
         """Kernels that have more signatures than declared: a call brought a new type and numba compiled."""

@@ -9,5 +9,6 @@ from pathlib import Path
 
 from fcs.law.kernels.jit import KernelSet
 
-LAW = KernelSet("law", Path(__file__).parent, ("fcs.law.kernels.cycle", "fcs.law.kernels.ukf_model"))
+LAW = KernelSet("law", Path(__file__).parent, ("fcs.law.kernels.cycle", "fcs.law.kernels.ukf_model",
+                                                  "fcs.law.kernels.parts"))
 warm_up = LAW.warm_up

@@ -20,8 +20,8 @@ from __future__ import annotations
 from fcs.law.signals import SIGNAL_NAMES
 
 # group: which configurations have the entry ("fc" all; "limiter" known actuator limits; "dsc" every DSC;
-# "limit" the limit-aware DSC; "est" every estimator, "smo" the SMOs, "ukf" the UKF; "p" parameters;
-# "k" scratch)
+# "limit" the limit-aware DSC; "est" every estimator, "smo" the SMOs, "ukf" the UKF's (what its 50 Hz
+# correction reads or writes), "ukf1k" the UKF's 1 kHz bookkeeping; "p" parameters; "k" scratch)
 ENTRIES = (
     # -- parameters ------------------------------------------------------------------------------
     ("p.dt", 1, "p"), ("p.k_hf", 1, "p"), ("p.feedforward", 1, "p"), ("p.limit_aware", 1, "p"),
@@ -77,19 +77,19 @@ ENTRIES = (
     ("estimator._V", 1, "f", "smo"), ("estimator._dE", 1, "f", "smo"), ("estimator._beta", 1, "f", "smo"),
     ("estimator._h_m", 1, "f", "smo"), ("estimator._q_m", 1, "f", "smo"), ("estimator._q_dot_m", 1, "f", "smo"),
     ("estimator._age_s", 1, "f", "smo"), ("estimator._dt_hint", 1, "f", "smo"),
-    ("estimator.initialised", 1, "b", "ukf"),
+    ("estimator.initialised", 1, "b", "ukf1k"),
     ("estimator.xf", 10, "L", "ukf"), ("estimator._blend.off", 5, "L", "ukf"),
     ("estimator._blend._dec", 5, "L", "ukf"), ("estimator._blend.ticks", 1, "i", "ukf"),
     ("estimator._iv.res", 4, "L", "ukf"), ("estimator._iv.n_res", 1, "i", "ukf"),
     ("estimator._iv.n_theta", 1, "i", "ukf"), ("estimator._iv.n_prop", 1, "i", "ukf"),
     ("estimator._iv.sum_dE", 1, "f", "ukf"), ("estimator._iv.sum_beta", 1, "f", "ukf"),
-    ("estimator.engine.beta", 1, "f", "ukf"), ("estimator.engine.beta_dot", 1, "f", "ukf"),
-    ("estimator._d", 10, "T", "ukf"), ("estimator._next_step", 1, "n", "ukf"),
+    ("estimator.engine.beta", 1, "f", "ukf1k"), ("estimator.engine.beta_dot", 1, "f", "ukf1k"),
+    ("estimator._d", 10, "T", "ukf1k"), ("estimator._next_step", 1, "n", "ukf1k"),
     ("estimator._good", 4, "L", "ukf"), ("estimator._good_theta", 1, "b", "ukf"),
-    ("estimator._have_good", 1, "b", "ukf"), ("estimator._last_dE", 1, "f", "ukf"),
-    ("estimator._last_thr", 1, "f", "ukf"), ("estimator.input_rejects", 3, "I", "ukf"),
+    ("estimator._have_good", 1, "b", "ukf"), ("estimator._last_dE", 1, "f", "ukf1k"),
+    ("estimator._last_thr", 1, "f", "ukf1k"), ("estimator.input_rejects", 3, "I", "ukf1k"),
     ("estimator.covariance_resets", 1, "i", "ukf"), ("estimator.reset_event", 1, "b", "ukf"),
-    ("estimator.skipped_steps", 1, "i", "ukf"), ("estimator.step_discontinuities", 1, "i", "ukf"),
+    ("estimator.skipped_steps", 1, "i", "ukf1k"), ("estimator.step_discontinuities", 1, "i", "ukf1k"),
     ("k.ukf_reset_mean", 10, "k"),
     # -- the cycle's signals (FcsSignals, read by name or as one array) -------------------------------
     *((f"signals.{n}", 1, "i" if n in ("sample_step", "cycles_elapsed") else "f", "fc") for n in SIGNAL_NAMES),

@@ -48,15 +48,25 @@ def basis(b, d):
 
 @LAW.helper
 def outputs(b, d):
-    """theta_b^T xi_b of every network, into the bank's out."""
+    """theta_b^T xi_b of every network, into the bank's out (four partial sums: no chain of dependent
+    additions; the reference's BLAS has its own order, both agree to rounding)."""
     xi0, th0, out0 = int(b[d + 4]), int(b[d + 5]), int(b[d + 6])
     for k in range(int(b[d])):
         n = d + BANK_HEAD + BANK_NET * k
         row, size = int(b[n + 3]), int(b[n + 1]) ** int(b[n])
-        acc = 0.0
-        for j in range(row, row + size):
-            acc += b[th0 + j] * b[xi0 + j]
-        b[out0 + k] = acc
+        a0 = a1 = a2 = a3 = 0.0
+        t, x = th0 + row, xi0 + row
+        j = 0
+        while j + 4 <= size:
+            a0 += b[t + j] * b[x + j]
+            a1 += b[t + j + 1] * b[x + j + 1]
+            a2 += b[t + j + 2] * b[x + j + 2]
+            a3 += b[t + j + 3] * b[x + j + 3]
+            j += 4
+        while j < size:
+            a0 += b[t + j] * b[x + j]
+            j += 1
+        b[out0 + k] = (a0 + a1) + (a2 + a3)
 
 
 @LAW.helper

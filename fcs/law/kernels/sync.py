@@ -28,7 +28,7 @@ def groups_of(ref) -> frozenset:
     if ref.estimator.name.startswith("smo"):
         g.add("smo")
     if ref.estimator.name == "ukf":
-        g.add("ukf")
+        g.update(("ukf", "ukf1k"))
     return frozenset(g)
 
 
@@ -50,6 +50,7 @@ class Twin:
             parent, attr = _path(name)
             owner = operator.attrgetter(parent) if parent else (lambda r: r)
             self._entries.append((grp[0], owner, attr, kind, OFF[name], size))
+        self._selected: dict = {}
         self._arrays = []            # (group, array getter, offset, size)
         for bank, offs in banks.items():
             grp = "dsc" if bank.startswith("dsc") else "smo"
@@ -57,27 +58,33 @@ class Twin:
                 get = operator.attrgetter(f"{bank}.{arr}")
                 self._arrays.append((grp, get, at, get(ref).size))
 
+    def _select(self, groups):
+        """(entries, arrays) of `groups` (None: all), computed once per set of groups."""
+        sel = self._selected.get(groups)
+        if sel is None:
+            sel = self._selected[groups] = (
+                [e for e in self._entries if groups is None or e[0] in groups],
+                [a for a in self._arrays if groups is None or a[0] in groups])
+        return sel
+
     def push(self, groups=None) -> None:
         """The reference objects' state into the buffer."""
         r, b = self.ref, self.b
-        for grp, owner, attr, kind, at, size in self._entries:
-            if groups is not None and grp not in groups:
-                continue
+        entries, arrays = self._select(groups)
+        for grp, owner, attr, kind, at, size in entries:
             v = getattr(owner(r), attr)
             if size == 1:
                 b[at] = _NONE if v is None else float(v)
             else:
                 b[at:at + size] = v
-        for grp, get, at, size in self._arrays:
-            if groups is None or grp in groups:
-                b[at:at + size] = get(r)
+        for grp, get, at, size in arrays:
+            b[at:at + size] = get(r)
 
     def pull(self, groups=None) -> None:
         """The buffer into the reference objects (lists and arrays in place: others hold them)."""
         r, b = self.ref, self.b
-        for grp, owner, attr, kind, at, size in self._entries:
-            if groups is not None and grp not in groups:
-                continue
+        entries, arrays = self._select(groups)
+        for grp, owner, attr, kind, at, size in entries:
             o = owner(r)
             if kind == "f":
                 setattr(o, attr, float(b[at]))
@@ -95,9 +102,8 @@ class Twin:
                 getattr(o, attr)[:] = [int(v) for v in b[at:at + size]]
             else:
                 raise ValueError(f"layout kind {kind!r}")
-        for grp, get, at, size in self._arrays:
-            if groups is None or grp in groups:
-                np.copyto(get(r), b[at:at + size])
+        for grp, get, at, size in arrays:
+            np.copyto(get(r), b[at:at + size])
 
     def call(self, fn, groups=None):
         """fn(ref) on the reference objects with the buffer's state, then their state back into the buffer."""

@@ -1,12 +1,10 @@
 """Benchmarks behind `hsv bench`: per-step costs and closed-loop speed, as figures, not tests.
 
-- controller_step_us: one FlightComputer cycle with the full-state estimator (PI + DSC + its four
-  networks + command filters + guidance), timed inside a fig2 closed loop;
-- controller_step_limit_aware_us: the same with the limit-aware law (fcs.law.control.dsc_limited: command
-  filters, compensation, elevator limiter), the flight computer knowing the realistic actuators, on the
-  same fig2 plant (so only the law differs), interleaved with the above;
-- smo_step_us: one NN-form SMO step (96)-(99), fed with a fig6 run's measurements;
-- plant_step_us: one plant RK4 step;
+- the kernels, reference and compiled side by side (sim_bridge.tools.bench.kernels, under "kernels" in
+  bench.json): controller step (paper law, limit-aware), SMO step, UKF 1 kHz step and correction, plant
+  step, fig6 and real-step in process, where a compiled fig6 step goes; controller_step_us,
+  controller_step_limit_aware_us, smo_step_us, plant_step_us at the top level are the compiled ones
+  (the default);
 - inprocess_x_realtime: the in-process closed loop of fig6 (SMO in the loop) as a multiple of real time;
 - scipy_baseline_x_realtime: the same closed loop written the way a researcher would, with
   scipy.integrate.solve_ivp over each 1 ms controller interval (zero-order hold).
@@ -20,12 +18,9 @@ import time
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from fcs.law.estimation.smo import NNSMO
 from fcs.law.flight_computer import FlightComputer
-from fcs.law.records import ActuatorCommand, SensorSample
-from fcs.icd.wire_units import quantise_command, quantise_sensor
+from fcs.law.records import SensorSample
 from sim_bridge.plant.model import coeffs, rhs
-from sim_bridge.plant.plant_sim import make_plant
 from sim_bridge.tools.closed_loop import run_inprocess
 from sim_bridge.tools.scenario import load_scenario
 
@@ -34,47 +29,6 @@ def pct(samples_ns: np.ndarray) -> dict:
     us = samples_ns / 1e3
     return {"p50": round(float(np.percentile(us, 50)), 2), "p99": round(float(np.percentile(us, 99)), 2),
             "max": round(float(np.max(us)), 2), "n": int(len(us))}
-
-
-def _timed_closed_loop(scenario: str, steps: int, **overrides):
-    """Run `steps` of a closed loop, timing fc.step and plant.advance separately [ns]."""
-    sc = load_scenario(scenario, duration_s=steps * 0.001 + 1.0, **overrides)
-    plant = make_plant(sc)
-    fc = FlightComputer(sc.fcs, sc.schedule)
-    s, s2, c2 = SensorSample(), SensorSample(), ActuatorCommand()
-    t_fc = np.zeros(steps, dtype=np.int64)
-    t_pl = np.zeros(steps, dtype=np.int64)
-    clock = time.perf_counter_ns
-    for k in range(steps):
-        plant.sample(s)
-        quantise_sensor(s, s2)
-        a = clock()
-        cmd = fc.step(s2, k)
-        b = clock()
-        quantise_command(cmd, c2)
-        plant.apply(c2)
-        c = clock()
-        plant.advance()
-        d = clock()
-        t_fc[k] = b - a
-        t_pl[k] = d - c
-    return t_fc, t_pl
-
-
-def bench_smo(steps: int) -> np.ndarray:
-    sc = load_scenario("fig6", duration_s=steps * 0.001)
-    hist = run_inprocess(sc).history
-    obs = NNSMO(sc.fcs.smo)
-    obs.reset(hist["h_ft"][0], hist["q_radps"][0], 0.0, sc.fcs.trim.alpha_rad)
-    V, h, q = hist["V_fps"].tolist(), hist["h_ft"].tolist(), hist["q_radps"].tolist()
-    dE, thr = hist["elevator_rad"].tolist(), hist["throttle"].tolist()
-    out = np.zeros(len(V), dtype=np.int64)
-    clock = time.perf_counter_ns
-    for k in range(len(V)):
-        a = clock()
-        obs.advance(V[k], h[k], q[k], dE[k], thr[k], 0.001)
-        out[k] = clock() - a
-    return out
 
 
 def scipy_baseline(seconds: float) -> float:
@@ -103,16 +57,11 @@ def scipy_baseline(seconds: float) -> float:
 
 
 def run_bench(steps: int = 20000, loop_seconds: float = 20.0, link: bool = True) -> dict:
+    from sim_bridge.tools.bench.kernels import run_kernel_bench
     from sim_bridge.tools.bench.link import lockstep_bench, loopback_rtt_us, telemetry_overhead
     gc.collect()
-    t_fc, t_pl, t_la = [], [], []
-    for _ in range(2):       # interleaved, so both see the same machine load
-        a, b = _timed_closed_loop("fig2", steps // 2)
-        t_fc.append(a[1000:])
-        t_pl.append(b[1000:])
-        t_la.append(_timed_closed_loop("fig2", steps // 2, fcs={"actuators": {"preset": "realistic"}})[0][1000:])
-    t_fc, t_pl, t_la = np.concatenate(t_fc), np.concatenate(t_pl), np.concatenate(t_la)
-    t_smo = bench_smo(steps)
+    kern = run_kernel_bench(steps, loop_seconds)        # reference and compiled side by side (bench/kernels.py)
+    cmp = kern["kernels"]["compiled"]
     sc = load_scenario("fig6", duration_s=loop_seconds)
     r = run_inprocess(sc)
     base_s = min(2.0, loop_seconds)
@@ -121,11 +70,12 @@ def run_bench(steps: int = 20000, loop_seconds: float = 20.0, link: bool = True)
     out = {
         "machine": {"python": platform.python_version(), "machine": platform.machine(),
                     "processor": platform.processor() or "unknown"},
-        "controller_step_us": pct(t_fc),
-        "controller_step_limit_aware_us": pct(t_la),
-        "limit_aware_vs_paper_median": round(float(np.median(t_la) / np.median(t_fc)), 2),
-        "smo_step_us": pct(t_smo[1000:]),
-        "plant_step_us": pct(t_pl),
+        "controller_step_us": cmp["controller_step_us"],                 # the default (compiled) kernels
+        "controller_step_limit_aware_us": cmp["controller_step_limit_aware_us"],
+        "limit_aware_vs_paper_median": cmp["limit_aware_vs_paper_median"],
+        "smo_step_us": cmp["smo_step_us"],
+        "plant_step_us": cmp["plant_step_us"],
+        **kern,
         "inprocess_x_realtime": round(inproc_x, 2),
         "inprocess_scenario": "fig6",
         "scipy_baseline_x_realtime": round(scipy_x, 3),
@@ -144,11 +94,8 @@ def format_bench(r: dict) -> str:
     def row(name, d):
         return f"  {name:24s} p50 {d['p50']:8.2f} us   p99 {d['p99']:8.2f} us   max {d['max']:9.2f} us"
 
-    lines = ["hsv bench", row("controller step", r["controller_step_us"]),
-             row("  limit-aware law", r["controller_step_limit_aware_us"])
-             + f"   ({r['limit_aware_vs_paper_median']:.2f}x median)",
-             row("SMO step (NN form)", r["smo_step_us"]),
-             row("plant RK4 step", r["plant_step_us"]),
+    from sim_bridge.tools.bench.kernels import format_kernels
+    lines = ["hsv bench", *format_kernels(r, r["scipy_baseline_x_realtime"]),
              f"  {'in-process loop (fig6)':24s} {r['inprocess_x_realtime']:8.1f} x real time",
              f"  {'scipy solve_ivp baseline':24s} {r['scipy_baseline_x_realtime']:8.2f} x real time "
              f"(ratio {r['inprocess_vs_scipy_ratio']:.0f}x)"]

@@ -11,9 +11,10 @@ process) against this process's clock just before the start:
   interpreter_ms     Popen to the first statement of fcs.app.main (interpreter, site, the venv's .pth)
   imports_ms         the module imports of fcs.app.main (numpy is about half on a quiet machine)
   inputs_ms          mission, key file, checkpoint read
+  kernels_ms         numba's import and the compiled law's cache load (fcs.law.kernels; 0 with kernels = "reference")
   node_ms            link, law, executive, checkpoint writer, deferred telemetry built
   first_sample_ms    ready file to the first sample (its HEARTBEAT to the plant, the plant's next sample)
-  first_command_ms   the first command sent: start -> commanding = `total_ms` (spec 300 ms)
+  first_command_ms   the first command sent: start -> commanding = `total_ms` (bound 1.5 s, issue 19)
 
 Printed per repetition and as min/median (a shared machine: quote the min of a quiet one).
 """
@@ -32,7 +33,7 @@ from pathlib import Path
 
 from fcs.app.checkpoint import CheckpointError, read_checkpoint
 
-PHASES = ("imported", "inputs", "node", "ready", "first_sample", "first_command")
+PHASES = ("imported", "inputs", "kernels", "node", "ready", "first_sample", "first_command")
 
 
 def _wait(pred, timeout_s: float, what: str):

@@ -62,15 +62,19 @@ def source_digest() -> str:
 
 
 def worker_environment() -> dict:
-    """Run on every worker before the campaign (also warms up the imports of a run)."""
+    """Run on every worker before the campaign (also warms up the imports of a run and loads the compiled
+    kernels, once per worker: no run compiles or loads them)."""
     import numpy
     import sim_bridge.tools.campaign.task  # noqa: F401 - import cost paid once, before the first run
+    from fcs.law.kernels.kset import LAW
+    from sim_bridge.plant.kernels.kset import PLANT
+    kernels = {k.name: k.load_for_process() for k in (LAW, PLANT)}
     try:
         version = metadata.version("hsv-hil")
     except metadata.PackageNotFoundError:
         version = None
     return {"pid": os.getpid(), "host": platform.node(), "python": platform.python_version(),
-            "numpy": numpy.__version__, "hsv_hil": version, "source_digest": source_digest()}
+            "numpy": numpy.__version__, "hsv_hil": version, "source_digest": source_digest(), "kernels": kernels}
 
 
 class Engine:
@@ -91,6 +95,11 @@ class Engine:
         self.close()
 
     def start(self) -> None:
+        self._start()
+        from sim_bridge.tools.campaign.worker_kernels import KernelWarmUp
+        self.client.register_plugin(KernelWarmUp(), name=KernelWarmUp.name)   # every worker, late joiners too
+
+    def _start(self) -> None:
         from distributed import Client, LocalCluster
         if self.scheduler:
             try:

@@ -119,7 +119,8 @@ def execute(spec: CampaignSpec, folder: Path, opts: Options) -> int:
                     write_json(folder / "cluster.json", {
                         "scheduler": eng.address, "embedded": opts.scheduler is None,
                         "dashboard": eng.dashboard_link, "workers": {a: e["pid"] for a, e in envs.items()},
-                        "hosts": sorted({e["host"] for e in envs.values()})})
+                        "hosts": sorted({e["host"] for e in envs.values()}),
+                        "kernels": {a: e["kernels"] for a, e in envs.items()}})
                     print(f"campaign {spec.name}: {len(session.todo)} runs to fly ({len(session.done)} already "
                           f"done) on {len(envs)} worker(s), {info['engine']} at {eng.address}"
                           + (f"; dashboard {eng.dashboard_link}" if eng.dashboard_link else ""), file=stream)

@@ -4,8 +4,8 @@ from __future__ import annotations
 import argparse
 import sys
 
-from sim_bridge.tools.cli import (bench_cmd, campaign_cmd, compare_cmd, dialect_cmd, keygen_cmd, run_cmd,
-                                  scenarios_cmd, screenshot_cmd, timing_cmd, tlog_cmd)
+from sim_bridge.tools.cli import (bench_cmd, campaign_cmd, compare_cmd, dialect_cmd, kernels_cmd, keygen_cmd,
+                                  run_cmd, scenarios_cmd, screenshot_cmd, timing_cmd, tlog_cmd)
 
 COMMANDS = {
     "run": run_cmd,
@@ -18,6 +18,7 @@ COMMANDS = {
     "dialect": dialect_cmd,
     "tlog": tlog_cmd,
     "campaign": campaign_cmd,
+    "kernels": kernels_cmd,
 }
 
 

@@ -23,8 +23,12 @@ for p in (ROOT, SUPPORT):
         sys.path.insert(0, p)
 
 
-@functools.lru_cache(maxsize=None)
 def _paper_run(name: str, estimator: str | None = None, kernels: str | None = None):
+    return _paper_run_cached(name, estimator, kernels or "compiled")   # the built-ins' default: compiled
+
+
+@functools.lru_cache(maxsize=None)
+def _paper_run_cached(name: str, estimator: str | None, kernels: str):
     from kernel_modes import with_kernels
     from sim_bridge.tools.closed_loop import run_inprocess
     sc = with_kernels(name, kernels, fcs={"estimator": estimator} if estimator else None)

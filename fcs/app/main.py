@@ -137,8 +137,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"fcs: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     if mission.fcs.kernels == "compiled":       # numba and the compiled law: loaded now, never in the loop
-        from fcs.law.kernels.kset import LAW
-        log(LAW.load_for_process())
+        from fcs.law.kernels.kset import LAW, modules_for
+        log(LAW.load_for_process(modules_for(mission.fcs)))
     marks.mark("kernels")
     os.umask(RUN_UMASK)
     run_dir.mkdir(parents=True, exist_ok=True)

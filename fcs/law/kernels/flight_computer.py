@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from fcs.law.control.commands import CommandSchedule
 from fcs.law.flight_computer import FlightComputer
-from fcs.law.kernels.kset import warm_up
+from fcs.law.kernels.kset import LAW, modules_for
 from fcs.law.kernels.layout import N_SIGNALS, OFF, RC_OK, RC_SLOW, RC_UKF_RESET, SIGNALS
 from fcs.law.kernels.params import build_buffer
 from fcs.law.kernels.sync import Twin
@@ -26,14 +26,13 @@ from fcs.law.records import ActuatorCommand, SensorSample
 from fcs.law.signals import SignalView
 
 _E, _T = OFF["cmd.elevator_rad"], OFF["cmd.throttle"]
-_ESTIMATOR_GROUPS = frozenset({"est", "smo", "ukf"})
 
 
 class CompiledFlightComputer:
     kernels = "compiled"
 
     def __init__(self, cfg, schedule: CommandSchedule) -> None:
-        warm_up()
+        LAW.warm_up(modules_for(cfg))
         from fcs.law.kernels.cycle import cycle
         ref = FlightComputer(cfg, schedule)
         if cfg.estimator == "ukf":
@@ -53,7 +52,7 @@ class CompiledFlightComputer:
         self.est = BufferFields(b, "est")
         self.pi, self.h_filter, self.V_filter = BufferFields(b, "pi"), BufferFields(b, "h_filter"), BufferFields(b, "V_filter")
         self.dsc = DSCView(ref.dsc, b, banks["dsc.bank"])
-        self.estimator = EstimatorView(ref.estimator, b, banks.get("estimator.obs.bank"))
+        self.estimator = EstimatorView(self, ref.estimator, b, banks.get("estimator.obs.bank"))
 
     # -- the cycle ---------------------------------------------------------------------------------
     def step(self, s: SensorSample, tick: int) -> ActuatorCommand:
@@ -92,9 +91,10 @@ class CompiledFlightComputer:
         self._on_twin(lambda r: r.begin_transfer(s))
 
     def estimator_task(self, tick: int, now_ns: int = 0) -> None:
-        """The estimator's slow task (the UKF's filterpy correction, with compiled fx / hx)."""
-        if self.estimator.correction_due:
-            self._on_twin(lambda r: r.estimator_task(tick, now_ns), _ESTIMATOR_GROUPS)
+        """The estimator's slow task (the UKF's filterpy correction, with compiled fx / hx), as the reference's."""
+        est = self.estimator
+        if est.correction_due:
+            est.correct(tick)
 
     def state(self) -> dict:
         """FlightComputer.state() of this state (off the hot path: it allocates)."""

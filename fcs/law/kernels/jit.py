@@ -18,10 +18,12 @@ that is not writable; NUMBA_CACHE_DIR, if set, is used as the root instead.
 """
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import importlib
 import os
 import shutil
+import sys
 import time
 from pathlib import Path
 
@@ -64,6 +66,27 @@ def cache_root(package_dir: Path) -> Path:
     return Path.home() / ".cache" / "hsv-hil" / "numba" / package_dir.parent.name
 
 
+@contextlib.contextmanager
+def _no_blas_probe():
+    """numba probes for a BLAS once, at its first compile or cache load in a process, by importing
+    scipy.linalg (0.3-0.4 s of a process's start); the kernels use no BLAS. Unless scipy.linalg is
+    loaded anyway (the UKF's filterpy), the probe is told there is none (numba.np.arraymath._HAVE_BLAS,
+    which only selects np.vdot's implementation)."""
+    if "scipy.linalg" in sys.modules or "numba.np.arraymath" in sys.modules:
+        yield
+        return
+    import numba.np.linalg as nplinalg
+    real = nplinalg.ensure_blas
+
+    def no_blas():
+        raise ImportError("the project's kernels use no BLAS")
+    nplinalg.ensure_blas = no_blas
+    try:
+        yield
+    finally:
+        nplinalg.ensure_blas = real
+
+
 class KernelSet:
     """The compiled kernels of one package; see the module docstring."""
 
@@ -72,6 +95,7 @@ class KernelSet:
         self.modules = modules      # the kernel modules (importing them compiles or loads their kernels)
         self.loaded_s: float | None = None
         self.load_line: str | None = None
+        self._loaded: set[str] = set()
         self.package_dir = Path(package_dir)
         self.digest = source_digest(self.package_dir)
         self.root = cache_root(self.package_dir)
@@ -87,29 +111,34 @@ class KernelSet:
             old = numba.config.CACHE_DIR
             numba.config.CACHE_DIR = str(self.cache_dir)   # read when the dispatcher's cache is made
             try:
-                disp = numba.njit(sigs, cache=True, **JIT_OPTIONS)(fn)
+                with _no_blas_probe():
+                    disp = numba.njit(sigs, cache=True, **JIT_OPTIONS)(fn)
             finally:
                 numba.config.CACHE_DIR = old
             self.kernels[f"{fn.__module__}.{fn.__name__}"] = (disp, len(sigs))
             return disp
         return decorate
 
-    def warm_up(self) -> float:
-        """Compile or load every kernel of the set (import its modules); the seconds it took, 0.0 if done."""
-        if self.loaded_s is not None:
+    def warm_up(self, modules: tuple[str, ...] | None = None) -> float:
+        """Compile or load the kernels of `modules` (default: all of the set's) by importing them; the
+        seconds it took (0.0 if they were loaded before)."""
+        todo = [m for m in (self.modules if modules is None else modules) if m not in self._loaded]
+        if not todo:
             return 0.0
         t0 = time.perf_counter()
-        for name in self.modules:
+        for name in todo:
             importlib.import_module(name)
-        self.loaded_s = time.perf_counter() - t0
-        return self.loaded_s
+            self._loaded.add(name)
+        dt = time.perf_counter() - t0
+        self.loaded_s = (self.loaded_s or 0.0) + dt
+        return dt
 
-    def load_for_process(self) -> str:
-        """warm_up() at a process's start, before its loop; the one log line that says how long it took
-        (the same line again once loaded)."""
+    def load_for_process(self, modules: tuple[str, ...] | None = None) -> str:
+        """warm_up(modules) at a process's start, before its loop; the one log line that says how long it
+        took (the same line again once loaded)."""
         if self.load_line is None:
             with CompileWatch() as watch:
-                seconds = self.warm_up()
+                seconds = self.warm_up(modules)
             how = ("compiled: no cache of these sources (`make kernels` compiles ahead)" if watch.compiles
                    else "loaded from the cache")
             self.load_line = f"kernels: the {self.name}'s {how} in {seconds:.2f} s, before the loop (sources {self.digest})"

@@ -1,7 +1,9 @@
-"""The law's kernel set (fcs.law.kernels.jit.KernelSet): `LAW.warm_up()` compiles or loads every kernel.
+"""The law's kernel set (fcs.law.kernels.jit.KernelSet): which modules hold which kernels, and their warm-up.
 
-Call it at a process's start, before its loop (fcs, campaign workers, `hsv kernels`); a compiled flight
-computer built without it does it itself, at construction.
+Importing a kernel module compiles (or loads from the cache) each of its signatures. A process loads
+the kernels it flies with, `modules_for(cfg)`, at its start, before its loop (fcs, campaign workers; a
+compiled flight computer built without it does it itself, at construction); `hsv kernels` compiles
+them all ahead, the benchmark's too.
 """
 from __future__ import annotations
 
@@ -9,6 +11,14 @@ from pathlib import Path
 
 from fcs.law.kernels.jit import KernelSet
 
-LAW = KernelSet("law", Path(__file__).parent, ("fcs.law.kernels.cycle", "fcs.law.kernels.ukf_model",
-                                                  "fcs.law.kernels.parts"))
+CYCLE = ("fcs.law.kernels.cycle",)          # the control cycle (every configuration)
+UKF = ("fcs.law.kernels.ukf_model",)        # filterpy's fx and hx (the UKF's 50 Hz correction)
+BENCH = ("fcs.law.kernels.parts",)          # single blocks as entry points, for `hsv bench`
+FLIGHT = CYCLE + UKF                        # what any configuration may fly (a campaign's workers)
+LAW = KernelSet("law", Path(__file__).parent, CYCLE + UKF + BENCH)
 warm_up = LAW.warm_up
+
+
+def modules_for(cfg) -> tuple[str, ...]:
+    """The kernel modules a flight computer of configuration `cfg` (FcsConfig) calls."""
+    return CYCLE + (UKF if cfg.estimator == "ukf" else ())

@@ -1,6 +1,7 @@
 """Compiled 1 kHz part of the UKF estimator: the mean's propagation, the residual sums, the output blend.
 
 Transcription of fcs.law.estimation.ukf.UKFEstimator (output, advance, sync and what they call:
+`derivative` is ukf_model.derivative, the 10-state nominal model plus biases;
 _propagate, _catch_up, _remember, the nominal engine, CorrectionInterval.add_sample / add_step,
 OutputBlend.advance) for a flight computer (auto_correct off: filterpy's correction is the estimator
 task), the same operations in the same order, on the buffer of fcs.law.kernels.layout. A mean that is
@@ -14,8 +15,9 @@ import math
 from fcs.law.kernels.blocks import VALID_THETA, check_sample
 from fcs.law.kernels.kset import LAW
 from fcs.law.kernels.layout import OFF
-from fcs.law.kernels.smo import thrust_lbf
-from fcs.law.kernels.ukf_model import N_X, derivative
+from fcs.law.kernels.smo import q_dot_nominal, thrust_lbf
+
+N_X = 10
 
 VALID_SMO = 1 | 2 | 16                                    # fcs.law.records: V, h, q
 _OM, _INV_TAU, _MEAS_Q = OFF["p.om"], OFF["p.ukf_inv_tau"], OFF["p.ukf_measured_q"]
@@ -33,6 +35,30 @@ _INIT, _MEAN = OFF["estimator.initialised"], OFF["k.ukf_reset_mean"]
 _EG, _EA, _ETH, _EQ, _EH, _EV, _EHH, _EQH = (OFF[f"est.{n}"] for n in (
     "gamma_rad", "alpha_rad", "theta_rad", "q_radps", "h_ft", "V_fps", "h_hat_ft", "q_hat_radps"))
 _BOUNDS_REQ = VALID_SMO
+
+
+@LAW.helper
+def derivative(x, i, dE, T, om, inv_tau):
+    """dx/dt of the 10-state model at x[i:i+10] (ukf_model.derivative), as a tuple."""
+    V, h, g, a, q = x[i], x[i + 1], x[i + 2], x[i + 3], x[i + 4]
+    scale = 1.0 + x[i + 5]
+    r = h + om[1]
+    qbar_S = om[7] * V * V
+    sg, cg = math.sin(g), math.cos(g)
+    drag = qbar_S * (0.6450 * a * a + 0.0043378 * a + 0.003772)               # (13)
+    lift = qbar_S * 0.6203 * a                                                # (12)
+    gdot = (scale * (lift + T * math.sin(a)) / (om[2] * V)
+            - (om[0] - V * V * r) * cg / (V * r * r) + x[i + 6])
+    return (scale * (T * math.cos(a) - drag) / om[2] - om[0] * sg / (r * r),
+            V * sg,
+            gdot,
+            q - gdot,
+            q_dot_nominal(om, V, a, q, dE) + x[i + 7],
+            -x[i + 5] * inv_tau[0],
+            -x[i + 6] * inv_tau[1],
+            -x[i + 7] * inv_tau[2],
+            -x[i + 8] * inv_tau[3],
+            -x[i + 9] * inv_tau[4])
 
 
 @LAW.helper

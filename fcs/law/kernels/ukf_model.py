@@ -1,8 +1,8 @@
 """Compiled process and measurement models of the UKF (fcs.law.estimation.ukf_model), and filterpy's fx, hx.
 
-`derivative` is ukf_model.derivative (the 10-state nominal model plus biases), the same operations in
-the same order, so the compiled mean and sigma points are those of the reference to the bit. The
-kernels are what the UKF's 50 Hz correction calls (fcs.law.kernels.ukf_filter):
+The model's derivative is fcs.law.kernels.ukf_mean.derivative (the 1 kHz mean's), so the compiled sigma
+points are those of the reference to the bit. These kernels are what the UKF's 50 Hz correction calls
+(fcs.law.kernels.ukf_filter), loaded only by a flight computer with the UKF:
   - `heun(s, dt, dE, beta, inv_tau, om, y, tmp)`: UKFEstimator._coarse (propagate_heun), the centre;
   - `fx(s, dt, dE, beta, centre, fine, inv_tau, om)`: UKFEstimator._fx, a sigma point propagated over the
     interval by Heun (propagate_heun) around the fine 1 kHz mean: fine + (Heun(s) - centre);
@@ -17,34 +17,10 @@ import math
 from numba import boolean, float64, void
 
 from fcs.law.kernels.kset import LAW
-from fcs.law.kernels.smo import q_dot_nominal, thrust_lbf
+from fcs.law.kernels.smo import thrust_lbf
+from fcs.law.kernels.ukf_mean import N_X, derivative
 
-N_X = 10
 _VEC = float64[::1]
-
-
-@LAW.helper
-def derivative(x, i, dE, T, om, inv_tau):
-    """dx/dt of the 10-state model at x[i:i+10] (ukf_model.derivative), as a tuple."""
-    V, h, g, a, q = x[i], x[i + 1], x[i + 2], x[i + 3], x[i + 4]
-    scale = 1.0 + x[i + 5]
-    r = h + om[1]
-    qbar_S = om[7] * V * V
-    sg, cg = math.sin(g), math.cos(g)
-    drag = qbar_S * (0.6450 * a * a + 0.0043378 * a + 0.003772)               # (13)
-    lift = qbar_S * 0.6203 * a                                                # (12)
-    gdot = (scale * (lift + T * math.sin(a)) / (om[2] * V)
-            - (om[0] - V * V * r) * cg / (V * r * r) + x[i + 6])
-    return (scale * (T * math.cos(a) - drag) / om[2] - om[0] * sg / (r * r),
-            V * sg,
-            gdot,
-            q - gdot,
-            q_dot_nominal(om, V, a, q, dE) + x[i + 7],
-            -x[i + 5] * inv_tau[0],
-            -x[i + 6] * inv_tau[1],
-            -x[i + 7] * inv_tau[2],
-            -x[i + 8] * inv_tau[3],
-            -x[i + 9] * inv_tau[4])
 
 
 @LAW.helper

@@ -12,6 +12,7 @@ import numpy as np
 from fcs.law.kernels.layout import ENTRIES, OFF
 
 _SIZE = {e[0]: e[1] for e in ENTRIES}
+_ESTIMATOR_GROUPS = frozenset({"est", "smo", "ukf"})   # what the estimator's slow task uses of the buffer
 
 
 class BufferFields:
@@ -70,8 +71,9 @@ class EstimatorView(BufferFields):
     estimator, the buffer's estimator.* entries (fc.estimator.xf, ...); for the UKF also filterpy's
     object (`ukf`, the reference twin's)."""
 
-    def __init__(self, ref_est, b: np.ndarray, arrays: dict | None) -> None:
+    def __init__(self, owner, ref_est, b: np.ndarray, arrays: dict | None) -> None:
         super().__init__(b, "estimator")
+        self.owner = owner          # the compiled flight computer (its cycle runs this estimator)
         self._ref = ref_est
         self.name = ref_est.name
         self.required_valid = ref_est.required_valid
@@ -90,6 +92,10 @@ class EstimatorView(BufferFields):
     @property
     def correction_due(self) -> bool:
         return self._is_ukf and self._mv[OFF["estimator._iv.n_prop"]] >= self._period
+
+    def correct(self, tick: int) -> bool:
+        """The slow task (UKFEstimator.correct, filterpy with compiled fx / hx) on the reference twin."""
+        return self.owner._on_twin(lambda r: r.estimator.correct(tick), _ESTIMATOR_GROUPS)
 
     def take_reset_event(self) -> bool:
         """True once after each covariance reset (UKFEstimator.take_reset_event); clears the flag."""

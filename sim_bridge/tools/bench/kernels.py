@@ -3,7 +3,8 @@
 Per step, median / p99 [us], each mode its own closed loop on the same scenario, the two interleaved so
 both see the same machine (`steps` cycles each, the first 1000 left out):
   - controller step (paper law): FlightComputer.step, fig2, full state (the call from Python included);
-  - controller step (limit-aware): the same with the realistic actuators known to the flight computer;
+  - controller step (limit-aware): the same with the realistic actuators known to the flight computer,
+    the two loops advanced alternately cycle by cycle (timed_pair), so their ratio is that of the laws;
   - SMO step (NN form): the observer's step alone on a fig6 run's measurements (reference: NNSMO.advance;
     compiled: fcs.law.kernels.parts.observer_step);
   - UKF 1 kHz step: the estimator's output and advance alone (reference: UKFEstimator; compiled:
@@ -61,6 +62,35 @@ def timed_loop(sc, steps: int) -> dict:
         plant.advance()
         t_fc[k], t_pl[k] = b - a, clock() - d
     return {"fc": t_fc[SKIP:], "plant": t_pl[SKIP:], "task": np.array(t_task[2:], np.int64)}
+
+
+class _Loop:
+    """One closed loop advanced a cycle at a time, its FlightComputer.step timed [ns]."""
+
+    def __init__(self, sc, steps: int) -> None:
+        self.plant, self.fc = make_plant(sc), make_flight_computer(sc.fcs, sc.schedule)
+        self.s, self.wire, self.cmd = SensorSample(), SensorSample(), ActuatorCommand()
+        self.t = np.zeros(steps, np.int64)
+
+    def cycle(self, k: int, clock=time.perf_counter_ns) -> None:
+        self.plant.sample(self.s)
+        quantise_sensor(self.s, self.wire)
+        a = clock()
+        c = self.fc.step(self.wire, k)
+        self.t[k] = clock() - a
+        quantise_command(c, self.cmd)
+        self.plant.apply(self.cmd)
+        self.plant.advance()
+
+
+def timed_pair(sc_a, sc_b, steps: int) -> tuple[np.ndarray, np.ndarray]:
+    """Two closed loops advanced alternately, cycle by cycle: both see the same machine at the same time
+    (the host's speed drifts by up to 2x within minutes; blocks of seconds each do not compare)."""
+    a, b = _Loop(sc_a, steps), _Loop(sc_b, steps)
+    for k in range(steps):
+        a.cycle(k)
+        b.cycle(k)
+    return a.t[SKIP:], b.t[SKIP:]
 
 
 def _smo_steps(mode: str, steps: int) -> np.ndarray:
@@ -197,9 +227,11 @@ def run_kernel_bench(steps: int = 20000, loop_seconds: float = 20.0) -> dict:
     for _ in range(2):                                  # interleaved, so both modes see the same machine
         for m in MODES:
             p = parts[m]
-            p["fc"].append(timed_loop(load_scenario_with("fig2", m, duration_s=half * 0.001 + 1), half)["fc"])
-            p["la"].append(timed_loop(load_scenario_with("fig2", m, duration_s=half * 0.001 + 1,
-                                                         fcs={"actuators": {"preset": "realistic"}}), half)["fc"])
+            paper, la = timed_pair(load_scenario_with("fig2", m, duration_s=half * 0.001 + 1),
+                                   load_scenario_with("fig2", m, duration_s=half * 0.001 + 1,
+                                                      fcs={"actuators": {"preset": "realistic"}}), half)
+            p["fc"].append(paper)
+            p["la"].append(la)
             rs = timed_loop(load_scenario_with("real-step", m, duration_s=half * 0.001 + 1), half)
             p["plant"].append(rs["plant"])
             p["task"].append(rs["task"])

@@ -66,9 +66,9 @@ def worker_environment() -> dict:
     kernels, once per worker: no run compiles or loads them)."""
     import numpy
     import sim_bridge.tools.campaign.task  # noqa: F401 - import cost paid once, before the first run
-    from fcs.law.kernels.kset import LAW
+    from fcs.law.kernels.kset import FLIGHT, LAW
     from sim_bridge.plant.kernels.kset import PLANT
-    kernels = {k.name: k.load_for_process() for k in (LAW, PLANT)}
+    kernels = {"law": LAW.load_for_process(FLIGHT), "plant": PLANT.load_for_process()}
     try:
         version = metadata.version("hsv-hil")
     except metadata.PackageNotFoundError:

@@ -9,7 +9,7 @@ class KernelWarmUp(WorkerPlugin):
     name = "hsv-kernels"
 
     def setup(self, worker) -> None:
-        from fcs.law.kernels.kset import LAW
+        from fcs.law.kernels.kset import FLIGHT, LAW
         from sim_bridge.plant.kernels.kset import PLANT
-        for kset in (LAW, PLANT):
-            kset.load_for_process()
+        LAW.load_for_process(FLIGHT)
+        PLANT.load_for_process()

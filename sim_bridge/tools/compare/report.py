@@ -69,6 +69,10 @@ def format_markdown(rows: list[dict], sensors: str, wall_s: float, workers: int)
         "that channel, else the largest excursion. NEES: mean over the UKF corrections after 5 s of the "
         "(gamma, alpha) normalised estimation error squared; about 2 for a consistent filter.",
     ]
+    if rows and rows[0].get("estimator_loop_is_whole_cycle"):
+        notes += ["", "Kernels: compiled. The estimator runs inside the flight computer's one compiled call per "
+                      "cycle: est. step is that whole cycle (law and estimator); the UKF correction is its "
+                      "filterpy task. `[fcs] kernels = \"reference\"` times the estimator's own calls."]
     if rows and rows[0].get("command"):
         notes += ["", "Re-fly any row bit for bit (its scenario is in this folder's runs/):", ""]
         notes += [f"- {m['scenario']} / {m['plant_preset']} / {m['row']}: `{m['command']}`" for m in rows]

@@ -2,7 +2,8 @@
 
 The loop is the in-process runner's (sim_bridge.tools.closed_loop.run_inprocess), with the flight computer's
 estimator wrapped in `TimedEstimator`, which times each `output` + `advance` pair (the loop-rate
-part) and, for the UKF, the `correct` slow task (run by the runner right after the control step, as
+part; with the compiled kernels, whose estimator runs inside the cycle's one compiled call, the whole
+cycle) and, for the UKF, the `correct` slow task (run by the runner right after the control step, as
 the fcs executive schedules it) separately. For the UKF it also
 collects the NEES of (gamma, alpha) after each correction (filterpy.stats.NEES; about 2 when the
 filter is consistent). Returns a plain dict (picklable for the process pool).
@@ -69,6 +70,23 @@ class TimedEstimator:
         self._out_ns = 0
 
     frozen = property(lambda self: self.inner.frozen, lambda self, v: setattr(self.inner, "frozen", v))
+    whole_cycle = False      # True: loop_ns times the compiled flight computer's whole cycle (one call)
+
+    def time_cycles_of(self, fc) -> None:
+        """A compiled flight computer runs its estimator inside the cycle's one compiled call: time that call
+        (fc.step) instead of output + advance."""
+        step = fc.step
+        clock = time.perf_counter_ns
+
+        def timed_step(s, tick):
+            t0 = clock()
+            cmd = step(s, tick)
+            if self.n_loop < len(self.loop_ns):
+                self.loop_ns[self.n_loop] = clock() - t0
+                self.n_loop += 1
+            return cmd
+        fc.step = timed_step
+        self.whole_cycle = True
     correction_due = property(lambda self: self.inner.correction_due)
 
     def reset(self, s) -> None:
@@ -145,8 +163,11 @@ def run_timed(sc: Scenario, row: str = "") -> dict:
     holder: dict = {}
 
     def wrap(estimator):
-        holder["timed"] = TimedEstimator(estimator, n)
-        return holder["timed"]
+        timed = holder["timed"] = TimedEstimator(estimator, n)
+        fc = getattr(estimator, "owner", None)   # a compiled flight computer: its estimator is in the cycle's call
+        if fc is not None:
+            timed.time_cycles_of(fc)
+        return timed
 
     nees: list[float] = []
 
@@ -170,6 +191,8 @@ def run_timed(sc: Scenario, row: str = "") -> dict:
     m["diverged_at_s"] = round(r.steps_run * sc.dt_s, 3) if r.diverged else None
     m["wall_s"] = round(r.wall_s, 2)
     m["estimator_loop"] = _us_stats(timed.loop_ns[: timed.n_loop])
+    m["estimator_loop_is_whole_cycle"] = timed.whole_cycle   # compiled kernels: the law's cycle, one call
+    m["kernels"] = sc.fcs.kernels
     m["estimator_correct"] = _us_stats(timed.correct_ns[: timed.n_correct]) if ukf is not None else None
     m["input_rejects"] = r.extra["input_rejects"]
     if ukf is not None:

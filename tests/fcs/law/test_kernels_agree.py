@@ -22,10 +22,12 @@ Two ways, two tolerances, and why:
   - Free running (the compiled one on its own state over the run, still on the reference's samples):
     within RTOL_RUN = 1e-9 of the range over the run: the law is a stable system driven by the same
     samples, so the differences stay at rounding level through the update laws and filters (measured at
-    most 7e-11 over 3 s, 3e-10 over 60 s, the UKF's filterpy corrections of a slightly different mean
-    included). Not for the model-form SMO: fed samples that do not answer its elevator (open loop), its
-    observer-DSC loop is unstable (e-folding 0.13 s) and grows any difference, rounding too, by 1e16 in
-    5 s; it is checked cycle by cycle, and in closed loop by the paper's figures
+    most 7e-11 over 3 s, the UKF's filterpy corrections of a slightly different mean included; 2e-11
+    over 60 s without the UKF). An estimator whose model takes the law's own elevator while the samples
+    answer the reference's (open loop) closes a loop of its own through the DSC: with the UKF the two
+    means drift apart slowly (about 10x per 15 s: 3e-9 of the range after 60 s), so over a whole run
+    RTOL_RUN_UKF = 1e-7; the model-form SMO's loop is unstable (e-folding 0.13 s: 1e16 in 5 s), so it
+    is checked cycle by cycle only, and in closed loop by the paper's figures
     (tests/sim_bridge/tools/test_paper_readme_numbers.py).
 """
 import numpy as np
@@ -38,6 +40,7 @@ from sim_bridge.plant.scenario import builtin_names
 
 RTOL_CYCLE = 1e-11
 RTOL_RUN = 1e-9
+RTOL_RUN_UKF = 1e-7    # a whole run with the UKF (the module docstring)
 EXACT = ("t_s", "h_cmd_ft", "V_cmd_fps", "h_d_ft", "V_d_fps", "elevator_applied_rad", "safe_mode", "sample_step",
          "cycles_elapsed")
 VARIANTS = {
@@ -53,9 +56,9 @@ BAD_TIME = Faults(late=0.04, lost=0.01, skip_every=397, reject_every=499, safe_m
 SECONDS = 3.0     # the start-up fade (1 s), the command steps' first transients, 150 UKF corrections
 
 
-def check_agreement(sc, faults=None, state_every=500, resync=True):
+def check_agreement(sc, faults=None, state_every=500, resync=True, rtol=None):
     """Fly both (law_agreement.fly_both) and check every signal, command, state entry and counter."""
-    rtol = RTOL_CYCLE if resync else RTOL_RUN
+    rtol = rtol or (RTOL_CYCLE if resync else RTOL_RUN)
     r = fly_both(sc, faults, state_every, resync)
     exact = set(EXACT) | ({"throttle"} if sc.fcs.estimator != "ukf" else set())
     ran = ~np.isnan(r.sig_ref[:, 0])
@@ -122,4 +125,5 @@ def test_a_bad_time_agrees_running_free(name):
 @pytest.mark.slow
 @pytest.mark.parametrize("name", builtin_names())
 def test_each_builtin_scenario_agrees_running_free_over_its_whole_length(name):
-    check_agreement(with_kernels(name), state_every=5000, resync=False)
+    sc = with_kernels(name)
+    check_agreement(sc, state_every=5000, resync=False, rtol=RTOL_RUN_UKF if sc.fcs.estimator == "ukf" else None)

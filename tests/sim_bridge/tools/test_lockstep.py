@@ -24,6 +24,27 @@ def test_lockstep_over_udp_is_bit_identical_to_the_inprocess_loop(tmp_path, name
     assert_same_history(hist, ref, sorted(ref))
     assert m["mode"] == "lockstep"
     print("resends (a slow moment of the machine may cause a few; the history is the same):", m["resends"])
+    # the compiled kernels (the default), each process loading its own before its loop
+    assert "kernels: the law's" in (tmp_path / "ls" / "fcs.log").read_text()
+    assert "kernels: the plant's" in (tmp_path / "ls" / "plant.log").read_text()
+
+
+def test_lockstep_with_the_reference_kernels_is_bit_identical_to_the_inprocess_loop(tmp_path):
+    """The default (the tests above) is the compiled law and plant; `[fcs] kernels` and `[plant] kernels`
+    = "reference" fly the pure Python path in both processes, equal to the in-process loop with it."""
+    scen = tmp_path / "ref.toml"
+    scen.write_text('name = "fig6-reference"\nduration_s = 3.0\n[plant]\npreset = "paper-corner"\nkernels = "reference"\n'
+                    '[initial]\nalpha_deg = 1.5\n[commands]\naltitude_steps = [[0.0, 2000.0]]\n'
+                    '[fcs]\nestimator = "smo-nn"\nkernels = "reference"\n[sensors]\nsuite = "air-data"\n')
+    hsv("run", "--scenario", str(scen), "--mode", "lockstep", "--out", str(tmp_path / "ls"), "--no-plots",
+        "--telemetry", "off")
+    _, hist = load(tmp_path / "ls")
+    sc = load_scenario(str(scen))
+    assert sc.fcs.kernels == "reference" and sc.plant_kernels == "reference"
+    ref = run_inprocess(sc).history
+    assert_same_history(hist, ref, sorted(ref))
+    fcs_log = (tmp_path / "ls" / "fcs.log").read_text()
+    assert "kernels:" not in fcs_log          # the reference path loads no kernels
 
 
 def test_two_lockstep_runs_are_identical_even_with_the_fcs_paused_for_2_s(tmp_path):

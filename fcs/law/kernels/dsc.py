@@ -26,24 +26,22 @@ _U0, _YRD, _DRIVE = OFF["dsc.u0"], OFF["dsc._y_r_dot"], OFF["dsc._drive"]
 
 
 @LAW.helper
-def _inputs_and_basis(b, d, gamma, theta, q, V):
-    """DSCController._set_inputs, then the basis; the warm start of the weights on the first step."""
+def _front(b, d, gamma, theta, q, V, y_r, y_r_dot):
+    """What both laws' step begin with: the bank's inputs (DSCController._set_inputs), its basis, the
+    warm start of the weights on the first step (ERRATA E10), its outputs, S1 (30) and x_bar2 (35);
+    returns (gf3, g3, S1, xbar2, started)."""
     vn = V / b[_VN]
-    x = int(b[d + 3])
-    b[x] = gamma
-    b[x + 1] = theta
-    b[x + 2] = vn
-    b[x + 3] = vn
-    b[x + 4] = gamma
-    b[x + 5] = theta
-    b[x + 6] = q
-    b[x + 7] = vn
-    b[x + 8] = vn
+    rbf.set_inputs(b, d, (gamma, theta, vn, vn, gamma, theta, q, vn, vn))
     rbf.basis(b, d)
     if b[_STARTED] == 0.0 and b[_WTRIM] != 0.0 and b[_LOADED] == 0.0:
-        rbf.set_min_norm_output(b, d, 0, -theta)             # ERRATA E10
+        rbf.set_min_norm_output(b, d, 0, -theta)
         rbf.set_min_norm_output(b, d, 2, -b[_TRIM_E])
     rbf.outputs(b, d)
+    out = int(b[d + 6])
+    gf1, g1, gf3, g3 = b[out], b[out + 1], b[out + 2], b[out + 3]
+    S1 = gamma - y_r                                                        # (30)
+    xbar2 = -gf1 + g1 * y_r_dot - b[_A1] * S1                               # (35)
+    return gf3, g3, S1, xbar2, b[_STARTED] != 0.0
 
 
 @LAW.helper
@@ -52,12 +50,7 @@ def paper_step(b, gamma, theta, q, V, y_r, y_r_dot, n_elapsed):
     d = int(b[_BANK])
     if n_elapsed > 1:
         paper_catch_up(b, d, n_elapsed - 1)
-    _inputs_and_basis(b, d, gamma, theta, q, V)
-    out = int(b[d + 6])
-    gf1, g1, gf3, g3 = b[out], b[out + 1], b[out + 2], b[out + 3]
-    started = b[_STARTED] != 0.0
-    S1 = gamma - y_r                                                        # (30)
-    xbar2 = -gf1 + g1 * y_r_dot - b[_A1] * S1                               # (35)
+    gf3, g3, S1, xbar2, started = _front(b, d, gamma, theta, q, V, y_r, y_r_dot)
     if not started:
         b[_Z2] = xbar2                                                      # (38) z2(0)
     z2_dot = (xbar2 - b[_Z2]) / b[_TAU2]                                    # (53)
@@ -127,12 +120,7 @@ def limit_aware_step(b, gamma, theta, q, V, y_r, y_r_dot, n_elapsed):
     d = int(b[_BANK])
     if n_elapsed > 1:
         limit_aware_catch_up(b, d, n_elapsed - 1)
-    _inputs_and_basis(b, d, gamma, theta, q, V)
-    out = int(b[d + 6])
-    gf1, g1, gf3, g3 = b[out], b[out + 1], b[out + 2], b[out + 3]
-    started = b[_STARTED] != 0.0
-    S1 = gamma - y_r                                                        # (30)
-    xbar2 = -gf1 + g1 * y_r_dot - b[_A1] * S1                               # (35)
+    gf3, g3, S1, xbar2, started = _front(b, d, gamma, theta, q, V, y_r, y_r_dot)
     if not started:
         limited_filter_reset(b, _F2, _F2P, xbar2)
     z2, z2_dot = b[_F2], b[_F2 + 1]                                         # F2 replaces (38), (53)

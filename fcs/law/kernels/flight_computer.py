@@ -21,7 +21,7 @@ from fcs.law.kernels.kset import LAW, modules_for
 from fcs.law.kernels.layout import N_SIGNALS, OFF, RC_OK, RC_SLOW, RC_UKF_RESET, SIGNALS
 from fcs.law.kernels.params import build_buffer
 from fcs.law.kernels.sync import Twin
-from fcs.law.kernels.views import BufferFields, DSCView, EstimatorView
+from fcs.law.kernels.views import BufferFields, DSCView, EstimatorView, counter
 from fcs.law.records import ActuatorCommand, SensorSample
 from fcs.law.signals import SignalView
 
@@ -51,6 +51,7 @@ class CompiledFlightComputer:
         self.signals = SignalView(self.signal_array)
         self.est = BufferFields(b, "est")
         self.pi, self.h_filter, self.V_filter = BufferFields(b, "pi"), BufferFields(b, "h_filter"), BufferFields(b, "V_filter")
+        self.limiter = BufferFields(b, "limiter") if ref.limiter is not None else None
         self.dsc = DSCView(ref.dsc, b, banks["dsc.bank"])
         self.estimator = EstimatorView(self, ref.estimator, b, banks.get("estimator.obs.bank"))
 
@@ -106,28 +107,9 @@ class CompiledFlightComputer:
         self._on_twin(lambda r: r.set_state(d, warm_restart))
 
     # -- counters and flags (read from the buffer) -----------------------------------------------------
-    @property
-    def cycles(self) -> int:
-        return int(self._mv[OFF["cycles"]])
-
-    @property
-    def stale_cycles(self) -> int:
-        return int(self._mv[OFF["stale_cycles"]])
-
-    @property
-    def late_samples(self) -> int:
-        return int(self._mv[OFF["late_samples"]])
-
-    @property
-    def input_rejects(self) -> list[int]:
-        at = OFF["input_rejects"]
-        return [int(v) for v in self._b[at:at + 3]]
-
-    @property
-    def safe_mode(self) -> bool:
-        return self._mv[OFF["safe_mode"]] != 0.0
-
-    @property
-    def limiter(self):
-        return self._ref.limiter
+    cycles = counter("cycles")
+    stale_cycles = counter("stale_cycles")        # run on a sample already used (its successor late)
+    late_samples = counter("late_samples")        # fresh samples used one or more cycles after their own
+    input_rejects = counter("input_rejects", 3)   # by fcs.law.input_check reason
+    safe_mode = counter("safe_mode", cast=bool)
 

@@ -24,6 +24,14 @@ from fcs.law.kernels.layout import BANK_HEAD, BANK_NET
 
 
 @LAW.helper
+def set_inputs(b, d, values):
+    """The bank's input vector x (each network's inputs a slice of it, in order) from a tuple."""
+    x = int(b[d + 3])
+    for i in range(len(values)):
+        b[x + i] = values[i]
+
+
+@LAW.helper
 def basis(b, d):
     """xi of every network of the bank at d for its inputs x (eq 27)."""
     x0, xi0 = int(b[d + 3]), int(b[d + 4])

@@ -68,15 +68,7 @@ def observer_advance(b, V, h, q, dE, beta_c, dt, adapt):
         d = int(b[_BANK])
         vn = V / b[c + 10]
         g, th = b[_GH], b[_GH] + b[_AH]
-        x = int(b[d + 3])
-        b[x] = g
-        b[x + 1] = th
-        b[x + 2] = q
-        b[x + 3] = dE
-        b[x + 4] = vn
-        b[x + 5] = g
-        b[x + 6] = th
-        b[x + 7] = vn
+        rbf.set_inputs(b, d, (g, th, q, dE, vn, g, th, vn))   # qc (5), gammac (3)
         rbf.basis(b, d)
         rbf.outputs(b, d)
         out = int(b[d + 6])

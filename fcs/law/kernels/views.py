@@ -15,6 +15,15 @@ _SIZE = {e[0]: e[1] for e in ENTRIES}
 _ESTIMATOR_GROUPS = frozenset({"est", "smo", "ukf"})   # what the estimator's slow task uses of the buffer
 
 
+def counter(key: str, size: int = 1, cast=int) -> property:
+    """A read-only property of an object with `_b` (the buffer): the entry `key` as `cast` (a list of
+    them for a vector entry)."""
+    at = OFF[key]
+    if size == 1:
+        return property(lambda self: cast(self._b[at]))
+    return property(lambda self: [cast(v) for v in self._b[at:at + size]])
+
+
 class BufferFields:
     """The buffer's entries `prefix.*` (layout.ENTRIES) by name: fc.pi.integral, fc.h_filter.y, ... (a
     float, or a view of a vector entry)."""
@@ -110,14 +119,8 @@ class EstimatorView(BufferFields):
     def ukf(self):
         return self._ref.ukf
 
-    @property
-    def covariance_resets(self) -> int:
-        return int(self._mv[OFF["estimator.covariance_resets"]]) if self._is_ukf else 0
-
-    @property
-    def input_rejects(self) -> list[int]:
-        at = OFF["estimator.input_rejects"]
-        return [int(v) for v in self._b[at:at + 3]]
+    covariance_resets = counter("estimator.covariance_resets")
+    input_rejects = counter("estimator.input_rejects", 3)
 
     @property
     def corrections(self) -> int:

@@ -95,7 +95,8 @@ class CompiledSensorModel(SensorModel):
 
 
 class CompiledPlantSim(PlantSim):
-    """PlantSim with a CompiledIntegrator and (with a sensor preset) a CompiledSensorModel."""
+    """PlantSim with a CompiledIntegrator and (with a sensor preset) a CompiledSensorModel; `sample` is one
+    kernel call too (sim_bridge.plant.kernels.sensor.sample), then the eight values into the record."""
 
     kernels = "compiled"
 
@@ -105,10 +106,37 @@ class CompiledPlantSim(PlantSim):
         ref = self.integ
         self.integ = CompiledIntegrator(params, x0, substeps, actuators, ref.servo[0] if ref.servo else 0.0,
                                         self.h0_ft, self.V0_fps)
+        from sim_bridge.plant.kernels import rk4, sensor
         if sensor_spec is not None:
-            from sim_bridge.plant.kernels import rk4
             self.sensor_model = CompiledSensorModel(sensor_spec, dt_s, sensor_seed,
                                                     truth=(self.integ.buffer, rk4.B_X, self.integ.x))
+        self._k_sample = sensor.sample
+        self._dt_us = int(round(dt_s * 1e6))          # PlantSim.t_us's factor
+        self._out = memoryview(self.integ.buffer[rk4.B_OUT:rk4.B_OUT + 8])
+        self._no_sensor, self._no_noise = np.zeros(0), np.zeros((1, N_CHANNELS))
+
+    def sample(self, out) -> None:
+        """PlantSim.sample: the sensor sample of the present state, one compiled call."""
+        k = self.step_index
+        out.step, out.t_us, out.valid, out.plant_flags = k, k * self._dt_us, self.valid_mask, self.flags
+        sm = self.sensor_model
+        b = self.integ.buffer
+        if sm is None:
+            self._k_sample(b, self._no_sensor, self._no_noise, 0, 0, 0, self.elevator_rad, self.beta_c, self.valid_mask)
+        else:
+            new = k != sm._last_step                   # SensorModel.measure: a repeated step draws nothing
+            if new:
+                sm._last_step = k
+                if sm._row >= sm._block:
+                    sm._draw_block()
+            self._k_sample(b, sm.buffer, sm._noise, sm._row, sm._count, new, self.elevator_rad, self.beta_c,
+                           self.valid_mask)
+            if new:
+                sm._row += 1
+                sm._count += 1
+        v = self._out
+        out.V_fps, out.h_ft, out.gamma_rad, out.alpha_rad = v[0], v[1], v[2], v[3]
+        out.q_radps, out.theta_rad, out.elevator_applied_rad, out.throttle_applied = v[4], v[5], v[6], v[7]
 
     def diverged(self) -> str:
         """PlantSim.diverged, from the envelope test of the last step's kernel."""

@@ -6,7 +6,8 @@ actuators.servo_rhs: the reference's bits), followed by PlantSim.diverged's enve
 1 if the new state is outside the envelope (or not finite), else 0.
 
 Buffer (float64, B_* offsets): the run's coefficients (model.Coeffs, mu, R_E, the servo's actuators.Coeffs,
-the integrator's flags and throttle limits, the envelope), then the state x (7) and the servo (2).
+the integrator's flags and throttle limits, the envelope), then the state x (7), the servo (2) and the
+sample block (8).
 """
 from __future__ import annotations
 
@@ -23,7 +24,8 @@ B_SERVO = 15
 B_IDEAL, B_HAS_SERVO, B_SUBSTEPS, B_THR_LO, B_THR_HI = 19, 20, 21, 22, 23
 B_H0, B_V0, B_LIMITS = 24, 25, 26       # limits: alpha, gamma, |h - h0|, |V - V0|, q (plant_sim.DIVERGENCE_LIMITS)
 B_X, B_SV = 31, 38
-N_BUFFER = 40
+B_OUT = 40              # the sample's values (sim_bridge.plant.kernels.sensor.sample): 6 channels, dE, throttle applied
+N_BUFFER = 48
 
 
 @PLANT.helper

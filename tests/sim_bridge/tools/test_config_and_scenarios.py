@@ -26,6 +26,8 @@ def test_paper_gains_are_the_defaults():
     ({"dsc": {"alpha1": "ten"}}, "dsc.alpha1"),
     ({"estimator": "kalman"}, "estimator"),
     ({"dsc": {"gf3": {"centres_per_dim": 2.5}}}, "dsc.gf3.centres_per_dim"),
+    ({"kernels": "fast"}, "kernels must be one of compiled, reference"),
+    ({"kernels": 1}, "kernels"),
 ])
 def test_bad_config_values_are_refused_naming_the_key(over, key):
     with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
@@ -66,6 +68,8 @@ def test_unknown_scenario_is_refused():
     ('name = "x"\n[sensors]\npreset = "noisy"\n', "sensors.preset"),
     ('name = "x"\n[fcs]\nestimator = "truth"\n[sensors]\nsuite = "air-data"\n', "sensors.suite"),
     ('name = [1\n', "cannot parse"),
+    ('name = "x"\n[fcs]\nkernels = "numba"\n', "fcs: kernels must be one of compiled, reference"),
+    ('name = "x"\n[plant]\nkernels = "C"\n', "plant.kernels must be one of compiled, reference"),
 ])
 def test_bad_scenario_files_are_refused_naming_the_key(tmp_path, text, key):
     p = tmp_path / "mine.toml"

@@ -43,13 +43,12 @@ class Twin:
     def __init__(self, ref, b: np.ndarray, banks: dict) -> None:
         self.ref, self.b = ref, b
         self.groups = groups_of(ref)
-        self._entries = []           # (group, owner getter, attr, kind, offset, size)
+        self._entries = []           # (group, owner path, attr, kind, offset, size)
         for name, size, kind, *grp in ENTRIES:
             if kind in ("p", "k") or grp[0] not in self.groups:
                 continue
             parent, attr = _path(name)
-            owner = operator.attrgetter(parent) if parent else (lambda r: r)
-            self._entries.append((grp[0], owner, attr, kind, OFF[name], size))
+            self._entries.append((grp[0], parent, attr, kind, OFF[name], size))
         self._selected: dict = {}
         self._arrays = []            # (group, array getter, offset, size)
         for bank, offs in banks.items():
@@ -57,51 +56,62 @@ class Twin:
             for arr, at in offs.items():
                 get = operator.attrgetter(f"{bank}.{arr}")
                 self._arrays.append((grp, get, at, get(ref).size))
+        self._end = max(at + size for *_, at, size in self._entries) if self._entries else 0
 
     def _select(self, groups):
-        """(entries, arrays) of `groups` (None: all), computed once per set of groups."""
+        """(owners, arrays) of `groups` (None: all), computed once per set of groups: the entries by owner
+        object (its path), so that each copy resolves an owner once."""
         sel = self._selected.get(groups)
         if sel is None:
-            sel = self._selected[groups] = (
-                [e for e in self._entries if groups is None or e[0] in groups],
-                [a for a in self._arrays if groups is None or a[0] in groups])
+            by_owner: dict = {}
+            for grp, parent, attr, kind, at, size in self._entries:
+                if groups is None or grp in groups:
+                    by_owner.setdefault(parent, []).append((attr, kind, at, size))
+            owners = [((operator.attrgetter(p) if p else (lambda r: r)), tuple(es)) for p, es in by_owner.items()]
+            sel = self._selected[groups] = (owners, [a for a in self._arrays if groups is None or a[0] in groups])
         return sel
 
     def push(self, groups=None) -> None:
-        """The reference objects' state into the buffer."""
-        r, b = self.ref, self.b
-        entries, arrays = self._select(groups)
-        for grp, owner, attr, kind, at, size in entries:
-            v = getattr(owner(r), attr)
-            if size == 1:
-                b[at] = _NONE if v is None else float(v)
-            else:
-                b[at:at + size] = v
+        """The reference objects' state into the buffer (one slice store for the scalars)."""
+        r, b, end = self.ref, self.b, self._end
+        owners, arrays = self._select(groups)
+        vals = b[:end].tolist()
+        for get, entries in owners:
+            o = get(r)
+            for attr, kind, at, size in entries:
+                v = getattr(o, attr)
+                if size == 1:
+                    vals[at] = _NONE if v is None else float(v)
+                else:
+                    vals[at:at + size] = [float(e) for e in v]
+        b[:end] = vals
         for grp, get, at, size in arrays:
             b[at:at + size] = get(r)
 
     def pull(self, groups=None) -> None:
         """The buffer into the reference objects (lists and arrays in place: others hold them)."""
         r, b = self.ref, self.b
-        entries, arrays = self._select(groups)
-        for grp, owner, attr, kind, at, size in entries:
-            o = owner(r)
-            if kind == "f":
-                setattr(o, attr, float(b[at]))
-            elif kind == "i":
-                setattr(o, attr, int(b[at]))
-            elif kind == "b":
-                setattr(o, attr, bool(b[at]))
-            elif kind == "n":
-                setattr(o, attr, None if b[at] == _NONE else int(b[at]))
-            elif kind == "T":
-                setattr(o, attr, tuple(float(v) for v in b[at:at + size]))
-            elif kind == "L":
-                getattr(o, attr)[:] = b[at:at + size].tolist()
-            elif kind == "I":
-                getattr(o, attr)[:] = [int(v) for v in b[at:at + size]]
-            else:
-                raise ValueError(f"layout kind {kind!r}")
+        owners, arrays = self._select(groups)
+        vals = b[:self._end].tolist()
+        for get, entries in owners:
+            o = get(r)
+            for attr, kind, at, size in entries:
+                if kind == "f":
+                    setattr(o, attr, vals[at])
+                elif kind == "i":
+                    setattr(o, attr, int(vals[at]))
+                elif kind == "b":
+                    setattr(o, attr, vals[at] != 0.0)
+                elif kind == "n":
+                    setattr(o, attr, None if vals[at] == _NONE else int(vals[at]))
+                elif kind == "T":
+                    setattr(o, attr, tuple(vals[at:at + size]))
+                elif kind == "L":
+                    getattr(o, attr)[:] = vals[at:at + size]
+                elif kind == "I":
+                    getattr(o, attr)[:] = [int(v) for v in vals[at:at + size]]
+                else:
+                    raise ValueError(f"layout kind {kind!r}")
         for grp, get, at, size in arrays:
             np.copyto(get(r), b[at:at + size])
 

@@ -12,8 +12,8 @@ inf / nan like numpy instead of raising inside a control cycle).
 
 The cache. numba keys a cached function on its own file only: an edited helper in another file would
 leave its callers' cached machine code stale. So every set caches under a folder named by the SHA-256
-of all the package's .py files (`digest`): any edit gives a fresh folder, and `prune()` removes the
-others. The folder is in the package's __pycache__ (the worktree's own), or under ~/.cache/hsv-hil if
+of all the package's .py files and of the files outside it its kernels compile in (`extra_sources`:
+the law's signal order): any edit gives a fresh folder, and `prune()` removes the others. The folder is in the package's __pycache__ (the worktree's own), or under ~/.cache/hsv-hil if
 that is not writable; NUMBA_CACHE_DIR, if set, is used as the root instead.
 """
 from __future__ import annotations
@@ -33,13 +33,14 @@ from numba.core import event
 JIT_OPTIONS = {"fastmath": False, "error_model": "numpy"}   # njit: nopython
 
 
-def source_digest(package_dir: Path) -> str:
-    """SHA-256 (hex, first 16) of every .py file under package_dir, names and contents, sorted."""
+def source_digest(package_dir: Path, extra: tuple = ()) -> str:
+    """SHA-256 (hex, first 16) of every .py file under package_dir and of the `extra` files (sources
+    outside the package that its kernels compile in), names and contents."""
     h = hashlib.sha256()
-    for p in sorted(package_dir.rglob("*.py")):
-        if "__pycache__" in p.parts:
-            continue
-        h.update(p.relative_to(package_dir).as_posix().encode())
+    files = sorted(p for p in package_dir.rglob("*.py") if "__pycache__" not in p.parts)
+    for p in files + [Path(e) for e in extra]:
+        name = p.relative_to(package_dir).as_posix() if p.is_relative_to(package_dir) else p.name
+        h.update(name.encode())
         h.update(p.read_bytes())
     return h.hexdigest()[:16]
 
@@ -90,14 +91,14 @@ def _no_blas_probe():
 class KernelSet:
     """The compiled kernels of one package; see the module docstring."""
 
-    def __init__(self, name: str, package_dir: Path, modules: tuple[str, ...]) -> None:
+    def __init__(self, name: str, package_dir: Path, modules: tuple[str, ...], extra_sources: tuple = ()) -> None:
         self.name = name
         self.modules = modules      # the kernel modules (importing them compiles or loads their kernels)
         self.loaded_s: float | None = None
         self.load_line: str | None = None
         self._loaded: set[str] = set()
         self.package_dir = Path(package_dir)
-        self.digest = source_digest(self.package_dir)
+        self.digest = source_digest(self.package_dir, tuple(extra_sources))
         self.root = cache_root(self.package_dir)
         self.cache_dir = self.root / self.digest
         self.kernels: dict[str, tuple[object, int]] = {}   # name -> (dispatcher, signatures declared)

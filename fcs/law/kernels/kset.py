@@ -15,7 +15,9 @@ CYCLE = ("fcs.law.kernels.cycle",)          # the control cycle (every configura
 UKF = ("fcs.law.kernels.ukf_model",)        # filterpy's fx and hx (the UKF's 50 Hz correction)
 BENCH = ("fcs.law.kernels.parts",)          # single blocks as entry points, for `hsv bench`
 FLIGHT = CYCLE + UKF                        # what any configuration may fly (a campaign's workers)
-LAW = KernelSet("law", Path(__file__).parent, CYCLE + UKF + BENCH)
+# fcs/law/signals.py: its signal order is compiled into the cycle (layout.SIGNALS)
+LAW = KernelSet("law", Path(__file__).parent, CYCLE + UKF + BENCH,
+                extra_sources=(Path(__file__).parent.parent / "signals.py",))
 warm_up = LAW.warm_up
 
 

@@ -95,6 +95,17 @@ def refusal(sc, args) -> str | None:
     return None
 
 
+def load_kernels(sc) -> None:
+    """The compiled kernels this in-process run flies, loaded before its loop, one line each (as the
+    fcs and sim-bridge processes do)."""
+    if sc.fcs.kernels == "compiled":
+        from fcs.law.kernels.kset import LAW, modules_for
+        print(LAW.load_for_process(modules_for(sc.fcs)))
+    if sc.plant_kernels == "compiled":
+        from sim_bridge.plant.kernels.kset import PLANT
+        print(PLANT.load_for_process())
+
+
 def logs_placeholder() -> str:
     return os.path.join("logs", "RUN")
 
@@ -115,6 +126,7 @@ def main(args) -> int:
         return EXIT_BAD_INPUT
     write_resolved_scenario(args.scenario, run_dir / "scenario.toml", **overrides(args))
     if args.mode == "inprocess":
+        load_kernels(sc)
         result = run_inprocess(sc)
         return finish(sc, result, run_dir, not args.no_plots)
     return run_two_process(sc, args, run_dir)

@@ -87,10 +87,15 @@ def test_an_edit_anywhere_in_a_kernel_package_moves_its_cache(tmp_path):
     assert source_digest(tmp_path) != before
     s = KernelSet("t", tmp_path, ())
     assert s.cache_dir.name == source_digest(tmp_path)
+    outside = tmp_path.parent / f"{tmp_path.name}-signals.py"     # a source outside the package it compiles in
+    outside.write_text("order = 1\n")
+    with_extra = source_digest(tmp_path, (outside,))
+    outside.write_text("order = 2\n")
+    assert source_digest(tmp_path, (outside,)) != with_extra
 
 
 @pytest.mark.parametrize("kset", [LAW, PLANT], ids=["law", "plant"])
 def test_the_kernels_are_cached_under_their_sources_digest(kset):
     kset.warm_up()
-    assert kset.cache_dir.name == source_digest(kset.package_dir)
+    assert kset.cache_dir.name == kset.digest
     assert any(kset.cache_dir.rglob("*.nbi")), "no index of cached kernels"

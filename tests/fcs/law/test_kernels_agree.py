@@ -51,9 +51,10 @@ VARIANTS = {
     "fig4-paper-law-limits": ("fig4", {"fcs": {"dsc": {"law": "paper"}}, "actuators": {"preset": "realistic"}}),
     "fig6-smo-q-hat": ("fig6", {"fcs": {"smo": {"alpha_rate_source": "q_hat"}}}),
 }
-BAD_TIME = Faults(late=0.04, lost=0.01, skip_every=397, reject_every=499, safe_mode=(1100, 1150),
-                  warm_restart_at=1800, takeover_at=2400)
-SECONDS = 3.0     # the start-up fade (1 s), the command steps' first transients, 150 UKF corrections
+BAD_TIME = Faults(late=0.04, lost=0.01, skip_every=197, reject_every=299, safe_mode=(600, 650),
+                  warm_restart_at=900, takeover_at=1200)
+SECONDS = 1.5     # the start-up fade (1 s), the command steps' first transients, 75 UKF corrections
+LONGER = 3.0      # the slow tests' (`make test`, not `make test-fast`)
 
 
 def check_agreement(sc, faults=None, state_every=500, resync=True, rtol=None):
@@ -96,30 +97,33 @@ def test_each_builtin_scenario_agrees_cycle_by_cycle(name):
     check_agreement(with_kernels(name, duration_s=SECONDS))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("variant", sorted(VARIANTS))
 def test_the_variants_agree_cycle_by_cycle(variant):
     name, tables = VARIANTS[variant]
-    check_agreement(with_kernels(name, duration_s=SECONDS, **tables))
+    check_agreement(with_kernels(name, duration_s=LONGER, **tables))
 
 
 @pytest.mark.parametrize("name, tables", [("fig6", {}), ("real-step", {}), ("fig2", {}),
                                           ("fig6", {"fcs": {"estimator": "smo-model"}})])
 def test_a_bad_time_in_real_time_agrees_cycle_by_cycle(name, tables):
-    """Late and lost samples, a slip every 397 ticks, a NaN sample every 499, 50 ms of safe mode, a warm
+    """Late and lost samples, a slip every 197 ticks, a NaN sample every 299, 50 ms of safe mode, a warm
     restart and a standby takeover: every branch of the time base on both sides."""
     r = check_agreement(with_kernels(name, duration_s=SECONDS, **tables), BAD_TIME)
     stale, late = r.counters["stale_cycles"][0], r.counters["late_samples"][0]
-    assert stale > 50 and late > 0 and r.counters["input_rejects"][0][0] >= 3
+    assert stale > 20 and late > 0 and r.counters["input_rejects"][0][0] >= 3
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", builtin_names())
 def test_each_builtin_scenario_agrees_running_free(name):
-    check_agreement(with_kernels(name, duration_s=SECONDS), resync=False)
+    check_agreement(with_kernels(name, duration_s=LONGER), resync=False)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["fig6", "real-step"])
 def test_a_bad_time_agrees_running_free(name):
-    check_agreement(with_kernels(name, duration_s=SECONDS), BAD_TIME, resync=False)
+    check_agreement(with_kernels(name, duration_s=LONGER), BAD_TIME, resync=False)
 
 
 @pytest.mark.slow

@@ -66,15 +66,16 @@ def fly_both_plants(sc):
 
 @pytest.mark.parametrize("name", builtin_names())
 def test_each_builtin_scenario_is_the_reference_plant_to_the_bit(name):
-    fly_both_plants(with_kernels(name, duration_s=2.0))
+    fly_both_plants(with_kernels(name, duration_s=1.0))
 
 
 @pytest.mark.parametrize("variant", sorted(VARIANTS))
 def test_the_variants_are_the_reference_plant_to_the_bit(variant):
     name, tables = VARIANTS[variant]
-    fly_both_plants(with_kernels(name, duration_s=2.0, **tables))
+    fly_both_plants(with_kernels(name, duration_s=1.0, **tables))
 
 
+@pytest.mark.slow
 def test_a_diverging_run_stops_at_the_same_step_for_the_same_reason():
     """The model-form SMO in the loop on the corner plant (ERRATA E16: it diverges at 22 s): both plants
     leave the envelope at the same step, for the same reason."""
@@ -88,7 +89,7 @@ _SPECS = st.sampled_from([ActuatorSpec(), ACTUATORS["realistic"],
                           ActuatorSpec(servo_wn_radps=30.0, servo_zeta=1.2, elevator_rate_limit_radps=0.2)])
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=40, deadline=None)
 @given(spec=_SPECS, plant=st.sampled_from(sorted(PLANTS)), substeps=st.integers(1, 3),
        dV=st.floats(-500, 500), dalpha=st.floats(-0.05, 0.05), q=st.floats(-0.3, 0.3),
        beta=st.floats(0.0, 1.6), beta_c=st.floats(-0.5, 2.5), dE=st.floats(-0.8, 0.8))

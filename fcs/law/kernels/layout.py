@@ -122,6 +122,7 @@ RC_UKF_RESET = 3     # as RC_OK, and the UKF re-initialised its mean: Python res
 
 # A bank descriptor (at p.dsc_bank / p.smo_bank): its sizes, the state offsets of its arrays, then per
 # network: dims, centres per dim, first input column, first row, 1/(2 sigma^2), 1/(sqrt(2 pi) sigma),
-# dt * gain, 1 - dt * gain * leakage, offset of the grid's axis values.
+# dt * gain, 1 - dt * gain * leakage, offset of the grid's axis values, the axis spacing D and
+# exp(-2 D^2 / (2 sigma^2)) (fcs.law.kernels.rbf's recurrence).
 BANK_HEAD = 8        # n_nets, n_rows, n_inputs, x, xi, theta, out, s (offsets)
-BANK_NET = 9
+BANK_NET = 11

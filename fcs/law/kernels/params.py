@@ -44,9 +44,11 @@ def _put_bank(buf: np.ndarray, at: int, bank) -> dict:
         m = c.centres_per_dim
         axis = np.linspace(c.lo, c.hi, m) if m > 1 else np.array([(c.lo + c.hi) / 2])   # rbf.grid_centres
         buf[axis_at:axis_at + m] = axis
+        inv2s2 = 1.0 / (2.0 * c.sigma ** 2)
+        spacing = float(axis[1] - axis[0]) if m > 1 else 0.0
         buf[at + BANK_HEAD + BANK_NET * k:at + BANK_HEAD + BANK_NET * (k + 1)] = (
-            c.dims, m, col, row, 1.0 / (2.0 * c.sigma ** 2), 1.0 / (math.sqrt(2.0 * math.pi) * c.sigma),
-            bank._dt_gain[row], bank._decay[row], axis_at)
+            c.dims, m, col, row, inv2s2, 1.0 / (math.sqrt(2.0 * math.pi) * c.sigma),
+            bank._dt_gain[row], bank._decay[row], axis_at, spacing, math.exp(-2.0 * spacing * spacing * inv2s2))
         row += net.size
         col += c.dims
         axis_at += 2 * m

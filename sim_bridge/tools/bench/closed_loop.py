@@ -95,7 +95,7 @@ def format_bench(r: dict) -> str:
         return f"  {name:24s} p50 {d['p50']:8.2f} us   p99 {d['p99']:8.2f} us   max {d['max']:9.2f} us"
 
     from sim_bridge.tools.bench.kernels import format_kernels
-    lines = ["hsv bench", *format_kernels(r, r["scipy_baseline_x_realtime"]),
+    lines = ["hsv bench", *format_kernels(r),
              f"  {'in-process loop (fig6)':24s} {r['inprocess_x_realtime']:8.1f} x real time",
              f"  {'scipy solve_ivp baseline':24s} {r['scipy_baseline_x_realtime']:8.2f} x real time "
              f"(ratio {r['inprocess_vs_scipy_ratio']:.0f}x)"]

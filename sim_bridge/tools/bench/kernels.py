@@ -11,8 +11,10 @@ both see the same machine (`steps` cycles each, the first 1000 left out):
     parts.ukf_step), and the UKF correction: the flight computer's 50 Hz estimator task (filterpy with
     Python or compiled fx / hx), on real-step;
   - plant step: PlantSim.advance (RK4, servo), real-step.
-Whole runs, x real time: fig6 in process (both modes), its ratio to the scipy baseline of the same run
-(closed_loop.scipy_baseline), and real-step in process (UKF, realistic sensors and actuators).
+Whole runs, x real time: fig6 in process (both modes), its ratio to the scipy baseline
+(closed_loop.scipy_baseline), and real-step in process (UKF, realistic sensors and actuators): the
+three interleaved three times and the best of each kept, so that a slow phase of the host (up to 2x
+within minutes) does not fall on one of them alone.
 `profile`: where an in-process fig6 step goes with the compiled kernels: the law's cycle, the plant's
 kernel calls, the rest (executive, nodes, the in-memory link's wire emulation, recording).
 """
@@ -26,6 +28,7 @@ from fcs.icd.wire_units import quantise_command, quantise_sensor
 from fcs.law.flight_computer import make_flight_computer
 from fcs.law.records import ActuatorCommand, SensorSample
 from sim_bridge.plant.plant_sim import make_plant
+from sim_bridge.tools.bench.closed_loop import scipy_baseline
 from sim_bridge.tools.closed_loop import run_inprocess
 from sim_bridge.tools.scenario import load_scenario_with
 
@@ -243,18 +246,29 @@ def run_kernel_bench(steps: int = 20000, loop_seconds: float = 20.0) -> dict:
         out["kernels"][m] = {"controller_step_us": _pct(p["fc"]), "controller_step_limit_aware_us": _pct(p["la"]),
                              "smo_step_us": _pct(p["smo"]), "ukf_step_us": _pct(ukf[m]),
                              "ukf_correction_us": _pct(p["task"]), "plant_step_us": _pct(p["plant"])}
+    whole = {(m, key): [] for m in MODES for key in ("fig6_x_realtime", "real_step_x_realtime")}
+    scipy_x = []
+    seconds = max(2.0, loop_seconds / 3)
+    for _ in range(3):              # interleaved, the best of three: the host's slow phases left out alike
+        scipy_x.append(scipy_baseline(min(2.0, seconds)))
+        for m in MODES:
+            whole[(m, "fig6_x_realtime")].append(_x_realtime(load_scenario_with("fig6", m, duration_s=seconds)))
+            whole[(m, "real_step_x_realtime")].append(
+                _x_realtime(load_scenario_with("real-step", m, duration_s=seconds)))
     for m in MODES:
         k = out["kernels"][m]
         k["limit_aware_vs_paper_median"] = round(k["controller_step_limit_aware_us"]["p50"]
                                                  / k["controller_step_us"]["p50"], 2)
-        k["fig6_x_realtime"] = round(_x_realtime(load_scenario_with("fig6", m, duration_s=loop_seconds)), 2)
-        k["real_step_x_realtime"] = round(_x_realtime(load_scenario_with("real-step", m, duration_s=loop_seconds)), 2)
+        for key in ("fig6_x_realtime", "real_step_x_realtime"):
+            k[key] = round(max(whole[(m, key)]), 2)
+        k["fig6_vs_scipy"] = round(k["fig6_x_realtime"] / max(scipy_x), 1)
+    out["kernels"]["scipy_baseline_x_realtime"] = round(max(scipy_x), 3)
     out["kernels"]["profile_fig6_compiled"] = profile_inprocess(min(loop_seconds, 10.0))
     return out
 
 
-def format_kernels(r: dict, scipy_x: float | None = None) -> list[str]:
-    """The side-by-side table of run_kernel_bench's figures (scipy_x: the baseline of the same run)."""
+def format_kernels(r: dict) -> list[str]:
+    """The side-by-side table of run_kernel_bench's figures."""
     k = r["kernels"]
     ref, cmp = k["reference"], k["compiled"]
     lines = [f"  {'kernels, per step':30s} {'reference p50 / p99':>22s}   {'compiled p50 / p99':>22s}   speed-up"]
@@ -270,8 +284,9 @@ def format_kernels(r: dict, scipy_x: float | None = None) -> list[str]:
                  f"{cmp['limit_aware_vs_paper_median']:18.2f}x")
     for label, key in (("fig6 in process", "fig6_x_realtime"), ("real-step in process", "real_step_x_realtime")):
         extra = ""
-        if scipy_x and key == "fig6_x_realtime":
-            extra = f"   ({ref[key] / scipy_x:.1f}x and {cmp[key] / scipy_x:.1f}x the scipy baseline)"
+        if key == "fig6_x_realtime":
+            extra = (f"   ({ref['fig6_vs_scipy']:.1f}x and {cmp['fig6_vs_scipy']:.1f}x the scipy baseline's "
+                     f"{k['scipy_baseline_x_realtime']:.2f}x)")
         lines.append(f"  {label:30s} {ref[key]:14.1f} x real time  {cmp[key]:14.1f} x real time{extra}")
     p = k["profile_fig6_compiled"]
     lines.append(f"  {'fig6 step, compiled':30s} {p['step_us']:.2f} us = law cycle {p['law_us']:.2f} + plant "

@@ -2,16 +2,16 @@
 
 Lockstep (PX4-style: the flight computer's clock is the sample time): speak first, then one executive
 cycle per new sample, tick = the sample's step; a resent sample is answered by the link; after the
-last step, linger to answer resends until the plant says the run is over. Real time: the executive's
-ticker on CLOCK_MONOTONIC, phase-locked to the plant's sample grid (fcs.app.pacer).
+last step, linger to answer resends until the plant says the run is over. Real time: the executive runs on
+the sample pacer (fcs.app.pacer): each cycle starts when its sample arrives, or at its deadline on this
+process's own grid.
 """
 from __future__ import annotations
 
 import time
 
-from fcs.app.pacer import Pacer
-from fcs.runtime.executive.clock import MonotonicClock, monotonic_ns
-from fcs.runtime.executive.ticker import Ticker
+from fcs.app.pacer import SamplePacer
+from fcs.runtime.executive.clock import monotonic_ns
 
 
 class PlantSilent(RuntimeError):
@@ -63,14 +63,11 @@ def _linger(link, stop, seconds: float = 1.0) -> None:
             link.handle(n)
 
 
-def run_realtime(node, link, stop, opts, pacer: Pacer) -> None:
-    """Run on the ticker, phase-locked by `pacer`, until the run ends."""
-    period_ns = node.exec.period_ns
-    link.on_sample = pacer.on_sample
+def run_realtime(node, link, stop, opts, pacer: SamplePacer) -> None:
+    """Run on the sample pacer until the run ends."""
     hello_until_first_sample(link, stop, opts.idle_timeout_s, opts.plant_port)
-    ticker = Ticker(period_ns, MonotonicClock(), int(opts.spin_margin_us * 1000))
-    node.exec.ticker = ticker
-    pacer.start(ticker)
+    node.exec.ticker = pacer
+    pacer.start()
     n_steps = node.m.n_steps
     idle_ns = opts.idle_timeout_s * 1e9
 

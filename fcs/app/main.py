@@ -22,7 +22,7 @@ from fcs.app.checkpoint import CheckpointError, CheckpointWriter, read_checkpoin
 from fcs.app.loops import PlantSilent, run_lockstep, run_realtime
 from fcs.app.node import FCS_TASKS, FcsNode
 from fcs.app.options import FcsOptions, StartupError, parse_options
-from fcs.app.pacer import Pacer
+from fcs.app.pacer import SamplePacer
 from fcs.app.parameters import parameter_list
 from fcs.app.plant_link import PlantLink
 from fcs.app.startup import StartupMarks
@@ -33,6 +33,7 @@ from fcs.law.config import ConfigError, load_config, ukf_correction_period_steps
 from fcs.law.mission import Mission, load_mission
 from fcs.law.values import ScenarioError, read_toml
 from fcs.runtime.executive import realtime as rt
+from fcs.runtime.executive.steal import StealMeter, format_steal
 from fcs.runtime.executive.clock import MonotonicClock, monotonic_ns
 from fcs.runtime.executive.perf_io import save_perf
 from fcs.runtime.executive.schedule import ScheduleError, task_table, validate_schedule
@@ -201,9 +202,11 @@ def _start_telemetry(node: FcsNode, link: PlantLink, opts: FcsOptions, stop: Sto
 
 def _fly(node: FcsNode, link: PlantLink, opts: FcsOptions, stop: StopFlag, log, marks: StartupMarks) -> int:
     """Run the loop the options ask for; write the history, perf and summary whatever happens."""
-    prio = apply_realtime_settings(opts, log)
+    rt_status = apply_realtime_settings(opts, log)
+    steal = StealMeter().start()
     tlm_start = _start_telemetry(node, link, opts, stop, log) if node.tlm is not None else None
-    pacer = Pacer(node.exec.period_ns, opts.phase_us, link.sample) if opts.mode == "realtime" else None
+    pacer = (SamplePacer(node.exec.period_ns, opts.phase_us, link, node.exec.perf, node.phases,
+                         int(opts.spin_margin_us * 1000)) if opts.mode == "realtime" else None)
     code, reason = EXIT_OK, "done"
     try:
         with rt.LoopGc():
@@ -217,8 +220,6 @@ def _fly(node: FcsNode, link: PlantLink, opts: FcsOptions, stop: StopFlag, log, 
     finally:
         if stop.signal_name:
             reason = f"stopped by {stop.signal_name}"
-        if prio is not None:
-            rt.restore_priority(prio)
         if node.ckpt is not None:
             node.ckpt.close()
         if node.tlm is not None:
@@ -234,7 +235,8 @@ def _fly(node: FcsNode, link: PlantLink, opts: FcsOptions, stop: StopFlag, log, 
         link.replay.close()        # the newest timestamps, for the next process with this key
         summary = {"mode": opts.mode, **node.summary(), **link.summary(),
                    **(pacer.summary() if pacer is not None else {}), "startup": marks.summary(),
-                   "exit_reason": reason}
+                   "realtime_policy": rt_status.summary() if rt_status is not None else None,
+                   "host_steal": steal.stop(), "exit_reason": reason}
         link.close()
         if node.lane is not None:
             node.lane.close()
@@ -247,7 +249,8 @@ def _fly(node: FcsNode, link: PlantLink, opts: FcsOptions, stop: StopFlag, log, 
     log(f"{reason}: last step {summary['last_step']}, {ex['cycles_run']} cycles, overruns {ex['overruns']}, "
         f"slips {ex['slips']}, late samples {ex['late_samples']}, duplicates answered "
         f"{summary['duplicates_answered']}, safe-mode entries {summary['safe_mode_entries']}, "
-        f"link rejects {summary['link_rejects']}")
+        f"link rejects {summary['link_rejects']}"
+        + (f", stale cycles {summary['stale_ticks']}, {format_steal(summary['host_steal'])}" if pacer else ""))
     return code
 
 

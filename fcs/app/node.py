@@ -10,10 +10,16 @@ start-up by fcs.runtime.executive.schedule; a task whose feature is off is not i
   estimator     the estimator's  the UKF's filterpy correction (only with a slow estimator task)
   telemetry     --telemetry-rate one row of signals into the shared-memory ring
   link          10 Hz            datagram rates, new rejects and estimator resets -> events
-  housekeeping  1 Hz             HEARTBEAT, TIMESYNC, HSV_LINK_STATUS, executive events -> log, gc
+  heartbeat     1 Hz             HEARTBEAT and a TIMESYNC request                            } housekeeping:
+  link_status   1 Hz             HSV_LINK_STATUS and the next PARAM_VALUE                    } one rate group,
+  link_watch    1 Hz             flood watch (/proc/net/udp), replay state to its writer     } each part in a
+  events        1 Hz             executive events -> log lines and telemetry events          } slot of its own
+  gc            1 Hz             the objects made since gc.freeze() collected                }
   checkpoint    1 Hz             adaptive state to the checkpoint writer thread
   lane          50 Hz            one lane of a redundant pair (fcs.app.standby): HSV_LANE_STATUS to the plant
   cross_channel 10 Hz            ... and the active lane's state to the standby over the cross-channel link
+Every slow task has its own offset (no two share a tick, none shares the control task's code); a slow task
+whose tick is skipped runs on the first tick after (fcs.runtime.executive.executive).
 
 Safe mode (real time): no valid sample for `sensor_timeout_ms`, a stall of this process longer than
 that, or a sample older than that for its tick (fcs.app.watchdog) -> hold the last commands, adaptation
@@ -31,15 +37,20 @@ from fcs.law.mission import Mission
 from fcs.runtime.executive import events as exec_events
 from fcs.runtime.executive.executive import Executive
 from fcs.runtime.executive.perf import C_LATE_SAMPLES
+from fcs.runtime.executive.phases import M_LAW_DONE, M_RECORDED, M_SENT, M_TASK_START, M_WATCHED, fcs_phase_ring
 from fcs.runtime.executive.realtime import collect_since_freeze
 from fcs.runtime.executive.schedule import LOOP_RATE, TaskRow, task_table
 
 FCS_TASKS = (
     TaskRow("control", LOOP_RATE, 0, "control_budget_us"),
     TaskRow("estimator", "estimator_rate_hz", 5, "estimator_budget_us", needs="estimator"),
-    TaskRow("telemetry", "telemetry_rate_hz", 0, 100.0, needs="telemetry"),
+    TaskRow("telemetry", "telemetry_rate_hz", 9, 100.0, needs="telemetry"),
     TaskRow("link", 10, 3, 200.0, needs="link"),
-    TaskRow("housekeeping", 1, 7, 600.0, needs="link"),
+    TaskRow("heartbeat", 1, 7, 200.0, needs="link"),
+    TaskRow("link_status", 1, 107, 200.0, needs="link"),
+    TaskRow("link_watch", 1, 207, 300.0, needs="link"),
+    TaskRow("events", 1, 307, 300.0, needs="link"),
+    TaskRow("gc", 1, 407, 300.0, needs="link"),
     TaskRow("checkpoint", 1, 500, 600.0, needs="checkpoint"),
     TaskRow("lane", 50, 13, 100.0, needs="lane"),
     TaskRow("cross_channel", "xch_rate_hz", 17, 400.0, needs="cross_channel"),
@@ -61,12 +72,20 @@ EV_FLOOD_END = 20
 class FcsStatus:
     """The node's own status, read by name (telemetry): last cycle's timing and the link's figures."""
 
-    __slots__ = ("period_error_us", "compute_us", "_node")
+    __slots__ = ("period_error_us", "_node")
 
     def __init__(self, node: "FcsNode") -> None:
         self.period_error_us = 0.0
-        self.compute_us = 0.0
         self._node = node
+
+    @property
+    def compute_us(self) -> float:
+        """The present cycle's control task so far [us] (real time; its phase marks), else 0."""
+        ring = self._node.phases
+        if ring is None:
+            return 0.0
+        raw, j = ring.raw, ring.j
+        return float(raw[j + M_SENT] - raw[j + M_TASK_START]) / 1000.0
 
     overruns = property(lambda self: self._node.exec.perf.task_overruns_total)
     late_samples = property(lambda self: self._node.exec.perf.counter(C_LATE_SAMPLES))
@@ -127,12 +146,15 @@ class FcsNode:
                   "xch_rate_hz": lane.xch_rate_hz if lane is not None else 0.0,
                   "control_budget_us": 300.0, "estimator_budget_us": 650.0, **(budgets or {})}
         self.tasks = task_table(FCS_TASKS, self.rate_hz, values, feats)
-        callbacks = {"control": self._control, "estimator": self.fc.estimator_task, "link": self._link,
-                     "housekeeping": self._housekeeping, "checkpoint": self._checkpoint,
-                     "telemetry": self.tlm.task if self.tlm is not None else None, **lane_tasks}
+        callbacks = {"control": self._control_rt if realtime else self._control, "estimator": self.fc.estimator_task,
+                     "link": self._link, "heartbeat": self._heartbeat, "link_status": self._link_status,
+                     "link_watch": self._link_watch, "events": self._exec_events, "gc": collect_since_freeze,
+                     "checkpoint": self._checkpoint, "telemetry": self.tlm.task if self.tlm is not None else None,
+                     **lane_tasks}
         self.exec = Executive(self.rate_hz, self.tasks, {t.name: callbacks[t.name] for t in self.tasks}, clock)
         self._events = self.tlm if self.tlm is not None else _Quiet()
         self.watchdog = CycleWatchdog(self.exec.period_ns, self.sensor_timeout_ns) if realtime else None
+        self.phases = fcs_phase_ring() if realtime else None    # where a real-time cycle's time goes
 
     # -- the cycle ----------------------------------------------------------------------------------
     def cycle(self, tick: int) -> bool:
@@ -146,40 +168,40 @@ class FcsNode:
 
     # -- tasks --------------------------------------------------------------------------------------
     def _control(self, tick: int, now_ns: int) -> None:
-        """The control task. Lockstep / in process: one cycle per sample, at the sample's step. Real
-        time: every tick (the plant's step, the pacer locks the ticker to its grid) runs the law on the
-        newest sample there is, fresh or already used (fcs.law.flight_computer: time base); only
-        before the first sample and in safe mode is there no cycle."""
+        """The control task in lockstep and in process: one cycle per sample, at the sample's step."""
+        link = self.link
+        if link.have_new:
+            link.have_new = False
+            self._step(link.sample, link.sample.step)
+
+    def _control_rt(self, tick: int, now_ns: int) -> None:
+        """The control task in real time. The pacer (fcs.app.pacer) started this cycle when its sample
+        arrived (tick = the sample's step) or at its deadline without it (tick ahead of the newest sample:
+        a stale cycle, which runs the law on the newest data there is: fcs.law.flight_computer, time
+        base); only before the first sample and in safe mode is there no law cycle. Each phase's end is
+        marked in the phase ring."""
+        ring = self.phases
+        row, j = ring.row, ring.j
+        row[j + M_TASK_START] = now_ns
         ticker = self.exec.ticker
         if ticker is not None:
             self.status.period_error_us = (now_ns - ticker.deadline_ns) / 1000.0
         link = self.link
-        if self.realtime:
-            link.drain()
-            self._watch(tick, now_ns)
-            s = link.sample
-            if s.step < tick:
-                self.exec.perf.note_late_sample()  # the sample for this tick is not here (yet)
-            elif s.step > tick:
-                # this cycle woke so late that the plant's next sample is already here: the cycle is for
-                # that step (the vehicle's time; a law run 1 ms off its sample's time puts V sin(gamma) x
-                # 1 ms into the SMO's h~, half a foot in a climb), and the tick it reaches is not run twice
-                tick = s.step
-            if tick <= self.last_step_done:
-                pass                               # its step has had its cycle
-            elif link.have_new:
+        self._watch(tick, now_ns)
+        t = self.exec.clock.now_ns()
+        row[j + M_WATCHED] = t
+        if tick > self.last_step_done:
+            if link.have_new:
                 link.have_new = False
-                self._step(s, tick)
-            else:
-                self._watch_sensor_silence(now_ns)
-                if not self.fc.safe_mode and self.last_step_done >= 0:
-                    self._step(s, tick)            # a cycle on the newest data (its successor is late)
-        elif link.have_new:
-            link.have_new = False
-            self._step(link.sample, link.sample.step)
-        self.status.compute_us = (self.exec.clock.now_ns() - now_ns) / 1000.0
+                self._step(link.sample, tick, row, j)
+                return
+            self._watch_sensor_silence(now_ns)
+            if not self.fc.safe_mode and self.last_step_done >= 0:
+                self._step(link.sample, tick, row, j)    # a stale cycle on the newest data
+                return
+        row[j + M_LAW_DONE] = row[j + M_RECORDED] = row[j + M_SENT] = t
 
-    def _step(self, s, tick: int) -> None:
+    def _step(self, s, tick: int, row=None, j: int = 0) -> None:
         fc = self.fc
         if fc.safe_mode:
             fc.leave_safe_mode(s)
@@ -189,10 +211,17 @@ class FcsNode:
         if self.lane is not None:
             self.lane.before_step(s, tick)     # the other lane's state (standby), the replay ring
         cmd = fc.step(s, tick)
+        now = self.exec.clock.now_ns
+        if row is not None:
+            row[j + M_LAW_DONE] = now()
         self.rec.record(tick, fc.signals)
+        if row is not None:
+            row[j + M_RECORDED] = now()
         if self._command_is_current():
             self.link.send_command(cmd)
         self.last_step_done = tick
+        if row is not None:
+            row[j + M_SENT] = now()
 
     # -- watchdogs (real time; fcs.app.watchdog) ----------------------------------------------------
     def _watch(self, tick: int, now_ns: int) -> None:
@@ -236,15 +265,23 @@ class FcsNode:
             self.estimator_resets += 1
             self._events.event(EV_ESTIMATOR_RESET, self.estimator_resets)
 
-    def _housekeeping(self, tick: int, now_ns: int) -> None:
-        self._flood_verdict(self.link.housekeeping(self.fc.safe_mode, now_ns))
+    # -- the housekeeping rate group: one part per 1 Hz slot ------------------------------------------
+    def _heartbeat(self, tick: int, now_ns: int) -> None:
+        self.link.beat(self.fc.safe_mode)
+
+    def _link_status(self, tick: int, now_ns: int) -> None:
+        self.link.report(now_ns)
+
+    def _link_watch(self, tick: int, now_ns: int) -> None:
+        self._flood_verdict(self.link.watch())
+
+    def _exec_events(self, tick: int, now_ns: int) -> None:
         for e in self.exec.events.drain():
             self.log(self.exec.format_event(e))
             if e.code == exec_events.EV_TASK_OVERRUN:
                 self._events.event(EV_TASK_OVERRUN, e.value)
             elif e.code == exec_events.EV_SLIP:
                 self._events.event(EV_SLIP, e.value)
-        collect_since_freeze(tick, now_ns)
 
     def _flood_verdict(self, verdict) -> None:
         """The flood watch's verdict (fcs.icd.flood) -> event and log line (1 Hz, throttled there)."""
@@ -278,6 +315,7 @@ class FcsNode:
             "watchdog": self.watchdog.summary() if self.watchdog is not None else None,
             "achieved_rate_hz": round(ex["cycles_run"] / ex["span_s"], 2) if ex["span_s"] else None,
             "executive": ex,
+            "phases_us": self.phases.summary() if self.phases is not None else None,
             "telemetry": self.tlm.rec.summary() if self.tlm is not None else None,
             "checkpoint": self.ckpt.summary() if self.ckpt is not None else None,
             "resumed_from_step": self.resumed_from_step,

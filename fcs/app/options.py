@@ -24,8 +24,9 @@ class FcsOptions(CommonOptions):
     estimator_budget_us: float = 650.0
     sensor_timeout_ms: float = 20.0
     idle_timeout_s: float = 10.0
-    phase_us: float = 250.0
-    spin_margin_us: float = 1000.0
+    phase_us: float = 400.0
+    spin_margin_us: float = 0.0
+    rt_priority: int = 60
     resume: str | None = None
     no_checkpoint: bool = False
     no_blueprint: bool = False
@@ -33,7 +34,7 @@ class FcsOptions(CommonOptions):
     cross_channel_port: int = 0
     cross_channel_bind_port: int = 0
     xch_rate_hz: float = 10.0
-    standby_spin_margin_us: float = 300.0
+    standby_spin_margin_us: float = 0.0
 
     @property
     def lane(self) -> int:
@@ -61,9 +62,9 @@ def build_parser(description: str = "") -> argparse.ArgumentParser:
     p.add_argument("--scenario", required=True,
                    help="scenario TOML path (e.g. sim_bridge/scenarios/fig6.toml): the flight computer reads "
                         "its commands, gains and estimator from it")
-    add_common_arguments(p, peer="plant", rrd_name="fcs.rrd", spin_margin_us=1000.0,
-                         spin_note=": the whole period, the flight computer owns a core as on a HIL rig; "
-                                   "a smaller margin shares the CPU but wakes on cold caches")
+    add_common_arguments(p, peer="plant", rrd_name="fcs.rrd", spin_margin_us=0.0, rt_priority=60,
+                         spin_note=": the flight computer waits for its sample in ppoll, woken by its arrival; "
+                                   "a margin polls without sleeping for the last part of the wait to the deadline")
     p.add_argument("--config", help="TOML of gain overrides (same keys as the scenario's [fcs] table), applied last")
     p.add_argument("--plant-port", type=int, default=14600, help="the plant's UDP port on 127.0.0.1 (default 14600)")
     p.add_argument("--port", type=int, default=0, help="own UDP port on 127.0.0.1 (default 0: any free port)")
@@ -76,10 +77,12 @@ def build_parser(description: str = "") -> argparse.ArgumentParser:
                    help="realtime: safe mode after this long without a valid sensor sample (default 20)")
     p.add_argument("--idle-timeout-s", type=float, default=10.0,
                    help="give up when the plant has been silent this long (default 10)")
-    p.add_argument("--phase-us", type=float, default=250.0,
-                   help="realtime: run each cycle this long after the plant's sample grid (default 250); "
-                        "fcs_summary.json's sample_arrival_after_grid_us shows how late samples arrive, and "
-                        "a sample later than this waits for the next cycle (counted as a late sample)")
+    p.add_argument("--phase-us", type=float, default=400.0,
+                   help="realtime: the deadline of each cycle after the sample grid (default 400). Cycle k runs "
+                        "as soon as sample k arrives; at this deadline it runs on the newest sample there is "
+                        "(counted as a stale cycle; the sample, when it comes, as a late one). The grid is the "
+                        "earliest arrival of the plant's samples on this process's own clock; "
+                        "fcs_summary.json's sample_arrival_after_grid_us shows how late they arrive")
     p.add_argument("--resume", nargs="?", const="", metavar="CHECKPOINT",
                    help="warm restart: restore the adaptive state from CHECKPOINT (default RUN_DIR/fcs_checkpoint.bin) "
                         "and take over control from the live plant")
@@ -99,10 +102,9 @@ def build_parser(description: str = "") -> argparse.ArgumentParser:
     g.add_argument("--xch-rate-hz", type=float, default=10.0,
                    help="rate of the active lane's state snapshots to the standby (default 10; 0: no cross-channel "
                         "link); it must divide the loop rate")
-    g.add_argument("--standby-spin-margin-us", type=float, default=300.0,
-                   help="realtime: --spin-margin-us while this lane is the standby (default 300: it sleeps most "
-                        "of each period and leaves the CPU to the active lane and the plant; the active lane "
-                        "spins with --spin-margin-us)")
+    g.add_argument("--standby-spin-margin-us", type=float, default=0.0,
+                   help="realtime: --spin-margin-us while this lane is the standby (default 0: it waits for its "
+                        "samples in ppoll like the active lane, and never spins)")
     return p
 
 

@@ -136,14 +136,27 @@ class PlantLink:
 
     def housekeeping(self, safe_mode: bool, now_ns: int) -> int:
         """1 Hz: HEARTBEAT, TIMESYNC request, HSV_LINK_STATUS, the next parameter in turn, the replay
-        state to its writer; returns the flood watch's verdict (fcs.icd.flood)."""
+        state to its writer; returns the flood watch's verdict (fcs.icd.flood). The node runs the three
+        parts below in slots of their own (its rate group), each a fraction of a cycle."""
+        self.beat(safe_mode)
+        self.report(now_ns)
+        return self.watch()
+
+    def beat(self, safe_mode: bool) -> None:
+        """HEARTBEAT (the mode) and a TIMESYNC request."""
         self.announce_mode(safe_mode)
         self.send_message(timesync_request(self.d, monotonic_ns()))
+
+    def report(self, now_ns: int) -> None:
+        """HSV_LINK_STATUS and the next parameter in turn."""
         self.ep.send(self.enc.encode_link_status(now_ns // 1000, self.ep.datagrams_in, self.ep.datagrams_out,
                                                  self.rx.steps_skipped, 0, self.rx.counts))
         if self.parameters:
             self.send_message(param_value_message(self.d, self.parameters[self._next_param % len(self.parameters)]))
             self._next_param += 1
+
+    def watch(self) -> int:
+        """The replay state to its writer; the flood watch's verdict."""
         if self.replay is not None:
             self.replay.capture()
         return self.flood.update()

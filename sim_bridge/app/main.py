@@ -23,6 +23,7 @@ from fcs.law.records import PLANT_END_OF_RUN
 from fcs.law.values import ScenarioError
 from fcs.runtime.executive.clock import MonotonicClock
 from fcs.runtime.executive.perf_io import save_histogram
+from fcs.runtime.executive.steal import StealMeter, format_steal
 from fcs.runtime.process.files import RUN_UMASK, UnsafeFileError, write_json_atomic
 from fcs.runtime.process.lifecycle import EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_FAILED, EXIT_OK, Log, StopFlag
 from fcs.runtime.process.options import apply_realtime_settings, check_task_rates, telemetry_sinks
@@ -106,20 +107,21 @@ def main(argv: list[str] | None = None) -> int:
     if node.ground is not None:
         log(f"ground-station port 127.0.0.1:{node.ground.port} -> 127.0.0.1:{opts.gcs_port} "
             f"(signing {opts.gcs_signing})")
-    apply_realtime_settings(opts, log)
+    rt_status = apply_realtime_settings(opts, log)
     if node.tlm is not None:
         node.tlm.start()
         for problem in node.tlm.rec.problems:
             log(f"telemetry: {problem}")
     if opts.ready_file:  # after telemetry: a gRPC server (--telemetry serve) is up by now
         write_json_atomic(opts.ready_file, {"port": node.link.ep.port, "pid": os.getpid()})
-    return _fly(node, opts, stop, log)
+    return _fly(node, opts, stop, log, rt_status)
 
 
-def _fly(node: PlantNode, opts: PlantOptions, stop: StopFlag, log) -> int:
+def _fly(node: PlantNode, opts: PlantOptions, stop: StopFlag, log, rt_status=None) -> int:
     """Run the loop the options ask for; write the history, latency and summary whatever happens."""
     link = node.link
     code, ticker = EXIT_OK, None
+    steal = StealMeter().start()
     node.t_start_ns = node.t_end_ns = 0
     try:
         if opts.mode == "lockstep":
@@ -137,7 +139,9 @@ def _fly(node: PlantNode, opts: PlantOptions, stop: StopFlag, log) -> int:
                 log(f"telemetry: {problem}")
         link.ep.drain_at_close()   # counted, so every datagram that reached the socket is in the summary
         link.replay.close()        # the newest timestamps, for the next process with this key
-        summary = {"mode": opts.mode, **_timing(node, ticker), **node.summary(), **link.summary()}
+        summary = {"mode": opts.mode, **_timing(node, ticker), **node.summary(), **link.summary(),
+                   "realtime_policy": rt_status.summary() if rt_status is not None else None,
+                   "host_steal": steal.stop()}
         summary["exit_reason"] = (f"stopped by {stop.signal_name}" if stop.signal_name else
                                   "link gave up" if code == EXIT_FAILED else "done")
         link.close()
@@ -152,7 +156,8 @@ def _fly(node: PlantNode, opts: PlantOptions, stop: StopFlag, log) -> int:
     lat = summary["latency_us"]
     log(f"{summary['exit_reason']}: {summary['steps']} steps, {summary['x_realtime']}x real time, "
         f"resends {summary['resends']}, late commands {summary['late_commands']}, latency p50/p99 "
-        f"{lat.get('p50')}/{lat.get('p99')} us, rejects {summary['rejects']}")
+        f"{lat.get('p50')}/{lat.get('p99')} us, rejects {summary['rejects']}"
+        + (f", slips {summary.get('slips')}, {format_steal(summary['host_steal'])}" if ticker is not None else ""))
     return code
 
 

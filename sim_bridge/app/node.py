@@ -33,12 +33,12 @@ from sim_bridge.plant.params import PlantParams
 from sim_bridge.plant.plant_sim import make_plant
 from sim_bridge.plant.trim import trim
 
-PLANT_TASKS = (
+PLANT_TASKS = (      # the vehicle first on every tick: sample k leaves as soon as it is computed
     TaskRow("vehicle", LOOP_RATE, 0, 300.0),
-    TaskRow("telemetry", "telemetry_rate_hz", 0, 100.0, needs="telemetry"),
-    TaskRow("gcs", "gcs_rate_hz", 0, 200.0, needs="link"),
+    TaskRow("telemetry", "telemetry_rate_hz", 1, 100.0, needs="telemetry"),
+    TaskRow("gcs", "gcs_rate_hz", 2, 200.0, needs="link"),
     TaskRow("ground", LOOP_RATE, 0, 150.0, needs="ground"),
-    TaskRow("housekeeping", 1, 0, 300.0, needs="link"),
+    TaskRow("housekeeping", 1, 3, 300.0, needs="link"),
 )
 
 # Events of the node (rendered by sim_bridge.app.telemetry's table); value in the comment.

@@ -1,7 +1,8 @@
 """Clocks for the executive, all in integer nanoseconds.
 
 Every clock has `now_ns() -> int` and `wait_until_ns(deadline_ns, spin_margin_ns) -> None`
-(returns once `now_ns() >= deadline_ns`).
+(returns once `now_ns() >= deadline_ns`). The real clock sleeps with clock_nanosleep to an absolute
+deadline and spins at most the margin (fcs.runtime.executive.sleep).
 
 The one real time base is `monotonic_ns()` (= `time.monotonic_ns`, CLOCK_MONOTONIC on Linux).
 It is system-wide, so the plant and the flight computer can stamp sensor samples and actuator
@@ -13,29 +14,14 @@ from __future__ import annotations
 
 import time
 
+from fcs.runtime.executive.sleep import sleep_then_spin_until_ns
+
 # The module-level time base used everywhere (fcs and plant): CLOCK_MONOTONIC [ns].
 monotonic_ns = time.monotonic_ns
 
-_NS_PER_S = 1_000_000_000
-
-
-def sleep_then_spin_until_ns(deadline_ns: int, spin_margin_ns: int,
-                             now_ns=monotonic_ns, sleep_s=time.sleep) -> None:
-    """Wait until `now_ns() >= deadline_ns`: sleep all but the last `spin_margin_ns`, then spin.
-
-    A plain sleep wakes hundreds of microseconds late on a loaded VM; spinning on the clock
-    for the last part lands within a few microseconds. `now_ns` / `sleep_s` are injectable so
-    the logic can be checked without wall time. No allocation beyond the float sleep argument.
-    """
-    remaining_ns = deadline_ns - now_ns()
-    if remaining_ns > spin_margin_ns:
-        sleep_s((remaining_ns - spin_margin_ns) / _NS_PER_S)
-    while now_ns() < deadline_ns:
-        pass
-
 
 class MonotonicClock:
-    """Real time: CLOCK_MONOTONIC [ns]; waits by sleeping then spinning."""
+    """Real time: CLOCK_MONOTONIC [ns]; waits by sleeping to an absolute deadline, then spinning the margin."""
 
     __slots__ = ("now_ns",)
 
@@ -43,9 +29,9 @@ class MonotonicClock:
         # Bound builtin: reading the clock costs no Python frame on the hot path.
         self.now_ns = monotonic_ns
 
-    def wait_until_ns(self, deadline_ns: int, spin_margin_ns: int = 300_000) -> None:
-        """Sleep, then spin the last `spin_margin_ns`, until the clock reaches `deadline_ns`."""
-        sleep_then_spin_until_ns(deadline_ns, spin_margin_ns, monotonic_ns, time.sleep)
+    def wait_until_ns(self, deadline_ns: int, spin_margin_ns: int = 50_000) -> None:
+        """Sleep to `deadline_ns - spin_margin_ns`, then spin until the clock reaches `deadline_ns`."""
+        sleep_then_spin_until_ns(deadline_ns, spin_margin_ns)
 
 
 class FakeClock:

@@ -9,6 +9,9 @@ tick came from:
     sample (optionally with a reference time as `scheduled_ns`).
 Either way a jump in tick numbers is one slip with the gap counted as skipped ticks, and a
 tick not after the last one is rejected and counted, so cycles = ticks run + ticks skipped.
+A slower task whose tick fell into such a gap is not lost: it runs on the first tick run after its due
+tick (once, however many of its ticks the gap held), in table order with the tasks due then, and on its
+own grid again after that.
 
 Hot path: no logging, no printing, no new containers. Problems go to `events` (an
 `EventRing`) through per-kind `WarnThrottle`s; `events.drain()` plus `format_event()` turn
@@ -80,6 +83,8 @@ class Executive:
         self._hyper = hyper
         self._due = tuple(tuple((i, fn, b) for i, fn, d, off, b in rows if tick % d == off)
                           for tick in range(hyper))
+        self._slow = tuple((i, fn, b, d, off) for i, fn, d, off, b in rows if d > 1)
+        self.caught_up = 0      # slow-task runs moved to the first tick after a skipped due tick
         self._period_us = self.period_ns // 1000
         self._last_tick_run = None
         self._relaxing = False   # some throttle's level is raised (good cycles lower it)
@@ -120,7 +125,10 @@ class Executive:
             perf._pending_sched = scheduled_ns
         self._last_tick_run = tick
         runs, budget, mv = perf._runs, perf._budget, perf.tsk_mv
-        for i, fn, budget_us in self._due[tick % self._hyper]:
+        due = self._due[tick % self._hyper]
+        if bad and last is not None and self._slow:
+            due = self._with_missed(last, tick, due)
+        for i, fn, budget_us in due:
             t0 = now()
             try:
                 fn(tick, t0)
@@ -159,6 +167,19 @@ class Executive:
                     raised = raised or th.level > 0
             self._relaxing = raised
         return True
+
+    def _with_missed(self, last: int, tick: int, due: tuple) -> tuple:
+        """`due` plus the slow tasks due on a tick in (last, tick) that are not due on `tick` itself, in
+        table order (the slip path only: it allocates)."""
+        missed = []
+        for i, fn, b, d, off in self._slow:
+            first = last + 1 + (off - last - 1) % d        # the task's first due tick after `last`
+            if first < tick and tick % d != off:
+                missed.append((i, fn, b))
+        if not missed:
+            return due
+        self.caught_up += len(missed)
+        return tuple(sorted(due + tuple(missed), key=lambda row: row[0]))
 
     def _on_fault(self, i: int, tick: int, exc: Exception) -> None:
         n = self.perf.task_fault(i)
@@ -222,6 +243,7 @@ class Executive:
     def summary(self) -> dict:
         """Perf counters plus event-ring figures, as a JSON-able dict."""
         out = self.perf.summary()
+        out["slow_tasks_caught_up"] = self.caught_up
         out["events_pushed"] = self.events.pushed
         out["events_dropped"] = self.events.dropped
         out["schedule"] = {

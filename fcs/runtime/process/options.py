@@ -7,7 +7,7 @@ import uuid
 from dataclasses import dataclass, fields
 from pathlib import Path
 
-from fcs.runtime.executive import realtime as rt
+from fcs.runtime.executive import rt_policy
 from fcs.runtime.telemetry.sink import TelemetrySinkError, parse_telemetry_spec
 
 
@@ -25,10 +25,11 @@ class CommonOptions:
     run_dir: str = "."
     ready_file: str | None = None
     duration: float | None = None
-    spin_margin_us: float = 300.0
+    spin_margin_us: float = 50.0
     spin_wait_us: float = 2000.0
     pin_cpu: int = -1
-    rt_priority: bool = False
+    rt_priority: int = 50
+    no_rt: bool = False
     telemetry: str = "off"
     telemetry_rate: int = 100
     recording_id: str = ""
@@ -46,7 +47,7 @@ def parse_typed(cls, parser: argparse.ArgumentParser, argv, ranges: dict):
 
 
 def add_common_arguments(p: argparse.ArgumentParser, peer: str, rrd_name: str,
-                         spin_margin_us: float = 300.0, spin_note: str = "") -> None:
+                         spin_margin_us: float = 50.0, spin_note: str = "", rt_priority: int = 50) -> None:
     """Options both processes have: mode, key, run folder, real-time settings, telemetry."""
     p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep",
                    help="lockstep: one step per exchanged sample/command, simulated time, deterministic; "
@@ -58,13 +59,19 @@ def add_common_arguments(p: argparse.ArgumentParser, peer: str, rrd_name: str,
     p.add_argument("--ready-file", help="write {'port': N, 'pid': P} here (atomically) once ready")
     p.add_argument("--duration", type=float, help="override the scenario's duration [s]")
     p.add_argument("--spin-margin-us", type=float, default=spin_margin_us,
-                   help="realtime: sleep until this long before each tick, then spin on the clock "
-                        f"(default {spin_margin_us:g}{spin_note})")
+                   help="realtime: sleep (clock_nanosleep to an absolute deadline) until this long before each "
+                        f"tick, then spin on the clock (default {spin_margin_us:g}{spin_note})")
     p.add_argument("--spin-wait-us", type=float, default=2000.0,
                    help="lockstep: poll the socket without sleeping for this long before blocking (default 2000)")
-    p.add_argument("--pin-cpu", type=int, default=-1, help="pin the process to this CPU (default: no pinning)")
-    p.add_argument("--rt-priority", action="store_true",
-                   help="try SCHED_FIFO (or a lower nice value); the log says whether it took effect")
+    p.add_argument("--pin-cpu", type=int, default=-1,
+                   help="realtime: pin the loop to this CPU (default: not pinned; `hsv run` pins each loop to a "
+                        "CPU of its own when the machine has one per loop and one more for the helpers)")
+    p.add_argument("--rt-priority", type=int, nargs="?", const=rt_priority, default=rt_priority,
+                   help=f"realtime: the loop's SCHED_FIFO priority, 1-99 (default {rt_priority}); real-time "
+                        "scheduling (SCHED_FIFO, mlockall, absolute sleeps) is on by default where the OS allows "
+                        "it, and the log's first lines say what took effect")
+    p.add_argument("--no-rt", action="store_true",
+                   help="realtime: no real-time scheduling (SCHED_OTHER, memory not locked, not pinned)")
     p.add_argument("--telemetry", default="off",
                    help="rerun telemetry sinks, comma-separated: off (default) | rrd[:PATH] (default PATH: "
                         f"RUN_DIR/{rrd_name}) | connect[:URL] | serve[:PORT] | viewer")
@@ -90,6 +97,7 @@ def check_common(args) -> None:
     in_range(args, "spin_wait_us", 0.0, 1e6)
     in_range(args, "telemetry_rate", 1, 100_000)
     in_range(args, "pin_cpu", -1, 4095)
+    in_range(args, "rt_priority", 1, 99)
 
 
 def check_task_rates(loop_rate_hz: int, rates: dict[str, int]) -> None:
@@ -113,13 +121,12 @@ def telemetry_sinks(args, run_dir: Path, rrd_name: str):
 
 
 def apply_realtime_settings(args, log):
-    """CPU pinning and scheduling priority as asked; logs whether each took effect.
-    Returns the priority result (to restore at exit) or None."""
-    if args.pin_cpu >= 0:
-        r = rt.pin_cpu(args.pin_cpu)
-        log(f"pin to CPU {args.pin_cpu}: {'ok' if r.ok else 'not applied'} ({r.detail})")
-    if args.rt_priority:
-        prio = rt.raise_priority()
-        log(f"real-time priority: {'ok' if prio.ok else 'not applied'} ({prio.detail})")
-        return prio
-    return None
+    """The loop's real-time policy (fcs.runtime.executive.rt_policy) in real-time mode, one log line saying
+    what took effect; lockstep runs on simulated time and keeps the ordinary policy. Returns the RtStatus
+    (None in lockstep)."""
+    if args.mode != "realtime":
+        log("real time: not used in lockstep (simulated time; the loop blocks on the other process)")
+        return None
+    status = rt_policy.apply_loop_policy(not args.no_rt, args.rt_priority, args.pin_cpu if args.pin_cpu >= 0 else None)
+    log(status.line)
+    return status

@@ -53,10 +53,13 @@ def test_ten_thousand_real_cycles_do_not_grow_memory():
     flt = [tracemalloc.Filter(False, tracemalloc.__file__)]
     diff = after.filter_traces(flt).compare_to(before.filter_traces(flt), "lineno")
     growth = sum(d.size_diff for d in diff)
-    print(f"10,000 cycles: net growth {growth} B, traced now {current} B, peak {peak} B")
+    blocks = sum(d.count_diff for d in diff)
+    print(f"10,000 cycles: net growth {growth} B in {blocks} blocks, traced now {current} B, peak {peak} B")
     for d in diff[:5]:
         print("  ", d)
     assert link.commands_sent == 12_000
-    assert growth < 4096, diff[:5]
+    # what stays is the last value of each field the cycle writes (a few hundred small objects, the same
+    # after 10 or 10,000 cycles); anything kept per cycle would be 10,000 blocks or more
+    assert blocks < 300 and growth < 16_384, diff[:5]
     link.close()
     plant.close()

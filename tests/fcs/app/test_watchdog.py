@@ -15,8 +15,9 @@ MS = 1_000_000
 
 
 class ScriptedLink:
-    """The attributes FcsNode uses of a link; `queue` holds the samples the next drain() delivers, and
-    `stop_inside_ns` advances the clock inside drain() (the process stopped within the control task)."""
+    """The attributes FcsNode uses of a link; `queue` holds the samples the next drain() delivers (the
+    pacer drains before the cycle starts), and `stop_inside_ns` advances the clock inside the law's step
+    (the process stopped within the control task)."""
 
     def __init__(self, clock: FakeClock) -> None:
         self.clock = clock
@@ -34,6 +35,8 @@ class ScriptedLink:
             self.have_new = True
             self.last_rx_ns = self.clock.now_ns()
         self.queue = []
+
+    def stopped_inside(self) -> None:
         if self.stop_inside_ns:
             self.clock.advance(self.stop_inside_ns)
             self.stop_inside_ns = 0
@@ -52,12 +55,20 @@ def _node():
     clock = FakeClock(1_000 * MS)
     link = ScriptedLink(clock)
     node = FcsNode(load_mission(scenario_path("fig2"), 5.0), link, clock, realtime=True, sensor_timeout_ms=20.0)
+    step = node.fc.step
+
+    def stepping(s, tick):
+        link.stopped_inside()
+        return step(s, tick)
+    node.fc.step = stepping
     return node, link, clock
 
 
 def _tick(node, link, clock, tick: int, *steps: int) -> None:
+    """What the pacer does (fcs.app.pacer: the datagrams read, the cycle started), then the cycle."""
     link.queue = [trim_sample(s) for s in steps]
     clock.set(1_000 * MS + tick * MS)
+    link.drain()
     node.cycle(tick)
 
 

@@ -48,8 +48,9 @@ def test_timing_report_has_the_keys_and_exact_counts(tmp_path):
     assert rep["compute_us"]["max"] == 3500.0 and rep["compute_us"]["p50"] == 41.0
     assert rep["latency_us"]["p50"] == 250.0 and rep["latency_us"]["max"] == 299.9
     assert rep["duration_s"] == 2.503
-    # tlm is due on 3, 103, ..., 2403 but tick 1503 fell in the stall and was skipped
-    assert rep["tasks"]["tlm"]["overruns"] == 1 and rep["tasks"]["tlm"]["runs"] == 24
+    # tlm is due on 3, 103, ..., 2403; tick 1503 fell in the stall and was skipped: it ran on the first
+    # tick after (its 25 runs are all there)
+    assert rep["tasks"]["tlm"]["overruns"] == 1 and rep["tasks"]["tlm"]["runs"] == 25
     assert rep["jitter_ratio_p99"] is None           # fake floor is zero: no ratio
     path = write_timing_json(tmp_path / "out" / "timing.json", rep)
     assert json.loads(path.read_text()) == rep

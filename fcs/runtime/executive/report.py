@@ -14,6 +14,8 @@ import numpy as np
 
 from fcs.runtime.executive.histogram import LatencyHistogram
 from fcs.runtime.executive.perf import PerfCounters
+from fcs.runtime.executive.phases import format_phase_table
+from fcs.runtime.executive.steal import format_steal
 
 _EMPTY = {"count": 0, "min": None, "mean": None, "p50": None, "p99": None, "max": None,
           "underflow": 0, "overflow": 0}
@@ -79,6 +81,10 @@ def write_timing_json(path, report: dict) -> Path:
     return path
 
 
+def _pct(n, total) -> str:
+    return "-" if not total else f"{100.0 * n / total:.2f} %"
+
+
 def _fmt(v, width=8):
     return f"{'-':>{width}}" if v is None else f"{v:>{width}.1f}"
 
@@ -108,8 +114,25 @@ def format_timing_table(report: dict) -> str:
         _row("cycle interval", r["interval_us"]),
         _row("latency", r["latency_us"]),
     ]
+    if r.get("plant_period_error_us"):
+        lines.insert(5, _row("plant period error", r["plant_period_error_us"]))
     ratio = r.get("jitter_ratio_p99")
     lines.append(f"  jitter p99 / floor p99: {'-' if ratio is None else f'{ratio:.2f}x'}")
+    if r.get("stale_cycles") is not None:
+        arr = r.get("sample_arrival_after_grid_us") or {}
+        lines.append(f"  fresh data: cycles on their own sample {r.get('fresh_cycles')}, stale cycles "
+                     f"{r['stale_cycles']} ({_pct(r['stale_cycles'], r['cycles_run'])}), late samples "
+                     f"{r['late_samples']}; samples arrive p50 {arr.get('p50')} / p99 {arr.get('p99')} us after "
+                     f"the grid")
+    steal = r.get("host_steal") or {}
+    run_steal = steal.get("run") or steal.get("fcs")
+    if run_steal:
+        lines.append(f"  host steal during the run: {format_steal(run_steal)}")
+    for who, line in (r.get("realtime_policy") or {}).items():
+        if line:
+            lines.append(f"  {who:<6} {line}")
+    if r.get("phases_us"):
+        lines.append(format_phase_table(r["phases_us"]))
     lines.append(f"  {'task compute [us]':<22}{'p50':>8}{'p99':>8}{'max':>8}{'runs':>10}"
                  f"{'budget':>8}{'over':>6}")
     for name, t in r["tasks"].items():

@@ -31,17 +31,26 @@ def _read_history(path: Path) -> dict:
         return {}
 
 
-def write_timing(run_dir: Path, plant: dict, floor: dict | None = None) -> dict | None:
+def write_timing(run_dir: Path, plant: dict, floor: dict | None = None, fcs: dict | None = None) -> dict | None:
     """timing.json and timing.png of a real-time run (fcs executive + plant latency)."""
     try:
         perf = load_perf(run_dir / "fcs_perf.npz")
         latency = load_histogram(run_dir / "plant_latency.npz")
     except (OSError, ValueError, KeyError):
         return None
+    fcs = fcs or {}
     rep = timing_report(perf, latency=latency, floor=floor, late_commands=plant.get("late_commands", 0),
                         extra={"plant_achieved_rate_hz": plant.get("achieved_rate_hz"),
                                "plant_slips": plant.get("slips"),
-                               "missing_at_deadline": plant.get("missing_at_deadline")})
+                               "plant_period_error_us": plant.get("period_error_us"),
+                               "missing_at_deadline": plant.get("missing_at_deadline"),
+                               "stale_cycles": fcs.get("stale_ticks"),
+                               "fresh_cycles": fcs.get("fresh_ticks"),
+                               "sample_arrival_after_grid_us": fcs.get("sample_arrival_after_grid_us"),
+                               "phases_us": fcs.get("phases_us"),
+                               "realtime_policy": {"fcs": (fcs.get("realtime_policy") or {}).get("detail"),
+                                                   "plant": (plant.get("realtime_policy") or {}).get("detail")},
+                               "host_steal": {"fcs": fcs.get("host_steal"), "plant": plant.get("host_steal")}})
     write_timing_json(run_dir / "timing.json", rep)
     write_timing_png(run_dir / "timing.png", perf, latency=latency)
     rep["_table"] = format_timing_table(rep)
@@ -70,7 +79,7 @@ def collect_results(sc, args, run_dir: Path, plant_rc, fcs_rc, stop_signal, wall
         extra["lanes"] = lane_metrics(lanes, fcs, _read_json(run_dir / "fcs_b_summary.json"))
         lines.append(lane_line(extra["lanes"]))
     if args.mode == "realtime":
-        rep = write_timing(run_dir, plant, getattr(args, "floor", None))
+        rep = write_timing(run_dir, plant, getattr(args, "floor", None), fcs)
         if rep is not None:
             extra["timing"] = {k: rep[k] for k in ("period_error_us", "compute_us", "latency_us", "overruns",
                                                    "slips", "late_commands")}

@@ -5,9 +5,9 @@ primary, on the same plant port, and its ready file gives the cross-channel port
 told (`--cross-channel-port`), so lane A's first state snapshot reaches it. Lane B's output goes to
 fcs_b.log, fcs_b_summary.json, fcs_b_history.npz, fcs_b_perf.npz. Its telemetry is off by default
 (its channels are lane A's: the run's recording keeps one flight computer; `--standby-arg=--telemetry=rrd`
-writes fcs-b.rrd). In real time each lane sleeps between its cycles while it is the standby
-(`--standby-spin-margin-us`, 300 us as the plant) and spins the whole period while it is the active
-one: on two cores, two spinning flight computers and the plant do not fit.
+writes fcs-b.rrd). In real time both lanes wait for their samples in ppoll (fcs.app.pacer), neither spins;
+lane B runs at SCHED_FIFO priority STANDBY_PRIORITY, below the primary's, and on a CPU of its own when the
+machine has one for each loop and one more (fcs.runtime.executive.rt_policy.plan_cpus).
 
 `combine_lanes` joins the two lanes' histories into the one flight-computer history of the run: each
 step from the lane the plant applied (its switch-over list), the other lane where that one has no
@@ -22,14 +22,19 @@ import numpy as np
 
 from sim_bridge.tools.cli.process_pair import ChildProcess, wait_ready_file
 
+STANDBY_PRIORITY = 55
+
+
 def plant_args(args) -> list[str]:
     return ["--lanes", "2"] if getattr(args, "standby", False) else []
 
 
 def start_standby(args, common: list[str], plant_port: int, run_dir: Path, stop):
     """Start lane B and wait until it listens; (child, its cross-channel port), or (child, None) if it failed."""
+    cpu = getattr(args, "_cpu_plan", {}).get("standby")
     argv = [sys.executable, "-m", "fcs.app.main", *common, "--plant-port", str(plant_port), "--standby",
-            "--ready-file", str(run_dir / "fcs_b.ready"), "--telemetry", "off",
+            "--ready-file", str(run_dir / "fcs_b.ready"), "--telemetry", "off", "--rt-priority", str(STANDBY_PRIORITY),
+            *(["--pin-cpu", str(cpu)] if cpu is not None else []),
             *list(getattr(args, "fcs_args", []) or []), *list(getattr(args, "standby_args", []) or [])]
     child = ChildProcess("fcs_b", argv, run_dir / "fcs_b.log")
     info = wait_ready_file(run_dir / "fcs_b.ready", child, timeout_s=60.0, stop=stop)

@@ -22,6 +22,7 @@ from pathlib import Path
 from fcs.app.main import check_options_against_mission
 from fcs.app.options import parse_options as parse_fcs_options
 from fcs.icd.key_file import generate_key_file
+from fcs.runtime.executive.rt_policy import plan_cpus
 from fcs.runtime.process.lifecycle import EXIT_FAILED
 from fcs.runtime.process.options import StartupError, telemetry_sinks
 from sim_bridge.app.gcs_options import gcs_key
@@ -46,9 +47,14 @@ def process_arguments(args, run_dir: Path, plant_port: int = 1) -> tuple[list[st
     path = str((run_dir / "scenario.toml").resolve())  # written by `hsv run` with the overrides applied
     common = ["--scenario", path, "--mode", args.mode, "--key-file", str(run_dir / "link.key"),
               "--run-dir", str(run_dir)]
+    pins = {}
+    if args.mode == "realtime":   # each loop on a CPU of its own where there are enough (rt_policy.plan_cpus)
+        args._cpu_plan = plan_cpus(("fcs", "plant", "standby") if getattr(args, "standby", False) else ("fcs", "plant"))
+        pins = {k: ["--pin-cpu", str(c)] for k, c in args._cpu_plan.items() if c is not None}
     plant = [*common, *tlm_plant, *standby_plant_args(args), "--port", "0", "--ready-file",
-             str(run_dir / "plant.ready")]
-    fcs = [*common, *tlm_fcs, "--plant-port", str(plant_port), "--ready-file", str(run_dir / "fcs.ready")]
+             str(run_dir / "plant.ready"), *pins.get("plant", [])]
+    fcs = [*common, *tlm_fcs, "--plant-port", str(plant_port), "--ready-file", str(run_dir / "fcs.ready"),
+           *pins.get("fcs", [])]
     return ([*plant, *(getattr(args, "plant_args", []) or [])], [*fcs, *(getattr(args, "fcs_args", []) or [])])
 
 

@@ -113,6 +113,8 @@ def verdict(t: dict, floor_during: dict | None, steal: dict) -> dict:
     cycles = max(1, t.get("cycles_run") or 1)
     ctl = (t.get("tasks") or {}).get("control") or {}
     misses = (floor_during or {}).get("misses_over_1ms")
+    if misses is not None and floor_during.get("duration_s"):   # the floor runs a little longer than the loops
+        misses = round(misses * min(1.0, (t.get("duration_s") or 0.0) / floor_during["duration_s"]), 1)
     slips = max(t.get("slips") or 0, t.get("plant_slips") or 0)
     rows = {
         "stale_cycles_pct": round(100.0 * (t.get("stale_cycles") or 0) / cycles, 3),

@@ -39,6 +39,8 @@ from fcs.law.records import MODE_NORMAL, MODE_SAFE, ActuatorCommand, SensorSampl
 from fcs.law.signals import FcsSignals
 
 MAX_CATCH_UP = 100  # cycles: a longer gap (safe mode, 20 ms of sensor silence in the fcs process) resumes
+CATCH_UP_SAFE_MODE = 20   # cycles: a safe-mode gap up to this is caught up (the observers' extrapolation
+                          # holds that long), a longer one re-seeds
 
 V_TRIM_FPS = 15060.0
 G1_NOMINAL = 0.6203 * om.HALF_RHO_S * V_TRIM_FPS / om.M0_SLUG                             # g1 of (26) [1/s]
@@ -110,24 +112,32 @@ class FlightComputer:
         self.signals.safe_mode = 1.0
 
     def leave_safe_mode(self, s: SensorSample) -> None:
-        """Re-seed from the measurements and resume: the observer, and the DSC filters (38), (42) (they
-        did not run while no sample came: as after a warm restart); commands fade in from the held ones,
-        by as much of the transfer time as the gap lasted (a gap of transfer_time_s or more: the whole
-        fade; a 25 ms stall: 5 % of it), never from further back than a fade still in progress. So
-        repeated short stalls (a starved process) cannot keep the controller's authority near zero
-        while the unstable short period grows."""
+        """Resume on a fresh sample. A gap of at most CATCH_UP_SAFE_MODE cycles is caught up like missed
+        cycles (the time base: every block advances over it, so nothing is re-seeded and nothing jumps: a
+        re-seed of a 5 ms gap left the law 5 ms behind the vehicle, and fig6's elevator kicked by 1.4
+        deg). After a longer gap (the observers' extrapolation would not hold: fig6 diverged after 60 ms)
+        the observer is re-seeded from the measurements and the DSC filters (38), (42) re-anchored with
+        their lags (fcs.law.control.dsc: no kick), the blocks resume. Either way the commands fade in
+        from the held ones by as much of the transfer time as the gap lasted (a gap of transfer_time_s
+        or more: the whole fade; a 25 ms stall: 5 % of it), never from further back than a fade still in
+        progress: repeated short stalls (a starved process) cannot keep the controller's authority near
+        zero while the unstable short period grows."""
         self.safe_mode = False
         self.set_adaptation_frozen(False)
-        self.estimator.reseed(s)
-        self.dsc.restart_filters()
+        gap = s.step - self._last_tick if self._last_tick >= 0 else MAX_CATCH_UP + 1
+        short = 0 < gap <= CATCH_UP_SAFE_MODE
+        if not short:
+            self.estimator.reseed(s)
+            self.dsc.restart_filters()
         w = self._fade_w
         self.begin_transfer(s)
         if self._last_tick >= 0:
-            gap_s = (s.step - self._last_tick) * self.dt_s
+            gap_s = gap * self.dt_s
             self._fade_w = min(w, max(0.0, 1.0 - gap_s / self.cfg.transfer_time_s))
         self.cmd.mode = MODE_NORMAL
         self.signals.safe_mode = 0.0
-        self._last_tick = -1     # re-seeded at the sample's time: the blocks resume, nothing to catch up
+        if not short:
+            self._last_tick = -1     # re-seeded at the sample's time: the blocks resume, nothing to catch up
 
     def begin_transfer(self, s: SensorSample) -> None:
         """Fade the commands in from what the vehicle applies now (bumpless transfer)."""

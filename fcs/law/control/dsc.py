@@ -8,11 +8,18 @@ together as one bank (fcs.law.control.rbf_bank); velocity enters them normalised
 
 `frozen` stops all adaptation (safe mode); the filters keep running while samples come, so the transfer
 back is bumpless. After a gap without samples (a sensor outage, a stall of the process) the filters are
-stale: `restart_filters()` re-initialises them from the next sample, keeping the weights.
+stale: `restart_filters()` re-anchors them on the next sample, keeping the weights.
 Time base: `step(..., n_elapsed)` with n_elapsed > 1 (cycles missed since the last step) first brings
-the filters over the n - 1 missed steps with their inputs held (exact: z += (1 - exp(-(n-1) dt/tau))
-(xbar - z)) and the weights by n - 1 more Euler steps of their update laws, so (38), (42), (53) keep
-the vehicle's time.
+the filters over the n - 1 missed steps and the weights by n - 1 more Euler steps of their update laws,
+so (38), (42), (53) keep the vehicle's time.
+
+No kick after a gap. The filters' lag behind their inputs (x_bar - z = tau z', (53)) is the derivative
+the next stage feeds forward: it must carry across a gap. Over missed steps each filter follows its
+input extrapolated along the ramp it is tracking (for the discretised (38) with lag L = tau z' that ramp
+rises k L / dt per second, k = 1 - exp(-dt/tau): z += span k L / dt leaves the next sample the same lag),
+not the input held (which would bleed the lag away and make z' jump at the next sample); a restart sets
+z = x_bar - L with the lag of the last step (not z = x_bar, z' = 0: in fig2 a re-seed 2 ms long made z2'
+jump from -0.03 rad/s to 0, which through (41), (43) kicked the elevator by 3.3 deg).
 """
 from __future__ import annotations
 
@@ -42,6 +49,8 @@ class DSCController:
         self.S1 = self.S2 = self.S3 = 0.0
         self.xbar2 = self.xbar3 = 0.0
         self.z2_dot = self.z3_dot = 0.0
+        self._reanchor = False           # restart_filters(): the next step re-anchors z2, z3 on their lags
+        self._lag2 = self._lag3 = 0.0
 
     def _set_inputs(self, gamma: float, theta: float, q: float, V: float) -> None:
         """The bank's input vector: gf1 (gamma, theta, V), g1 (V), gf3 (gamma, theta, q, V), g3 (V)."""
@@ -58,12 +67,13 @@ class DSCController:
         x[8] = vn
 
     def catch_up(self, n_missed: int) -> None:
-        """The n_missed steps since the last cycle, inputs held (filters exact, weights Euler)."""
+        """The n_missed steps since the last cycle: each filter along its input extrapolated at its own
+        rate estimate (exact for (38), (42): the lag x_bar - z is kept), the weights by Euler steps."""
         if n_missed <= 0 or not self.started:
             return
-        c, span = self.cfg, n_missed * self.dt_s
-        self.z2 += (1.0 - math.exp(-span / c.tau2_s)) * (self.xbar2 - self.z2)          # (38)
-        self.z3 += (1.0 - math.exp(-span / c.tau3_s)) * (self.xbar3 - self.z3)          # (42)
+        c, n = self.cfg, float(n_missed)
+        self.z2 += n * self._k2 * c.tau2_s * self.z2_dot                                # (38), (53)
+        self.z3 += n * self._k3 * c.tau3_s * self.z3_dot                                # (42)
         if not self.frozen:
             for _ in range(n_missed):
                 self.bank.adapt()
@@ -87,12 +97,17 @@ class DSCController:
         xbar2 = -gf1 + g1 * y_r_dot - c.alpha1 * S1                             # (35)
         if not self.started:
             self.z2 = xbar2                                                     # (38) z2(0)
+        elif self._reanchor:
+            self.z2 = xbar2 - self._lag2                                        # (38) after a gap
         z2_dot = (xbar2 - self.z2) / c.tau2_s                                   # (53)
         S2 = theta - self.z2                                                    # (39)
         xbar3 = -c.alpha2 * S2 + z2_dot                                         # (41)
         if not self.started:
             self.z3 = xbar3                                                     # (42) z3(0)
             self.started = True
+        elif self._reanchor:
+            self.z3 = xbar3 - self._lag3                                        # (42) after a gap
+            self._reanchor = False
         z3_dot = (xbar3 - self.z3) / c.tau3_s
         S3 = q - self.z3                                                        # (43)
         dE = -gf3 + g3 * z3_dot - c.alpha3 * S3                                 # (48)
@@ -127,12 +142,12 @@ class DSCController:
         self.weights_loaded = True
 
     def restart_filters(self) -> None:
-        """After a gap in which the controller did not run (safe mode): the filters (38), (42)
-        re-initialise from the next sample, as after a warm restart; the weights are kept (a controller
-        that never ran keeps its warm start of the weights, ERRATA E10)."""
+        """After a gap in which the controller did not run (safe mode): the filters (38), (42) re-anchor on
+        the next sample with the lag they had (module docstring: no kick); the weights are kept (a
+        controller that never ran keeps its warm start of the weights, ERRATA E10)."""
         if self.started:
-            self.started = False
-            self.weights_loaded = True
+            self._lag2, self._lag3 = self.cfg.tau2_s * self.z2_dot, self.cfg.tau3_s * self.z3_dot   # (53)
+            self._reanchor = True
 
     def networks(self) -> dict:
         return {"gf1": self.gf1, "g1": self.g1, "gf3": self.gf3, "g3": self.g3}

@@ -21,7 +21,10 @@ with three changes for a real airframe (limited, lagging elevator; noisy, estima
    the xi decay once it is free again (eigenvalues -alpha1 g1, -alpha2, -alpha3 g3).
 3. Two calls per cycle: `step` (the law's elevator u0 for this cycle, no state change) and, once the
    flight computer has faded and limited it, `commit(dE, adapt)` (compensation, update laws, filters).
-Time base: `step(..., n_elapsed)` brings filters, xi and weights over missed cycles with inputs held.
+Time base: `step(..., n_elapsed)` brings filters, xi and weights over missed cycles: xi and weights with
+their drives held, each filter along its input extrapolated at its own rate (x += span x', x' and the
+lag x_bar - x kept); after a gap `restart_filters()` re-anchors each filter on the next sample with the
+lag and rate it had (as the paper law's, fcs.law.control.dsc: no kick).
 Units: rad, rad/s, rad/s^2, s.
 """
 from __future__ import annotations
@@ -54,10 +57,17 @@ class LimitAwareDSC(DSCController):
             return
         for _ in range(n_missed):
             self._integrate_xi()
-            self.f2.advance(self.xbar2)
-            self.f3.advance(self.xbar3)
             if not self.frozen:
                 self.bank.adapt()
+        span = n_missed * self.dt_s
+        for f in (self.f2, self.f3):                   # along the input's ramp at the filter's rate
+            f.x += span * f.x_dot
+
+    def restart_filters(self) -> None:
+        """Re-anchor F2, F3 on the next sample with the lag and the rate they had (no kick)."""
+        if self.started:      # the lags the last step saw (z2, z3: the filters before that step's advance)
+            self._lag2, self._lag3 = self.xbar2 - self.z2, self.xbar3 - self.z3
+            self._reanchor = True
 
     def step(self, gamma: float, theta: float, q: float, V: float, y_r: float, y_r_dot: float,
              n_elapsed: int = 1) -> float:
@@ -77,12 +87,18 @@ class LimitAwareDSC(DSCController):
         xbar2 = -gf1 + g1 * y_r_dot - c.alpha1 * S1                             # (35)
         if not self.started:
             self.f2.reset(xbar2)
+        elif self._reanchor:
+            self.f2.x = xbar2 - self._lag2                                      # after a gap: its lag, its rate
         z2, z2_dot = self.f2.x, self.f2.x_dot                                   # F2 replaces (38), (53)
         S2 = theta - z2                                                         # (39)
         xbar3 = -c.alpha2 * S2 + z2_dot                                         # (41)
         if not self.started:
             self.f3.reset(xbar3)
             self.started = True
+        elif self._reanchor:
+            M = self.f3.M
+            self.f3.x = min(M, max(-M, xbar3 - self._lag3))
+            self._reanchor = False
         z3, z3_dot = self.f3.x, self.f3.x_dot                                   # F3 replaces (42)
         S3 = q - z3                                                             # (43)
         u0 = -gf3 + g3 * z3_dot - c.alpha3 * S3                                 # (48)

@@ -70,19 +70,47 @@ def test_leaving_safe_mode_reseeds_h_and_q_keeps_the_angles_and_fades_in_from_th
     assert f.cmd.mode == 0 and f._fade_w == 1.0
 
 
-def test_after_a_gap_without_samples_the_dsc_filters_restart_from_the_fresh_sample_and_keep_the_weights():
-    """A stall or outage: the filters (38), (42) last ran a second ago; on leaving safe mode they
-    re-initialise from the fresh sample (z2 = xbar2, z3 = xbar3: no derivative kick), the weights stay."""
+def test_after_a_long_gap_the_dsc_filters_re_anchor_on_the_fresh_sample_with_their_lag_and_keep_the_weights():
+    """A long stall or outage (1 s, beyond MAX_CATCH_UP): the filters (38), (42) last ran a second ago; on
+    leaving safe mode they re-anchor on the fresh sample's xbar2, xbar3 with the lag they had, so their
+    derivatives (53) carry on (z2 = xbar2, z2' = 0 was a kick); the weights stay."""
     f = fc()
     for k in range(200):
         f.step(sample(k, h_ft=110000.0 + 0.05 * k), k)
+    lag2, lag3 = f.dsc.z2_dot, f.dsc.z3_dot
+    assert lag2 != 0.0 and lag3 != 0.0
     f.enter_safe_mode()  # then 1 s without a sample
     w = f.dsc.gf3.theta.copy()
     back = sample(1200, h_ft=110030.0, gamma_rad=0.002, q_radps=0.003)
     f.leave_safe_mode(back)
     assert np.array_equal(w, f.dsc.gf3.theta)
     f.step(back, 1200)
-    assert f.dsc.z2_dot == 0.0 and f.dsc.z3_dot == 0.0  # the filters started at this sample's xbar2, xbar3
+    assert f.dsc.z2_dot == pytest.approx(lag2, rel=1e-12)
+    assert f.dsc.z3_dot == pytest.approx(lag3, rel=1e-12)
+
+
+@pytest.mark.parametrize("estimator", ["truth", "smo-nn", "smo-model", "ukf"])
+def test_a_short_safe_mode_gap_is_caught_up_exactly_like_missed_cycles(estimator):
+    """Safe mode for 5 cycles (a re-seed after a short stall) leaves the law where 5 missed cycles leave it:
+    every block caught up over the gap, nothing re-seeded or restarted (a re-seed left the law 5 ms behind
+    the vehicle and kicked fig6's elevator by 1.4 deg). The bumpless fade (1 % of it for 5 ms) is over within
+    the same cycle, which advances it by the cycles elapsed."""
+    a, b = fc(estimator), fc(estimator)
+    full = estimator == "truth"
+    for k in range(300):
+        s = sample(k, h_ft=110000.0 + 0.05 * k, full=full)
+        a.step(s, k)
+        b.step(s, k)
+    a.enter_safe_mode()
+    back = sample(305, h_ft=110000.0 + 0.05 * 305, full=full)
+    a.leave_safe_mode(back)
+    a.step(back, 305)
+    b.step(back, 305)
+    assert a._fade_w == b._fade_w == 1.0
+    for x, y in ((a.est.gamma_rad, b.est.gamma_rad), (a.est.alpha_rad, b.est.alpha_rad), (a.dsc.z2, b.dsc.z2),
+                 (a.dsc.z3, b.dsc.z3), (a.h_filter.y, b.h_filter.y), (a.pi.integral, b.pi.integral),
+                 (a.cmd.elevator_rad, b.cmd.elevator_rad)):
+        assert x == y
 
 
 def test_safe_mode_before_the_first_sample_keeps_the_warm_start_of_the_weights():

@@ -155,12 +155,11 @@ class FcsNode:
         self._events = self.tlm if self.tlm is not None else _Quiet()
         self.watchdog = CycleWatchdog(self.exec.period_ns, self.sensor_timeout_ns) if realtime else None
         self.phases = fcs_phase_ring() if realtime else None    # where a real-time cycle's time goes
+        # cycle(tick): one executive cycle for base tick `tick` (lockstep / in process: the sample's step),
+        # the executive's own method (no frame of the node's around it: the in-process loop calls it 2x a step)
+        self.cycle = self.exec.run_cycle
 
     # -- the cycle ----------------------------------------------------------------------------------
-    def cycle(self, tick: int) -> bool:
-        """One executive cycle for base tick `tick` (lockstep / in process: the sample's step)."""
-        return self.exec.run_cycle(tick)
-
     def resume(self, state: dict, meta: dict) -> None:
         """Warm restart from a checkpoint of this mission (fcs.app.checkpoint)."""
         self.fc.set_state(state)
@@ -217,7 +216,8 @@ class FcsNode:
         self.rec.record(tick, fc.signals)
         if row is not None:
             row[j + M_RECORDED] = now()
-        if self._command_is_current():
+        w = self.watchdog
+        if w is None or not w.overdue(self.exec.clock.now_ns()):   # (a cycle past its timeout sends nothing)
             self.link.send_command(cmd)
         self.last_step_done = tick
         if row is not None:
@@ -238,10 +238,6 @@ class FcsNode:
             if not self.fc.safe_mode:
                 self._events.event(EV_STALE_SAMPLE, age_ms)
             self._enter_safe_mode(age_ms)
-
-    def _command_is_current(self) -> bool:
-        """False if this cycle ran past the sensor timeout (stopped inside the task): do not send."""
-        return self.watchdog is None or not self.watchdog.overdue(self.exec.clock.now_ns())
 
     def _watch_sensor_silence(self, now_ns: int) -> None:
         silence_ns = now_ns - self.watchdog.last_fresh_ns

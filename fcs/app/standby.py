@@ -26,7 +26,6 @@ about 200 us of the active lane's 1 s budget every 100 ms (its own task, budget 
 from __future__ import annotations
 
 from fcs.app.cross_channel import CrossChannelLink, LayoutError, StateLayout
-from fcs.app.recorder import FCS_KEYS
 from fcs.icd.mavlink_frame import PAYLOAD_OFFSET
 from fcs.law.records import PLANT_LANE_B_ACTIVE, SensorSample
 
@@ -38,7 +37,6 @@ XCH_RATE_HZ = 10
 # Events of a lane (rendered by fcs.app.telemetry's table); value: the step.
 EV_LANE_ACTIVE = 21
 EV_LANE_STANDBY = 22
-_ELEVATOR_COL = FCS_KEYS.index("fcs_elevator_rad")
 _DEG = 57.29577951308232
 
 
@@ -208,7 +206,7 @@ class Lane:
         """How far this lane's elevator at step j was from the active lane's (before the sync) [deg]."""
         rec = self.node.rec
         if 0 <= j < rec.n_steps:
-            mine = rec.rows[j, _ELEVATOR_COL]
+            mine = rec.value(j, "fcs_elevator_rad")
             if mine == mine:    # not NaN: this lane ran step j
                 d = abs(float(state["cmd"]["elevator_rad"]) - float(mine)) * _DEG
                 self.drift_last_deg = d

@@ -133,9 +133,7 @@ class PlantNode:
                      "telemetry": self.tlm.task if self.tlm is not None else None}
         self.exec = Executive(rate_hz, self.tasks, {t.name: callbacks[t.name] for t in self.tasks}, clock)
         self._events = self.tlm if self.tlm is not None else _Quiet()
-
-    def cycle(self, tick: int) -> bool:
-        return self.exec.run_cycle(tick)
+        self.cycle = self.exec.run_cycle     # cycle(tick): one executive cycle (the executive's own method)
 
     def connected(self) -> None:
         """The flight computer has spoken (an event in the telemetry)."""
@@ -155,7 +153,8 @@ class PlantNode:
                 self.late_commands += 1     # its interval has started: applied late
         if cmd.step > self.held_step:
             self.held_step, self.held_elev, self.held_thr = cmd.step, cmd.elevator_rad, cmd.throttle
-            self._cmds.push(cmd.step, cmd.elevator_rad, cmd.throttle)
+            if self.failsafe is not None:   # real time: a slip's catch-up looks commands up by step
+                self._cmds.push(cmd.step, cmd.elevator_rad, cmd.throttle)
 
     # -- tasks --------------------------------------------------------------------------------------
     def _vehicle(self, tick: int, now_ns: int) -> None:
@@ -209,11 +208,12 @@ class PlantNode:
         self.hist.record_truth(self.k, self.k * self.dt_s, self.sim.integ.x)
 
     def _publish(self) -> None:
-        s = self.sample
-        self.sim.sample(s)
+        s, sim = self.sample, self.sim
+        sim.sample(s)
         s.plant_flags = self.failsafe.flags() if self.failsafe is not None else 0
         self.link.publish(s)
-        self._record_truth()
+        k = self.k
+        self.hist.record_truth(k, k * self.dt_s, sim.integ.x)
 
     def _failsafe_events(self, state: int, now_ns: int) -> None:
         if state != self._fs_state:

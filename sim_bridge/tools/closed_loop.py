@@ -99,6 +99,29 @@ class _PlantEnd:
         pass
 
 
+def build_inprocess(sc: Scenario) -> tuple[PlantNode, FcsNode]:
+    """The two nodes of scenario `sc` joined by the in-memory link (what run_inprocess flies)."""
+    link = _PlantEnd()
+    return PlantNode(sc.plant_side, link, MonotonicClock()), FcsNode(sc.mission, link.fcs, MonotonicClock())
+
+
+def fly_inprocess(plant: PlantNode, fcs: FcsNode, after_step=None, skip_cycle=None) -> float:
+    """The lockstep order on the two nodes until the run ends or the vehicle diverges; the wall time [s]."""
+    fc = fcs.fc
+    n = plant.n
+    plant_cycle, fcs_cycle = plant.cycle, fcs.cycle
+    t0 = time.perf_counter()
+    for k in range(n + 1):
+        plant_cycle(k)                  # integrates [t_k-1, t_k] with command k-1, publishes sample k
+        if after_step is not None and k > 0:
+            after_step(k - 1, plant.sim, fc)
+        if plant.done:
+            break
+        if skip_cycle is None or not skip_cycle(k, fc):
+            fcs_cycle(k)                # the control task answers sample k
+    return time.perf_counter() - t0
+
+
 def run_inprocess(sc: Scenario, wrap_estimator=None, after_step=None, skip_cycle=None) -> RunResult:
     """Fly scenario `sc` in one process; stops early (diverged) when the plant leaves the envelope.
 
@@ -106,23 +129,11 @@ def run_inprocess(sc: Scenario, wrap_estimator=None, after_step=None, skip_cycle
     after_step(k, plant_sim, flight_computer): called once the plant has integrated step k.
     skip_cycle(k, flight_computer) -> bool: True to leave out control cycle k (a stalled flight computer).
     """
-    link = _PlantEnd()
-    plant = PlantNode(sc.plant_side, link, MonotonicClock())
-    fcs = FcsNode(sc.mission, link.fcs, MonotonicClock())
+    plant, fcs = build_inprocess(sc)
     fc = fcs.fc
     if wrap_estimator is not None:
         fc.estimator = wrap_estimator(fc.estimator)
-    n = plant.n
-    t0 = time.perf_counter()
-    for k in range(n + 1):
-        plant.cycle(k)                  # integrates [t_k-1, t_k] with command k-1, publishes sample k
-        if after_step is not None and k > 0:
-            after_step(k - 1, plant.sim, fc)
-        if plant.done:
-            break
-        if skip_cycle is None or not skip_cycle(k, fc):
-            fcs.cycle(k)                # the control task answers sample k
-    wall = time.perf_counter() - t0
+    wall = fly_inprocess(plant, fcs, after_step, skip_cycle)
     hist = merge_histories(plant.hist.result(), fcs.rec.result())
     return RunResult(sc, "inprocess", hist, bool(plant.diverged), plant.diverged, plant.k, wall,
                      {"input_rejects": list(fc.input_rejects), "perf": fcs.exec.summary()})

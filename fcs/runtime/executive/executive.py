@@ -27,7 +27,7 @@ from typing import Callable
 
 from fcs.runtime.executive import events as ev
 from fcs.runtime.executive.events import Event, EventRing, WarnThrottle
-from fcs.runtime.executive.perf import C_CYCLES_RUN, C_LAST_START_NS, C_LAST_TICK, PerfCounters
+from fcs.runtime.executive.perf import C_CYCLE_OVERRUNS, C_CYCLES_RUN, C_LAST_START_NS, C_LAST_TICK, PerfCounters
 from fcs.runtime.executive.schedule import ScheduleError, TaskSpec, validate_schedule
 
 TaskFn = Callable[[int, int], None]  # fn(tick, now_ns)
@@ -84,6 +84,7 @@ class Executive:
         self._due = tuple(tuple((i, fn, b) for i, fn, d, off, b in rows if tick % d == off)
                           for tick in range(hyper))
         self._slow = tuple((i, fn, b, d, off) for i, fn, d, off, b in rows if d > 1)
+        self._single = tuple(due[0] if len(due) == 1 else None for due in self._due)  # the fast path's ticks
         self.caught_up = 0      # slow-task runs moved to the first tick after a skipped due tick
         self._period_us = self.period_ns // 1000
         self._last_tick_run = None
@@ -97,9 +98,13 @@ class Executive:
 
         Returns False if the tick was rejected (not after the last tick run). A non-integer
         tick raises TypeError before any counter changes (numpy ints are accepted).
+        The clock is read once before the first task and once after each (1 + tasks reads: a read
+        costs 0.1-0.3 us on a VM): a task's start is the previous one's end.
         """
-        tick = _as_int(tick)
-        scheduled_ns = _as_int(scheduled_ns)
+        if type(tick) is not int:
+            tick = _as_int(tick)
+        if type(scheduled_ns) is not int:
+            scheduled_ns = _as_int(scheduled_ns)
         now = self._now
         perf = self.perf
         start = now()
@@ -122,19 +127,65 @@ class Executive:
             k[C_LAST_TICK] = tick
             k[C_LAST_START_NS] = start
             k[C_CYCLES_RUN] += 1
-            perf._pending_sched = scheduled_ns
         self._last_tick_run = tick
+        one = self._single[tick % self._hyper]
+        if one is not None and not bad:           # the usual cycle: one task, no slip to catch up
+            i, fn, budget_us = one
+            try:
+                fn(tick, start)
+            except Exception as exc:  # counted, not fatal: the cycle goes on
+                self._on_fault(i, tick, exc)
+                bad = True
+            t0 = now()
+            if t0 - start > perf._budget[i]:
+                bad = self._task_overran(i, tick, start, t0, budget_us)
+        else:
+            i = -1                                # the tasks' rows are in the task ring
+            t0 = self._run_tasks(tick, start, last, bad)
+            bad = bad or t0 < 0
+            t0 = abs(t0)
+        j = perf.n_cyc                            # perf.end_cycle inlined; the only task's run is this row
+        mv = perf.cyc_mv
+        mv[j] = start
+        mv[j + 1] = t0
+        mv[j + 2] = scheduled_ns
+        mv[j + 3] = i
+        perf.n_cyc = j + 4
+        if j + 4 == perf.cyc_cap:
+            perf.fold()
+        if t0 - start > self.period_ns:
+            perf._k[C_CYCLE_OVERRUNS] += 1
+            bad = True
+            s = self._throttle_cycle.admit(tick)
+            if s >= 0:
+                self.events.push(ev.EV_CYCLE_OVERRUN, tick, -1, (t0 - start) // 1000, self._period_us, s)
+        if bad:
+            self._relaxing = True
+        elif self._relaxing:  # a good cycle lowers every raised throttle by one
+            raised = False
+            for th in self._throttles:
+                if th.level:
+                    th.level -= 1
+                    raised = raised or th.level > 0
+            self._relaxing = raised
+        return True
+
+    def _run_tasks(self, tick: int, start: int, last, bad: bool) -> int:
+        """The tasks of a tick with several (or after a slip, with the ones its gap missed); returns the
+        end time [ns], negated if a task overran or failed."""
+        perf, now = self.perf, self._now
         runs, budget, mv = perf._runs, perf._budget, perf.tsk_mv
         due = self._due[tick % self._hyper]
         if bad and last is not None and self._slow:
             due = self._with_missed(last, tick, due)
+        failed = False
+        t0 = start
         for i, fn, budget_us in due:
-            t0 = now()
             try:
                 fn(tick, t0)
             except Exception as exc:  # counted, not fatal: the cycle goes on
                 self._on_fault(i, tick, exc)
-                bad = True
+                failed = True
             t1 = now()
             j = perf.n_tsk                        # perf.task_done inlined: the run into the raw ring
             mv[j] = i
@@ -145,27 +196,15 @@ class Executive:
                 perf.fold()
             runs[i] += 1
             if t1 - t0 > budget[i]:
-                perf.note_overrun(i, t0)
-                bad = True
-                s = self._throttle_task.admit(tick)
-                if s >= 0:
-                    self.events.push(ev.EV_TASK_OVERRUN, tick, i, (t1 - t0) // 1000, budget_us, s)
-        over_ns = perf.end_cycle(start, now())
-        if over_ns:
-            bad = True
-            s = self._throttle_cycle.admit(tick)
-            if s >= 0:
-                self.events.push(ev.EV_CYCLE_OVERRUN, tick, -1, over_ns // 1000,
-                                 self._period_us, s)
-        if bad:
-            self._relaxing = True
-        elif self._relaxing:  # a good cycle lowers every raised throttle by one
-            raised = False
-            for th in self._throttles:
-                if th.level:
-                    th.level -= 1
-                    raised = raised or th.level > 0
-            self._relaxing = raised
+                failed = self._task_overran(i, tick, t0, t1, budget_us)
+            t0 = t1
+        return -t0 if failed else t0
+
+    def _task_overran(self, i: int, tick: int, t0: int, t1: int, budget_us: int) -> bool:
+        self.perf.note_overrun(i, t0)
+        s = self._throttle_task.admit(tick)
+        if s >= 0:
+            self.events.push(ev.EV_TASK_OVERRUN, tick, i, (t1 - t0) // 1000, budget_us, s)
         return True
 
     def _with_missed(self, last: int, tick: int, due: tuple) -> tuple:

@@ -9,11 +9,13 @@ samples (noted by the caller). Coarse per-second overrun and slip counts for plo
 
 Accounting identity, held exactly: last_tick - first_tick + 1 == cycles_run + ticks_skipped.
 The exact counters are updated at once; the times go raw into two preallocated int64 rings (per
-cycle: start, end, scheduled start; per task run: task, start, end), which are folded into the
-histograms with numpy when a ring is full and whenever the figures are read (`fold()`; every
-reader below calls it). So a cycle costs the executive one Python frame and a few int stores
-(Executive.run_cycle writes the rings itself; `begin_cycle`/`task_done`/`end_cycle` are the same
-accounting as methods). `summary()` builds the JSON-able dict off the hot path.
+cycle: start, end, scheduled start, and the task if it was the cycle's only one, else -1; per task
+run of a cycle with several: task, start, end), which are folded into the histograms with numpy
+when a ring is full and whenever the figures are read (`fold()`; every reader below calls it). So a
+cycle costs the executive one Python frame and a few int stores (Executive.run_cycle writes the
+rings itself; `begin_cycle`/`task_done`/`end_cycle` are the same accounting as methods). The run
+count of a cycle's only task is counted at the fold (`task_runs` folds first). `summary()` builds
+the JSON-able dict off the hot path.
 """
 from __future__ import annotations
 
@@ -25,6 +27,7 @@ from fcs.runtime.executive.schedule import ScheduleInfo, TaskSpec
 _NS_PER_S = 1_000_000_000
 _BIN_NS = 1000  # 1 us bins everywhere
 RING_ROWS = 512   # cycles (and task runs) kept raw between folds: small temporaries (4 kB) in the fold
+CYC_WORDS = 4     # a cycle's row: start, end, scheduled start, its only task (-1: in the task ring)
 
 # Indices into PerfCounters.counters
 C_CYCLES_RUN = 0
@@ -76,7 +79,7 @@ class PerfCounters:
         n = len(tasks)
         self._task_compute = tuple(LatencyHistogram(n_compute, _BIN_NS) for _ in range(n))
         self._task_interval = tuple(interval_histogram(d * info.period_ns) for d in info.divisors)
-        self.task_runs = np.zeros(n, dtype=np.int64)
+        self._task_runs = np.zeros(n, dtype=np.int64)
         self.task_overruns = np.zeros(n, dtype=np.int64)
         self.task_faults = np.zeros(n, dtype=np.int64)
         self.task_last_start_ns = np.zeros(n, dtype=np.int64)
@@ -88,7 +91,7 @@ class PerfCounters:
         self.overruns_per_s = np.zeros(self.max_seconds, dtype=np.int64)
         self.slips_per_s = np.zeros(self.max_seconds, dtype=np.int64)
         self._k = memoryview(self.counters)
-        self._runs = memoryview(self.task_runs)
+        self._runs = memoryview(self._task_runs)
         self._over = memoryview(self.task_overruns)
         self._faults = memoryview(self.task_faults)
         self._tlast = memoryview(self.task_last_start_ns)
@@ -96,13 +99,13 @@ class PerfCounters:
         self._sps = memoryview(self.slips_per_s)
         self._started = False
         self._budget = self.budget_ns
-        # Raw rings (flat int64 through memoryviews): cycles (start, end, scheduled), task runs
-        # (task, start, end); folded into the histograms by fold().
-        self.cyc_raw = np.zeros(3 * RING_ROWS, dtype=np.int64)
+        # Raw rings (flat int64 through memoryviews): cycles (start, end, scheduled, only task or -1),
+        # task runs (task, start, end); folded into the histograms by fold().
+        self.cyc_raw = np.zeros(CYC_WORDS * RING_ROWS, dtype=np.int64)
         self.tsk_raw = np.zeros(3 * RING_ROWS, dtype=np.int64)
         self.cyc_mv, self.tsk_mv = memoryview(self.cyc_raw), memoryview(self.tsk_raw)
-        self.n_cyc = self.n_tsk = 0           # rows in the rings (x3: words)
-        self.cyc_cap = self.tsk_cap = 3 * RING_ROWS
+        self.n_cyc = self.n_tsk = 0           # words used in the rings
+        self.cyc_cap, self.tsk_cap = CYC_WORDS * RING_ROWS, 3 * RING_ROWS
         self._last_cycle_start = -1           # for the first interval after a fold
         self._last_task_start = [-1] * n
         self._pending_sched = -1
@@ -179,7 +182,8 @@ class PerfCounters:
         mv[j] = start_ns
         mv[j + 1] = end_ns
         mv[j + 2] = self._pending_sched
-        j += 3
+        mv[j + 3] = -1
+        j += CYC_WORDS
         self.n_cyc = j
         if j == self.cyc_cap:
             self.fold()
@@ -201,11 +205,14 @@ class PerfCounters:
     task_compute = _folded("_task_compute")
     task_interval = _folded("_task_interval")
 
+    task_runs = property(lambda self: (self.fold(), self._task_runs)[1], doc="Runs per task (folded first).")
+
     def fold(self) -> None:
         """The raw rings into the histograms (numpy, a few tens of us per ring of RING_ROWS rows)."""
-        n = self.n_cyc // 3
+        n = self.n_cyc // CYC_WORDS
+        single = None
         if n:
-            rows = self.cyc_raw[:3 * n].reshape(n, 3)
+            rows = self.cyc_raw[:CYC_WORDS * n].reshape(n, CYC_WORDS)
             starts = rows[:, 0]
             self._cycle_compute.record_many(rows[:, 1] - starts)
             self._record_intervals(self._cycle_interval, starts, self._last_cycle_start)
@@ -214,19 +221,31 @@ class PerfCounters:
             has = sched >= 0
             if np.count_nonzero(has):
                 self._period_error.record_many(starts[has] - sched[has])
+            only = rows[:, 3]
+            if only.max() >= 0:
+                single = rows
+                self._task_runs += np.bincount(only[only >= 0], minlength=len(self.task_names))
             self.n_cyc = 0
         n = self.n_tsk // 3
-        if n:
-            rows = self.tsk_raw[:3 * n].reshape(n, 3)
-            for i in range(len(self.task_names)):
-                mine = rows[rows[:, 0] == i]
-                if len(mine) == 0:
-                    continue
-                t0 = mine[:, 1]
-                self._task_compute[i].record_many(mine[:, 2] - t0)
-                self._record_intervals(self._task_interval[i], t0, self._last_task_start[i])
-                self._last_task_start[i] = int(t0[-1])
-            self.n_tsk = 0
+        tasks = self.tsk_raw[:3 * n].reshape(n, 3) if n else None
+        self.n_tsk = 0
+        for i in range(len(self.task_names)):   # each task's runs in time order, from both rings
+            a = single[single[:, 3] == i] if single is not None else None
+            b = tasks[tasks[:, 0] == i] if tasks is not None else None
+            if a is not None and len(a) and b is not None and len(b):
+                t0 = np.concatenate((a[:, 0], b[:, 1]))
+                t1 = np.concatenate((a[:, 1], b[:, 2]))
+                order = np.argsort(t0, kind="stable")
+                t0, t1 = t0[order], t1[order]
+            elif a is not None and len(a):
+                t0, t1 = a[:, 0], a[:, 1]
+            elif b is not None and len(b):
+                t0, t1 = b[:, 1], b[:, 2]
+            else:
+                continue
+            self._task_compute[i].record_many(t1 - t0)
+            self._record_intervals(self._task_interval[i], t0, self._last_task_start[i])
+            self._last_task_start[i] = int(t0[-1])
 
     @staticmethod
     def _record_intervals(hist: LatencyHistogram, starts: np.ndarray, last: int) -> None:
@@ -286,7 +305,7 @@ class PerfCounters:
             tasks[name] = {
                 "rate_hz": self.info.base_rate_hz / self.info.divisors[i],
                 "budget_us": self.budget_ns[i] / 1000.0,
-                "runs": int(self.task_runs[i]),
+                "runs": int(self._task_runs[i]),
                 "overruns": int(self.task_overruns[i]),
                 "faults": int(self.task_faults[i]),
                 "compute_us": self.task_compute[i].summary_us(),

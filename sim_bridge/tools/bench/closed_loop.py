@@ -9,7 +9,12 @@
 - plant_step_us: one plant RK4 step;
 - inprocess_x_realtime: the in-process closed loop of fig6 (SMO in the loop) as a multiple of real time;
 - scipy_baseline_x_realtime: the same closed loop written the way a researcher would, with
-  scipy.integrate.solve_ivp over each 1 ms controller interval (zero-order hold).
+  scipy.integrate.solve_ivp over each 1 ms controller interval (zero-order hold);
+- inprocess_split: the in-process step split into kernels and framework (executive, nodes, wire
+  emulation, recording) by ablation, and the framework alone (sim_bridge.tools.bench.framework);
+- lockstep_bound_x_realtime: what lockstep over UDP could reach, 1000 us / (in-process step + loopback
+  round trip p50 + the four codec passes: encode and decode of a sample and of a command), printed next
+  to the lockstep figure with the share of it reached.
 """
 from __future__ import annotations
 
@@ -133,9 +138,19 @@ def run_bench(steps: int = 20000, loop_seconds: float = 20.0, link: bool = True)
         "inprocess_vs_scipy_ratio": round(inproc_x / scipy_x, 1),
         "inprocess_step_us": round(1e3 / inproc_x, 2),
     }
+    from sim_bridge.tools.bench.framework import inprocess_split
+    out["inprocess_split"] = inprocess_split("fig6", min(2.0, loop_seconds))
     if link:
+        from sim_bridge.tools.bench.codec import run as codec_run
         out.update(lockstep_bench(loop_seconds))
         out["loopback_rtt_us"] = loopback_rtt_us()
+        codec = codec_run(5000)
+        out["codec_passes_us"] = round(sum(codec[k] for k in ("encode_sensor", "decode_sensor", "encode_command",
+                                                                "decode_command")), 2)
+        bound_us = out["inprocess_step_us"] + out["loopback_rtt_us"]["p50"] + out["codec_passes_us"]
+        out["lockstep_bound_x_realtime"] = round(1000.0 / bound_us, 2)
+        if "lockstep_x_realtime" in out:
+            out["lockstep_of_bound_pct"] = round(100.0 * out["lockstep_x_realtime"] / out["lockstep_bound_x_realtime"], 1)
         out.update(telemetry_overhead())
     return out
 
@@ -152,11 +167,17 @@ def format_bench(r: dict) -> str:
              f"  {'in-process loop (fig6)':24s} {r['inprocess_x_realtime']:8.1f} x real time",
              f"  {'scipy solve_ivp baseline':24s} {r['scipy_baseline_x_realtime']:8.2f} x real time "
              f"(ratio {r['inprocess_vs_scipy_ratio']:.0f}x)"]
+    if "inprocess_split" in r:
+        from sim_bridge.tools.bench.framework import format_split
+        lines.append(format_split(r["inprocess_split"]))
     if "lockstep_x_realtime" in r:
         ls = r["lockstep_step_us"]
         lines.append(f"  {'lockstep over UDP (fig6)':24s} {r['lockstep_x_realtime']:8.1f} x real time; one step "
-                     f"p50 {ls['p50']} us, p99 {ls['p99']} us  (= in-process step {r['inprocess_step_us']} us + "
-                     f"loopback round trip p50 {r['loopback_rtt_us']['p50']} us + decode/encode)")
+                     f"p50 {ls['p50']} us, p99 {ls['p99']} us")
+        lines.append(f"  {'lockstep bound':24s} {r['lockstep_bound_x_realtime']:8.1f} x real time = 1000 us / (in-process "
+                     f"step {r['inprocess_step_us']} + loopback round trip p50 {r['loopback_rtt_us']['p50']} + codec "
+                     f"passes {r['codec_passes_us']} us): lockstep reaches {r.get('lockstep_of_bound_pct')} % of it "
+                     f"(target >= 85 %)")
     if "telemetry_overhead_pct" in r:
         on, off = r["cycle_compute_telemetry_on_us"], r["cycle_compute_telemetry_off_us"]
         lines.append(f"  {'fcs cycle, telemetry':24s} off p50 {off['p50']} us, on p50 {on['p50']} us: "

@@ -130,7 +130,7 @@ def test_a_sample_after_its_deadline_makes_one_stale_cycle_and_one_late_sample_e
     assert ticks == list(range(299))
     assert pacer.stale_ticks == 1 and pacer.late_samples == 1 and pacer.fresh_ticks == 298
     assert node.fc.stale_cycles == 1                            # the law ran once on an old sample: tick 100
-    assert node.rec.rows[100, 13] == 99                         # ... sample 99 (the recorder's sample step)
+    assert node.rec.value(100, "fcs_sample_step") == 99         # ... sample 99
     assert node.exec.perf.summary()["late_samples"] == 1
     assert wire.sent == list(range(299))                        # every cycle sent its command
 

@@ -44,13 +44,13 @@ from fcs.runtime.executive.schedule import LOOP_RATE, TaskRow, task_table
 FCS_TASKS = (
     TaskRow("control", LOOP_RATE, 0, "control_budget_us"),
     TaskRow("estimator", "estimator_rate_hz", 5, "estimator_budget_us", needs="estimator"),
-    TaskRow("telemetry", "telemetry_rate_hz", 9, 100.0, needs="telemetry"),
+    TaskRow("telemetry", "telemetry_rate_hz", 9, 250.0, needs="telemetry"),
     TaskRow("link", 10, 3, 200.0, needs="link"),
-    TaskRow("heartbeat", 1, 7, 200.0, needs="link"),
-    TaskRow("link_status", 1, 107, 200.0, needs="link"),
+    TaskRow("heartbeat", 1, 7, 300.0, needs="link"),
+    TaskRow("link_status", 1, 107, 400.0, needs="link"),
     TaskRow("link_watch", 1, 207, 300.0, needs="link"),
-    TaskRow("events", 1, 307, 300.0, needs="link"),
-    TaskRow("gc", 1, 407, 300.0, needs="link"),
+    TaskRow("events", 1, 307, 400.0, needs="link"),
+    TaskRow("gc", 1, 407, 200.0, needs="link"),
     TaskRow("checkpoint", 1, 500, 600.0, needs="checkpoint"),
     TaskRow("lane", 50, 13, 100.0, needs="lane"),
     TaskRow("cross_channel", "xch_rate_hz", 17, 400.0, needs="cross_channel"),
@@ -109,14 +109,15 @@ class _Quiet:
 class FcsNode:
     """FlightComputer + recorder + executive over `link`; `cycle(tick)` runs one executive cycle.
 
-    clock: the executive's clock (MonotonicClock; its compute times are the perf figures).
+    clock: the executive's clock (MonotonicClock; its compute times are the perf figures); timed=False: the
+    executive does not read it (the in-process loop: simulated time only).
     features: which optional tasks exist ("link", "checkpoint"; "estimator" and "telemetry" follow
     from the mission and `telemetry`). budgets: control_budget_us, estimator_budget_us [us].
     """
 
     def __init__(self, mission: Mission, link, clock, *, features=(), budgets=None, realtime: bool = False,
                  sensor_timeout_ms: float = 20.0, telemetry_rate_hz: int = 100, telemetry_factory=None,
-                 checkpoint=None, log=None, lane=None) -> None:
+                 checkpoint=None, log=None, lane=None, timed: bool = True) -> None:
         self.m = mission
         self.link = link
         self.fc = FlightComputer(mission.fcs, mission.schedule)
@@ -151,7 +152,8 @@ class FcsNode:
                      "link_watch": self._link_watch, "events": self._exec_events, "gc": collect_since_freeze,
                      "checkpoint": self._checkpoint, "telemetry": self.tlm.task if self.tlm is not None else None,
                      **lane_tasks}
-        self.exec = Executive(self.rate_hz, self.tasks, {t.name: callbacks[t.name] for t in self.tasks}, clock)
+        self.exec = Executive(self.rate_hz, self.tasks, {t.name: callbacks[t.name] for t in self.tasks}, clock,
+                              timed=timed)
         self._events = self.tlm if self.tlm is not None else _Quiet()
         self.watchdog = CycleWatchdog(self.exec.period_ns, self.sensor_timeout_ns) if realtime else None
         self.phases = fcs_phase_ring() if realtime else None    # where a real-time cycle's time goes

@@ -90,10 +90,12 @@ class PlantNode:
     """The vehicle (PlantSim) + history + executive over `link`; `cycle(tick)` runs one executive cycle.
 
     failsafe: the real-time command failsafe (None in lockstep and in process); features: optional
-    tasks ("link"; "telemetry" follows from telemetry_factory)."""
+    tasks ("link"; "telemetry" follows from telemetry_factory); timed=False: the executive does not read
+    the clock (the in-process loop)."""
 
     def __init__(self, sc, link, clock, *, features=(), failsafe=None, telemetry_rate_hz: int = 100,
-                 gcs_rate_hz: int = 10, telemetry_factory=None, ground_port=None, log=None) -> None:
+                 gcs_rate_hz: int = 10, telemetry_factory=None, ground_port=None, log=None,
+                 timed: bool = True) -> None:
         self.sc = sc
         self.link = link
         self.sim = make_plant(sc)
@@ -131,7 +133,8 @@ class PlantNode:
         callbacks = {"vehicle": self._vehicle, "gcs": self._gcs, "ground": self._ground,
                      "housekeeping": self._housekeeping,
                      "telemetry": self.tlm.task if self.tlm is not None else None}
-        self.exec = Executive(rate_hz, self.tasks, {t.name: callbacks[t.name] for t in self.tasks}, clock)
+        self.exec = Executive(rate_hz, self.tasks, {t.name: callbacks[t.name] for t in self.tasks}, clock,
+                              timed=timed)
         self._events = self.tlm if self.tlm is not None else _Quiet()
         self.cycle = self.exec.run_cycle     # cycle(tick): one executive cycle (the executive's own method)
 

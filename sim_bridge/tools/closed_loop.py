@@ -99,10 +99,14 @@ class _PlantEnd:
         pass
 
 
-def build_inprocess(sc: Scenario) -> tuple[PlantNode, FcsNode]:
-    """The two nodes of scenario `sc` joined by the in-memory link (what run_inprocess flies)."""
+def build_inprocess(sc: Scenario, timed: bool = False) -> tuple[PlantNode, FcsNode]:
+    """The two nodes of scenario `sc` joined by the in-memory link (what run_inprocess flies). Their
+    executives run untimed (simulated time only: the same tasks, order and counters, no clock read);
+    timed=True times every cycle and task as the processes do."""
     link = _PlantEnd()
-    return PlantNode(sc.plant_side, link, MonotonicClock()), FcsNode(sc.mission, link.fcs, MonotonicClock())
+    clock = MonotonicClock()
+    return (PlantNode(sc.plant_side, link, clock, timed=timed),
+            FcsNode(sc.mission, link.fcs, clock, timed=timed))
 
 
 def fly_inprocess(plant: PlantNode, fcs: FcsNode, after_step=None, skip_cycle=None) -> float:

@@ -39,12 +39,15 @@ class Executive:
     clock: times the tasks (MonotonicClock for real compute times, FakeClock in tests).
     ticker: source of ticks for `run()`; None if cycles are only triggered externally.
     reserve_us [us]: per-tick time kept out of the budget check for the executive itself.
+    timed=False: the same cycles (task table, order, slips, rejected ticks, catch-up, faults, run counts)
+    without reading the clock: no compute times, no overruns, tasks get now_ns = 0. The in-process
+    closed loop runs on simulated time only, and a clock read costs 0.1-0.3 us here.
     """
 
     def __init__(self, base_rate_hz: int, tasks: list[TaskSpec], callbacks: dict[str, TaskFn],
                  clock, ticker=None, *, reserve_us: float = 0.0, event_capacity: int = 256,
                  max_seconds: int = 3600, warn_penalty: int = 100,
-                 reraise: bool = False) -> None:
+                 reraise: bool = False, timed: bool = True) -> None:
         tasks = list(tasks)
         self.schedule = validate_schedule(base_rate_hz, tasks, reserve_us)
         names = [t.name for t in tasks]
@@ -90,6 +93,9 @@ class Executive:
         self._last_tick_run = None
         self._relaxing = False   # some throttle's level is raised (good cycles lower it)
         self._now = clock.now_ns
+        self.timed = bool(timed)
+        if not self.timed:
+            self.run_cycle = self._run_cycle_untimed
 
     # ---- hot path -------------------------------------------------------------------------
 
@@ -111,17 +117,10 @@ class Executive:
         last = self._last_tick_run
         bad = False
         if last is None or tick != last + 1:     # first cycle, a slip or a rejected tick: the long way
-            skipped = perf.begin_cycle(tick, start, scheduled_ns)
+            skipped = self._enter(tick, start, scheduled_ns)
             if skipped < 0:
-                s = self._throttle_reject.admit(tick)
-                if s >= 0:
-                    self.events.push(ev.EV_TICK_REJECTED, tick, -1, self._last_tick_run, 0, s)
                 return False
-            if skipped:
-                bad = True
-                s = self._throttle_slip.admit(tick)
-                if s >= 0:
-                    self.events.push(ev.EV_SLIP, tick, -1, skipped, 0, s)
+            bad = skipped > 0
         else:                                     # the usual cycle: perf.begin_cycle inlined
             k = perf._k
             k[C_LAST_TICK] = tick
@@ -134,8 +133,7 @@ class Executive:
             try:
                 fn(tick, start)
             except Exception as exc:  # counted, not fatal: the cycle goes on
-                self._on_fault(i, tick, exc)
-                bad = True
+                bad = self._on_fault(i, tick, exc)
             t0 = now()
             if t0 - start > perf._budget[i]:
                 bad = self._task_overran(i, tick, start, t0, budget_us)
@@ -170,6 +168,47 @@ class Executive:
             self._relaxing = raised
         return True
 
+    def _enter(self, tick: int, start: int, scheduled_ns: int) -> int:
+        """The long way into a cycle (the first, after a slip, or a rejected tick): the ticks skipped
+        (>= 0), or -1 if the tick is rejected; events pushed."""
+        skipped = self.perf.begin_cycle(tick, start, scheduled_ns)
+        if skipped < 0:
+            s = self._throttle_reject.admit(tick)
+            if s >= 0:
+                self.events.push(ev.EV_TICK_REJECTED, tick, -1, self._last_tick_run, 0, s)
+        elif skipped:
+            s = self._throttle_slip.admit(tick)
+            if s >= 0:
+                self.events.push(ev.EV_SLIP, tick, -1, skipped, 0, s)
+        return skipped
+
+    def _run_cycle_untimed(self, tick: int, scheduled_ns: int = -1) -> bool:
+        """run_cycle without the clock (timed=False): the same tasks, counters and events but the times."""
+        if type(tick) is not int:
+            tick = _as_int(tick)
+        perf = self.perf
+        last = self._last_tick_run
+        due = self._due[tick % self._hyper]
+        if last is None or tick != last + 1:
+            skipped = self._enter(tick, 0, -1)
+            if skipped < 0:
+                return False
+            if skipped and last is not None and self._slow:
+                due = self._with_missed(last, tick, due)
+        else:
+            k = perf._k
+            k[C_LAST_TICK] = tick
+            k[C_CYCLES_RUN] += 1
+        self._last_tick_run = tick
+        runs = perf._runs
+        for i, fn, _budget in due:
+            try:
+                fn(tick, 0)
+            except Exception as exc:  # counted, not fatal: the cycle goes on
+                self._on_fault(i, tick, exc)
+            runs[i] += 1
+        return True
+
     def _run_tasks(self, tick: int, start: int, last, bad: bool) -> int:
         """The tasks of a tick with several (or after a slip, with the ones its gap missed); returns the
         end time [ns], negated if a task overran or failed."""
@@ -184,8 +223,7 @@ class Executive:
             try:
                 fn(tick, t0)
             except Exception as exc:  # counted, not fatal: the cycle goes on
-                self._on_fault(i, tick, exc)
-                failed = True
+                failed = self._on_fault(i, tick, exc)
             t1 = now()
             j = perf.n_tsk                        # perf.task_done inlined: the run into the raw ring
             mv[j] = i
@@ -220,7 +258,8 @@ class Executive:
         self.caught_up += len(missed)
         return tuple(sorted(due + tuple(missed), key=lambda row: row[0]))
 
-    def _on_fault(self, i: int, tick: int, exc: Exception) -> None:
+    def _on_fault(self, i: int, tick: int, exc: Exception) -> bool:
+        """Count a task's exception (True: the cycle is a bad one); re-raise it with reraise=True."""
         n = self.perf.task_fault(i)
         self.last_fault[i] = exc
         s = self._throttle_fault.admit(tick)
@@ -228,6 +267,7 @@ class Executive:
             self.events.push(ev.EV_TASK_FAULT, tick, i, n, 0, s)
         if self.reraise:
             raise exc
+        return True
 
     def run(self, n_cycles: int | None = None, stop=None) -> int:
         """Run cycles on the ticker until `n_cycles` have run or `stop` says so.

@@ -67,8 +67,9 @@ class TelemetryRecorder:
     """
 
     max_event_sources = 8     # event rings in shared memory, push_event's own included
-    drain_nice = 5            # drain process nice = max(caller's, 0) + this; never real-time;
-                              # kept off the caller's CPUs when the caller is pinned
+    drain_nice = 19           # drain process nice = max(caller's, 0) + this (capped at 19: the
+                              # lowest); never real-time; kept off the caller's CPUs when the caller
+                              # is pinned (its ring holds 40 s of rows at 100 Hz: it may lag, not lose)
     start_timeout_s = 30.0    # bound on the drain's start-up (imports, sinks, viewer spawn)
     stall_after_s = 10.0      # no drain for this long while running: reported once
 

@@ -109,3 +109,26 @@ def test_consecutive_ticks_catch_nothing_up():
     for tick in range(3000):
         ex.run_cycle(tick)
     assert [t for n, t in log if n == "slow"] == [0, 1000, 2000] and ex.caught_up == 0
+
+
+def test_an_untimed_executive_runs_the_same_tasks_and_counts_without_reading_the_clock():
+    """timed=False (the in-process loop): the same tasks in the same order, slips, skipped and rejected
+    ticks, catch-up and run counts as a timed executive; the clock is never read."""
+    class NoClock(FakeClock):
+        def now_ns(self):
+            raise AssertionError("an untimed executive read the clock")
+
+    tasks = [TaskSpec("control", 1000, 0, 300), TaskSpec("slow", 10, 52, 100)]   # due on 52: skipped
+    ticks = list(range(0, 50)) + list(range(55, 120)) + [119, 118] + list(range(120, 300))
+    logs, perfs = [], []
+    for timed, clock in ((True, FakeClock()), (False, NoClock())):
+        log = []
+        ex = Executive(1000, tasks, _recording(["control", "slow"], log), clock, timed=timed)
+        accepted = [ex.run_cycle(t) for t in ticks]
+        logs.append((log, accepted))
+        s = ex.summary()
+        perfs.append({k: s[k] for k in ("cycles", "cycles_run", "ticks_skipped", "slips", "rejected_ticks")}
+                     | {"runs": [s["tasks"][n]["runs"] for n in ("control", "slow")],
+                        "caught_up": s["slow_tasks_caught_up"]})
+    assert logs[0] == logs[1] and perfs[0] == perfs[1]
+    assert perfs[1]["slips"] == 1 and perfs[1]["rejected_ticks"] == 2 and perfs[1]["caught_up"] == 1

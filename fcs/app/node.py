@@ -121,7 +121,7 @@ class FcsNode:
         self.m = mission
         self.link = link
         self.fc = FlightComputer(mission.fcs, mission.schedule)
-        self.rec = FcsRecorder(mission.n_steps)
+        self.rec = FcsRecorder(mission.n_steps, getattr(self.fc, "signal_array", None))  # one row copy if the law has one
         self.status = FcsStatus(self)
         self.realtime = realtime
         self.sensor_timeout_ns = int(sensor_timeout_ms * 1e6)

@@ -50,15 +50,17 @@ def sensor_from_wire(V_mps: float, h_m: float, q_radps: float, gamma_rad: float,
 
 
 def quantise_sensor(s: SensorSample, out: SensorSample) -> None:
-    """What the receiver sees after `s` crossed the wire: SI, float32, back to paper units."""
-    V, h, q, g, a, th, e, t = sensor_to_wire(s)
+    """What the receiver sees after `s` crossed the wire: SI, float32, back to paper units (the same
+    arithmetic as sensor_to_wire, packing, unpacking and sensor_from_wire; one call less: the
+    in-process loop runs it every step)."""
     out.step = s.step
     out.t_us = s.t_us
     out.stamp_ns = s.stamp_ns
     out.valid = s.valid
     out.plant_flags = s.plant_flags
-    V, q, g, a, th, e, t = _F32X7.unpack(_F32X7.pack(V, q, g, a, th, e, t))
-    sensor_from_wire(V, h, q, g, a, th, e, t, out)  # altitude float64
+    V, q, g, a, th, e, t = _F32X7.unpack(_F32X7.pack(s.V_fps * FT_TO_M, s.q_radps, s.gamma_rad, s.alpha_rad,
+                                                     s.theta_rad, s.elevator_applied_rad, s.throttle_applied))
+    sensor_from_wire(V, s.h_ft * FT_TO_M, q, g, a, th, e, t, out)  # altitude float64
 
 
 def quantise_command(c: ActuatorCommand, out: ActuatorCommand) -> None:

@@ -94,6 +94,8 @@ class Executive:
         self._relaxing = False   # some throttle's level is raised (good cycles lower it)
         self._now = clock.now_ns
         self.timed = bool(timed)
+        self._pending_cycles = 0                 # untimed: cycles and runs not yet in the counters
+        self._pending_runs = [0] * len(tasks)
         if not self.timed:
             self.run_cycle = self._run_cycle_untimed
 
@@ -183,24 +185,25 @@ class Executive:
         return skipped
 
     def _run_cycle_untimed(self, tick: int, scheduled_ns: int = -1) -> bool:
-        """run_cycle without the clock (timed=False): the same tasks, counters and events but the times."""
+        """run_cycle without the clock (timed=False): the same tasks, counters and events but the times.
+        The usual cycle counts in plain ints (`_pending`), flushed into the perf counters by `sync()`
+        (the long path and summary() call it)."""
         if type(tick) is not int:
             tick = _as_int(tick)
-        perf = self.perf
         last = self._last_tick_run
         due = self._due[tick % self._hyper]
         if last is None or tick != last + 1:
+            self.sync()
             skipped = self._enter(tick, 0, -1)
             if skipped < 0:
                 return False
             if skipped and last is not None and self._slow:
                 due = self._with_missed(last, tick, due)
+            runs = self.perf._runs
         else:
-            k = perf._k
-            k[C_LAST_TICK] = tick
-            k[C_CYCLES_RUN] += 1
+            self._pending_cycles += 1
+            runs = self._pending_runs
         self._last_tick_run = tick
-        runs = perf._runs
         for i, fn, _budget in due:
             try:
                 fn(tick, 0)
@@ -208,6 +211,19 @@ class Executive:
                 self._on_fault(i, tick, exc)
             runs[i] += 1
         return True
+
+    def sync(self) -> None:
+        """An untimed executive's pending counts into its perf counters (a no-op when timed)."""
+        if self._pending_cycles:
+            k = self.perf._k
+            k[C_CYCLES_RUN] += self._pending_cycles
+            k[C_LAST_TICK] = self._last_tick_run
+            self._pending_cycles = 0
+        runs = self.perf._runs
+        for i, n in enumerate(self._pending_runs):
+            if n:
+                runs[i] += n
+                self._pending_runs[i] = 0
 
     def _run_tasks(self, tick: int, start: int, last, bad: bool) -> int:
         """The tasks of a tick with several (or after a slip, with the ones its gap missed); returns the
@@ -321,6 +337,7 @@ class Executive:
 
     def summary(self) -> dict:
         """Perf counters plus event-ring figures, as a JSON-able dict."""
+        self.sync()
         out = self.perf.summary()
         out["slow_tasks_caught_up"] = self.caught_up
         out["events_pushed"] = self.events.pushed

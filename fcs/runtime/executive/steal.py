@@ -47,13 +47,13 @@ class StealMeter:
         """{steal_pct: % of all CPU time stolen, steal_cpu_s: CPU-seconds stolen, window_s, available}."""
         t1 = read_cpu_ticks()
         wall = time.monotonic() - self._wall0
-        if self._t0 is None or t1 is None or t1[0] <= self._t0[0]:
+        if self._t0 is None or t1 is None:
             self.result = {"steal_pct": None, "steal_cpu_s": None, "window_s": round(wall, 3), "available": False}
             return self.result
         total, stolen = t1[0] - self._t0[0], t1[1] - self._t0[1]
         hz = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
-        self.result = {"steal_pct": round(100.0 * stolen / total, 2), "steal_cpu_s": round(stolen / hz, 3),
-                       "window_s": round(wall, 3), "available": True}
+        self.result = {"steal_pct": round(100.0 * stolen / total, 2) if total > 0 else 0.0,
+                       "steal_cpu_s": round(stolen / hz, 3), "window_s": round(wall, 3), "available": True}
         return self.result
 
 

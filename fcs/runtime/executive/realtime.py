@@ -4,9 +4,10 @@ Each helper returns an `RtResult(ok, detail)`; nothing here prints: the process 
 detail once at start-up. Linux semantics: pid 0 in sched_setaffinity / sched_setscheduler
 means the *calling thread*, so call these from the thread that runs the loop.
 
-SCHED_FIFO note: the ticker spins for the last `spin_margin` of every period, so a FIFO
-loop keeps a core busy ~30 % of the time at 1 kHz with a 300 us margin. The kernel's RT
-throttling (sched_rt_runtime_us, default 95 %) still leaves the rest of the system a slice.
+The loops' policy (SCHED_FIFO, mlockall, CPU, switch interval, one line) is fcs.runtime.executive.rt_policy,
+built on these. SCHED_FIFO note: a ticker spins for at most the last `spin_margin` of every period (50 us
+for the plant: 2 % of a core at 1 kHz); the kernel's RT throttling (sched_rt_runtime_us, default 95 %)
+leaves the rest of the system a slice even from a FIFO loop that would spin.
 
 GC choice (`LoopGc`): the hot path creates no container objects, so the cyclic collector
 has nothing to find there, but a collection triggered by any allocation elsewhere would

@@ -132,3 +132,34 @@ def test_an_untimed_executive_runs_the_same_tasks_and_counts_without_reading_the
                         "caught_up": s["slow_tasks_caught_up"]})
     assert logs[0] == logs[1] and perfs[0] == perfs[1]
     assert perfs[1]["slips"] == 1 and perfs[1]["rejected_ticks"] == 2 and perfs[1]["caught_up"] == 1
+
+
+def test_the_fcs_nodes_checkpoint_runs_on_the_first_tick_after_a_skipped_due_tick():
+    """Issue 20: the 1 Hz checkpoint (tick 500 of each second) is never lost when its tick is skipped: the
+    node's own task table, its checkpoint task capturing the state of the step the first cycle after ran."""
+    from fcs.app.node import FcsNode
+    from fcs.law.mission import load_mission
+    from hostile import trim_sample
+    from sim_bridge.plant.scenario import scenario_path
+
+    class Link:
+        def __init__(self):
+            self.sample, self.have_new = trim_sample(0), False
+
+        def send_command(self, cmd):
+            return True
+
+    class Checkpoints:
+        def __init__(self):
+            self.steps = []
+
+        def capture(self, state, meta):
+            self.steps.append(meta["step"])
+
+    link, ck = Link(), Checkpoints()
+    node = FcsNode(load_mission(scenario_path("fig2"), 3.0), link, FakeClock(), features=("checkpoint",),
+                   checkpoint=ck)
+    for tick in list(range(0, 499)) + list(range(504, 1600)):    # 499..503 skipped: 500 was due
+        link.sample, link.have_new = trim_sample(tick), True
+        node.cycle(tick)
+    assert ck.steps == [504, 1500]

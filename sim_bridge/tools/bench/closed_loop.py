@@ -139,7 +139,7 @@ def run_bench(steps: int = 20000, loop_seconds: float = 20.0, link: bool = True)
         "inprocess_step_us": round(1e3 / inproc_x, 2),
     }
     from sim_bridge.tools.bench.framework import inprocess_split
-    out["inprocess_split"] = inprocess_split("fig6", min(2.0, loop_seconds))
+    out["inprocess_split"] = inprocess_split("fig6", min(0.5, loop_seconds))
     if link:
         from sim_bridge.tools.bench.codec import run as codec_run
         out.update(lockstep_bench(loop_seconds))

@@ -11,7 +11,8 @@ rounds (the host's speed drifts): the same scenario flown
   no wire       the in-memory link hands the records over as they are instead of through the wire's
                 float32 quantisation (fcs.icd.wire_units);
   kernels       only fc.step, plant.sample / apply / advance / diverged in a bare loop.
-Each part is the full step minus the step without it (per step, median of the rounds); `nodes` is the
+Each part is the full step minus the step without it (per step, the fastest of many short rounds: the
+host's stalls only ever add time, so the minimum is the figure least disturbed by them); `nodes` is the
 rest of the framework (the nodes' own per-cycle code: the control and vehicle tasks around the kernels).
 In context the framework's code runs on caches the kernels have just used (a law in Python executes
 thousands of bytecodes a step), so its parts cost several times what they cost alone; `framework_alone_us`
@@ -109,7 +110,7 @@ def _framework_alone(sc) -> float:
 VARIANTS = ("full", "no recording", "no executive", "no wire", "kernels")
 
 
-def inprocess_split(scenario: str = "fig6", seconds: float = 2.0, rounds: int = 5) -> dict:
+def inprocess_split(scenario: str = "fig6", seconds: float = 0.5, rounds: int = 15) -> dict:
     """{step_us, kernels_us, framework_us, parts_us: {executive, nodes, wire, recording}, rounds} [us per step]."""
     sc = load_scenario(scenario, duration_s=seconds)
     times = {v: [] for v in VARIANTS}
@@ -120,7 +121,7 @@ def inprocess_split(scenario: str = "fig6", seconds: float = 2.0, rounds: int = 
     alone = []
     for _ in range(rounds):
         alone.append(_framework_alone(sc))
-    med = {v: float(np.median(times[v])) for v in VARIANTS}
+    med = {v: float(np.min(times[v])) for v in VARIANTS}
     full = med["full"]
     parts = {"executive": full - med["no executive"], "wire": full - med["no wire"],
              "recording": full - med["no recording"]}
@@ -129,7 +130,7 @@ def inprocess_split(scenario: str = "fig6", seconds: float = 2.0, rounds: int = 
     r2 = lambda x: round(x, 2)  # noqa: E731
     return {"scenario": scenario, "step_us": r2(full), "kernels_us": r2(med["kernels"]),
             "framework_us": r2(framework), "parts_us": {k: r2(v) for k, v in parts.items()},
-            "framework_alone_us": r2(float(np.median(alone))),
+            "framework_alone_us": r2(float(np.min(alone))),
             "rounds": rounds, "variants_us": {v: r2(x) for v, x in med.items()}}
 
 

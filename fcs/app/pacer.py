@@ -14,7 +14,8 @@ different machines (the envelope follows a drift between the two clocks: it move
 later over two blocks of BLOCK samples). Arrivals relative to the grid go into a histogram
 (`sample_arrival_after_grid_us`): they say how to choose the deadline.
 
-`wait_next()` is the ticker the executive runs on: it returns the tick of the cycle to run (the
+Its clock is the kernel's CLOCK_MONOTONIC itself (`time.monotonic_ns`): the endpoint's arrival stamps
+and ppoll's deadlines are on it. `wait_next()` is the ticker the executive runs on: it returns the tick of the cycle to run (the
 newest sample's step if that is ahead: after a stall the law runs on its own sample's time, and the
 ticks in between are one slip) and sets `deadline_ns` to that tick's grid time (the executive's
 period error is the start's lateness after it). It reads one datagram at a time and stops as soon as
@@ -25,9 +26,10 @@ The phase ring (fcs.runtime.executive.phases) gets the wait, wake and receive ma
 """
 from __future__ import annotations
 
+import time
+
 from fcs.icd.endpoint import NONE, RX_PER_CYCLE
 from fcs.runtime.executive import phases as P
-from fcs.runtime.executive.clock import monotonic_ns
 from fcs.runtime.executive.histogram import LatencyHistogram
 from fcs.runtime.executive.sleep import wait_readable_until_ns
 
@@ -41,7 +43,7 @@ class SamplePacer:
     handle(n), sample, have_new, ep.recv_nowait(), ep.fileno(), ep.pending() and an `on_sample` hook)."""
 
     def __init__(self, period_ns: int, deadline_us: float, link, perf=None, ring: P.PhaseRing | None = None,
-                 spin_margin_ns: int = 0, now_ns=monotonic_ns, wait_readable=wait_readable_until_ns) -> None:
+                 spin_margin_ns: int = 0, now_ns=time.monotonic_ns, wait_readable=wait_readable_until_ns) -> None:
         self.period_ns = int(period_ns)
         self.deadline_offset_ns = int(deadline_us * 1000)
         self.spin_margin_ns = int(spin_margin_ns)

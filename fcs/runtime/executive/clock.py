@@ -14,10 +14,17 @@ from __future__ import annotations
 
 import time
 
-from fcs.runtime.executive.sleep import sleep_then_spin_until_ns
+from fcs.runtime.executive.sleep import sleep_then_spin_until_ns, sleep_until_ns
 
 # The module-level time base used everywhere (fcs and plant): CLOCK_MONOTONIC [ns].
 monotonic_ns = time.monotonic_ns
+
+
+def sleep_until_own_ns(deadline_ns: int) -> None:
+    """clock_nanosleep to `deadline_ns` of this module's `monotonic_ns` (the kernel sleeps on the raw
+    CLOCK_MONOTONIC: the deadline is carried over by the two clocks' difference, zero unless a test
+    shifts this module's time base)."""
+    sleep_until_ns(deadline_ns - monotonic_ns() + time.monotonic_ns())
 
 
 class MonotonicClock:
@@ -31,7 +38,7 @@ class MonotonicClock:
 
     def wait_until_ns(self, deadline_ns: int, spin_margin_ns: int = 50_000) -> None:
         """Sleep to `deadline_ns - spin_margin_ns`, then spin until the clock reaches `deadline_ns`."""
-        sleep_then_spin_until_ns(deadline_ns, spin_margin_ns)
+        sleep_then_spin_until_ns(deadline_ns, spin_margin_ns, monotonic_ns, sleep_until_own_ns)
 
 
 class FakeClock:

@@ -33,12 +33,12 @@ from sim_bridge.plant.params import PlantParams
 from sim_bridge.plant.plant_sim import make_plant
 from sim_bridge.plant.trim import trim
 
-PLANT_TASKS = (
+PLANT_TASKS = (      # the vehicle first on every tick: sample k leaves as soon as it is computed
     TaskRow("vehicle", LOOP_RATE, 0, 300.0),
-    TaskRow("telemetry", "telemetry_rate_hz", 0, 100.0, needs="telemetry"),
-    TaskRow("gcs", "gcs_rate_hz", 0, 200.0, needs="link"),
+    TaskRow("telemetry", "telemetry_rate_hz", 1, 100.0, needs="telemetry"),
+    TaskRow("gcs", "gcs_rate_hz", 2, 200.0, needs="link"),
     TaskRow("ground", LOOP_RATE, 0, 150.0, needs="ground"),
-    TaskRow("housekeeping", 1, 0, 300.0, needs="link"),
+    TaskRow("housekeeping", 1, 3, 300.0, needs="link"),
 )
 
 # Events of the node (rendered by sim_bridge.app.telemetry's table); value in the comment.
@@ -90,10 +90,12 @@ class PlantNode:
     """The vehicle (PlantSim) + history + executive over `link`; `cycle(tick)` runs one executive cycle.
 
     failsafe: the real-time command failsafe (None in lockstep and in process); features: optional
-    tasks ("link"; "telemetry" follows from telemetry_factory)."""
+    tasks ("link"; "telemetry" follows from telemetry_factory); timed=False: the executive does not read
+    the clock (the in-process loop)."""
 
     def __init__(self, sc, link, clock, *, features=(), failsafe=None, telemetry_rate_hz: int = 100,
-                 gcs_rate_hz: int = 10, telemetry_factory=None, ground_port=None, log=None) -> None:
+                 gcs_rate_hz: int = 10, telemetry_factory=None, ground_port=None, log=None,
+                 timed: bool = True) -> None:
         self.sc = sc
         self.link = link
         self.sim = make_plant(sc)
@@ -131,11 +133,10 @@ class PlantNode:
         callbacks = {"vehicle": self._vehicle, "gcs": self._gcs, "ground": self._ground,
                      "housekeeping": self._housekeeping,
                      "telemetry": self.tlm.task if self.tlm is not None else None}
-        self.exec = Executive(rate_hz, self.tasks, {t.name: callbacks[t.name] for t in self.tasks}, clock)
+        self.exec = Executive(rate_hz, self.tasks, {t.name: callbacks[t.name] for t in self.tasks}, clock,
+                              timed=timed)
         self._events = self.tlm if self.tlm is not None else _Quiet()
-
-    def cycle(self, tick: int) -> bool:
-        return self.exec.run_cycle(tick)
+        self.cycle = self.exec.run_cycle     # cycle(tick): one executive cycle (the executive's own method)
 
     def connected(self) -> None:
         """The flight computer has spoken (an event in the telemetry)."""
@@ -155,7 +156,8 @@ class PlantNode:
                 self.late_commands += 1     # its interval has started: applied late
         if cmd.step > self.held_step:
             self.held_step, self.held_elev, self.held_thr = cmd.step, cmd.elevator_rad, cmd.throttle
-            self._cmds.push(cmd.step, cmd.elevator_rad, cmd.throttle)
+            if self.failsafe is not None:   # real time: a slip's catch-up looks commands up by step
+                self._cmds.push(cmd.step, cmd.elevator_rad, cmd.throttle)
 
     # -- tasks --------------------------------------------------------------------------------------
     def _vehicle(self, tick: int, now_ns: int) -> None:
@@ -209,11 +211,12 @@ class PlantNode:
         self.hist.record_truth(self.k, self.k * self.dt_s, self.sim.integ.x)
 
     def _publish(self) -> None:
-        s = self.sample
-        self.sim.sample(s)
+        s, sim = self.sample, self.sim
+        sim.sample(s)
         s.plant_flags = self.failsafe.flags() if self.failsafe is not None else 0
         self.link.publish(s)
-        self._record_truth()
+        k = self.k
+        self.hist.record_truth(k, k * self.dt_s, sim.integ.x)
 
     def _failsafe_events(self, state: int, now_ns: int) -> None:
         if state != self._fs_state:

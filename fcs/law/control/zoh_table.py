@@ -1,8 +1,9 @@
 """The exact zero-order-hold discretisation of the paper's two command filters at 1 kHz, tabulated.
 
 Values are those scipy.linalg.expm gives for ThirdOrderFilter (section VII.a: altitude 0.125/(s+0.5)^3,
-speed 1/(s+1)^3, dt 1 ms), to the last bit (tests/fcs/law/test_control_blocks.py recomputes them with
-scipy and compares them exactly). A process that flies the paper's filters so never imports scipy (about
+speed 1/(s+1)^3, dt 1 ms) on the host they were made on (tests/fcs/law/test_control_blocks.py recomputes
+them with scipy: within 4 ulp, as scipy's own rounding follows the CPU's BLAS kernels). The table, not
+scipy, is what the law flies: the same bits on every machine. A process that flies the paper's filters so never imports scipy (about
 0.1-0.3 s of a warm restart); any other gain, pole or step is computed with scipy at construction.
 """
 from __future__ import annotations

@@ -6,10 +6,8 @@ V normalised by V_norm.
 """
 from __future__ import annotations
 
-import math
-
 from fcs.law.kernels import rbf
-from fcs.law.kernels.blocks import limited_filter_advance, limited_filter_reset
+from fcs.law.kernels.blocks import limited_filter_reset
 from fcs.law.kernels.kset import LAW
 from fcs.law.kernels.layout import OFF
 
@@ -23,6 +21,7 @@ _Z2, _Z3, _S1, _S2, _S3 = OFF["dsc.z2"], OFF["dsc.z3"], OFF["dsc.S1"], OFF["dsc.
 _XB2, _XB3, _Z2D, _Z3D = OFF["dsc.xbar2"], OFF["dsc.xbar3"], OFF["dsc.z2_dot"], OFF["dsc.z3_dot"]
 _F2, _F3, _XI1, _XI2, _XI3 = OFF["dsc.f2.x"], OFF["dsc.f3.x"], OFF["dsc.xi1"], OFF["dsc.xi2"], OFF["dsc.xi3"]
 _U0, _YRD, _DRIVE = OFF["dsc.u0"], OFF["dsc._y_r_dot"], OFF["dsc._drive"]
+_REANCHOR, _LAG2, _LAG3 = OFF["dsc._reanchor"], OFF["dsc._lag2"], OFF["dsc._lag3"]
 
 
 @LAW.helper
@@ -53,12 +52,17 @@ def paper_step(b, gamma, theta, q, V, y_r, y_r_dot, n_elapsed):
     gf3, g3, S1, xbar2, started = _front(b, d, gamma, theta, q, V, y_r, y_r_dot)
     if not started:
         b[_Z2] = xbar2                                                      # (38) z2(0)
+    elif b[_REANCHOR] != 0.0:
+        b[_Z2] = xbar2 - b[_LAG2]                                           # (38) after a gap: no kick
     z2_dot = (xbar2 - b[_Z2]) / b[_TAU2]                                    # (53)
     S2 = theta - b[_Z2]                                                     # (39)
     xbar3 = -b[_A2] * S2 + z2_dot                                           # (41)
     if not started:
         b[_Z3] = xbar3                                                      # (42) z3(0)
         b[_STARTED] = 1.0
+    elif b[_REANCHOR] != 0.0:
+        b[_Z3] = xbar3 - b[_LAG3]                                           # (42) after a gap
+        b[_REANCHOR] = 0.0
     z3_dot = (xbar3 - b[_Z3]) / b[_TAU3]
     S3 = q - b[_Z3]                                                         # (43)
     dE = -gf3 + g3 * z3_dot - b[_A3] * S3                                   # (48)
@@ -79,12 +83,12 @@ def paper_step(b, gamma, theta, q, V, y_r, y_r_dot, n_elapsed):
 
 @LAW.helper
 def paper_catch_up(b, d, n_missed):
-    """DSCController.catch_up: filters exact over the missed steps (inputs held), weights by Euler."""
+    """DSCController.catch_up: each filter along the ramp it tracks (its lag kept: no kick), weights by Euler."""
     if n_missed <= 0 or b[_STARTED] == 0.0:
         return
-    span = n_missed * b[_DT]
-    b[_Z2] += (1.0 - math.exp(-span / b[_TAU2])) * (b[_XB2] - b[_Z2])      # (38)
-    b[_Z3] += (1.0 - math.exp(-span / b[_TAU3])) * (b[_XB3] - b[_Z3])      # (42)
+    n = float(n_missed)
+    b[_Z2] += n * b[_K2] * b[_TAU2] * b[_Z2D]                               # (38), (53)
+    b[_Z3] += n * b[_K3] * b[_TAU3] * b[_Z3D]                               # (42)
     if b[_FROZEN] == 0.0:
         for _ in range(n_missed):
             rbf.adapt(b, d)
@@ -102,16 +106,17 @@ def _integrate_xi(b):
 
 @LAW.helper
 def limit_aware_catch_up(b, d, n_missed):
-    """LimitAwareDSC.catch_up: compensation, filters and weights over the missed cycles, inputs held."""
+    """LimitAwareDSC.catch_up: compensation and weights over the missed cycles with their drives held,
+    each filter along its input's ramp at its own rate (x += span x': its lag and rate kept)."""
     if n_missed <= 0 or b[_STARTED] == 0.0:
         return
-    dt = b[_DT]
     for _ in range(n_missed):
         _integrate_xi(b)
-        limited_filter_advance(b, _F2, _F2P, b[_XB2], dt)
-        limited_filter_advance(b, _F3, _F3P, b[_XB3], dt)
         if b[_FROZEN] == 0.0:
             rbf.adapt(b, d)
+    span = n_missed * b[_DT]
+    b[_F2] += span * b[_F2 + 1]
+    b[_F3] += span * b[_F3 + 1]
 
 
 @LAW.helper
@@ -123,12 +128,19 @@ def limit_aware_step(b, gamma, theta, q, V, y_r, y_r_dot, n_elapsed):
     gf3, g3, S1, xbar2, started = _front(b, d, gamma, theta, q, V, y_r, y_r_dot)
     if not started:
         limited_filter_reset(b, _F2, _F2P, xbar2)
+    elif b[_REANCHOR] != 0.0:
+        b[_F2] = xbar2 - b[_LAG2]                                           # after a gap: its lag, its rate
     z2, z2_dot = b[_F2], b[_F2 + 1]                                         # F2 replaces (38), (53)
     S2 = theta - z2                                                         # (39)
     xbar3 = -b[_A2] * S2 + z2_dot                                           # (41)
     if not started:
         limited_filter_reset(b, _F3, _F3P, xbar3)
         b[_STARTED] = 1.0
+    elif b[_REANCHOR] != 0.0:
+        M = b[_F3P]
+        x = xbar3 - b[_LAG3]
+        b[_F3] = M if x > M else (-M if x < -M else x)
+        b[_REANCHOR] = 0.0
     z3, z3_dot = b[_F3], b[_F3 + 1]                                         # F3 replaces (42)
     S3 = q - z3                                                             # (43)
     u0 = -gf3 + g3 * z3_dot - b[_A3] * S3                                   # (48)

@@ -64,6 +64,7 @@ ENTRIES = (
     ("dsc.z2", 1, "f", "dsc"), ("dsc.z3", 1, "f", "dsc"), ("dsc.S1", 1, "f", "dsc"), ("dsc.S2", 1, "f", "dsc"),
     ("dsc.S3", 1, "f", "dsc"), ("dsc.xbar2", 1, "f", "dsc"), ("dsc.xbar3", 1, "f", "dsc"),
     ("dsc.z2_dot", 1, "f", "dsc"), ("dsc.z3_dot", 1, "f", "dsc"),
+    ("dsc._reanchor", 1, "b", "dsc"), ("dsc._lag2", 1, "f", "dsc"), ("dsc._lag3", 1, "f", "dsc"),
     ("dsc.f2.x", 1, "f", "limit"), ("dsc.f2.x_dot", 1, "f", "limit"), ("dsc.f3.x", 1, "f", "limit"),
     ("dsc.f3.x_dot", 1, "f", "limit"), ("dsc.xi1", 1, "f", "limit"), ("dsc.xi2", 1, "f", "limit"),
     ("dsc.xi3", 1, "f", "limit"), ("dsc.u0", 1, "f", "limit"), ("dsc._y_r_dot", 1, "f", "limit"),

@@ -127,9 +127,12 @@ def test_the_bank_computes_each_network_exactly_like_the_reference():
             assert np.allclose(net.theta, ref.theta, rtol=1e-12, atol=1e-15)
 
 
-def test_the_tabulated_zoh_of_the_papers_filters_is_scipys_to_the_bit():
+def test_the_tabulated_zoh_of_the_papers_filters_is_scipys_within_a_few_ulp():
     """fcs.law.control.zoh_table holds what scipy.linalg.expm gives (regenerate it with zoh_discretise
-    if a filter or the loop rate of the paper's configuration changes)."""
+    if a filter or the loop rate of the paper's configuration changes). The table is the reference: it
+    is what the law flies on every machine. scipy's expm itself goes through the host's BLAS kernels,
+    which round differently on different CPUs (on the AVX2 EPYC of 2026-12-21, 3 of the 18 entries of
+    the altitude filter differ from the table, made on an earlier host, in the last bit): so 4 ulp."""
     from fcs.law.config import FcsConfig
     from fcs.law.control.command_filter import zoh_discretise
     from fcs.law.control.zoh_table import ZOH
@@ -137,4 +140,6 @@ def test_the_tabulated_zoh_of_the_papers_filters_is_scipys_to_the_bit():
     keys = {(f.gain, f.pole_radps, cfg.dt_s) for f in (cfg.altitude_filter, cfg.speed_filter)}
     assert keys <= set(ZOH)
     for key, table in ZOH.items():
-        assert zoh_discretise(*key) == table
+        got = zoh_discretise(*key)
+        for a, b in zip(got, table):
+            np.testing.assert_array_max_ulp(np.array(a, dtype=float), np.array(b, dtype=float), maxulp=4)

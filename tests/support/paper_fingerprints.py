@@ -46,7 +46,7 @@ def signature() -> str:
     levels = ("AVX512_SPR", "AVX512_ICL", "AVX512_SKX", "X86_V4", "X86_V3", "X86_V2", "ASIMD", "NEON")
     simd = next((lv for lv in levels if feats.get(lv)), "baseline")
     libc = "-".join(platform.libc_ver()) or "libc-unknown"
-    return f"{platform.machine()} numpy-{np.__version__} {simd} openblas-{_openblas_core()} {libc}"
+    return f"{os.uname().machine} numpy-{np.__version__} {simd} openblas-{_openblas_core()} {libc}"
 
 
 def load() -> dict:

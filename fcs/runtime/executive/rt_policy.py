@@ -18,7 +18,6 @@ the telemetry drains run at nice 19 (fcs.runtime.telemetry.drain_process). gc as
 from __future__ import annotations
 
 import ctypes
-import ctypes.util
 import os
 import resource
 import sys
@@ -65,7 +64,7 @@ def _lock_memory() -> str:
     if os.geteuid() != 0 and soft != resource.RLIM_INFINITY:
         return f"not locked (RLIMIT_MEMLOCK {soft // 1024} KiB and no CAP_IPC_LOCK)"
     try:
-        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+        libc = ctypes.CDLL(None, use_errno=True)   # the process's own symbols: libc, no ldconfig subprocess
         if libc.mlockall(MCL_CURRENT | MCL_FUTURE) != 0:
             return f"not locked (mlockall: {os.strerror(ctypes.get_errno())})"
     except (OSError, AttributeError) as exc:

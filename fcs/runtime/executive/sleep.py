@@ -19,7 +19,6 @@ the two cores here are shared by the plant, the flight computers and the telemet
 from __future__ import annotations
 
 import ctypes
-import ctypes.util
 import errno
 import os
 import select
@@ -41,7 +40,7 @@ class _PollFd(ctypes.Structure):
 
 def _load_libc():
     try:
-        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+        libc = ctypes.CDLL(None, use_errno=True)   # the process's own symbols: libc, no ldconfig subprocess
         libc.clock_nanosleep.argtypes = (ctypes.c_int, ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p)
         libc.clock_nanosleep.restype = ctypes.c_int
         libc.ppoll.argtypes = (ctypes.c_void_p, ctypes.c_ulong, ctypes.c_void_p, ctypes.c_void_p)

@@ -84,7 +84,8 @@ class StateLayout:
 class CrossChannelLink:
     """One lane's end of the CCDL: sends snapshots as the lane `lane` (0 A, 1 B), receives the other's."""
 
-    def __init__(self, key: bytes, lane: int, clock, dialect, bind_port: int = 0, peer_port: int | None = None) -> None:
+    def __init__(self, key: bytes, lane: int, clock, dialect, bind: tuple[str, int] = ("127.0.0.1", 0),
+                 peer: tuple[str, int] | None = None) -> None:
         cls = dialect.MAVLink_hsv_xch_state_message
         if tuple(cls.ordered_fieldnames) != ("step", "layout", "snapshot", "total_len", "chunk", "n_chunks", "data"):
             raise ValueError("HSV_XCH_STATE in the dialect does not match the cross-channel codec")
@@ -95,7 +96,7 @@ class CrossChannelLink:
         self.frame = FrameEncoder(key, LANE_SYSTEM_IDS[lane], FCS_COMPONENT_ID, CCDL_LINK_ID, clock)
         self._hb_mav = dialect.MAVLink(None, srcSystem=LANE_SYSTEM_IDS[lane], srcComponent=FCS_COMPONENT_ID)
         self.verifier = FrameVerifier(dialect, key, LANE_SYSTEM_IDS[1 - lane], FCS_COMPONENT_ID, clock)
-        self.ep = UdpEndpoint(bind_port, peer=("127.0.0.1", peer_port) if peer_port else None)
+        self.ep = UdpEndpoint(bind[1], host=bind[0], peer=peer, what="fcs --cross-channel-bind")
         self.counts = np.zeros(R.N_REASONS, dtype=np.uint64)
         self._pad = bytearray(MAX_PAYLOAD_LEN)
         self._snapshot_out = 0

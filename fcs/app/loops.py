@@ -25,7 +25,8 @@ def hello_until_first_sample(link, stop, idle_timeout_s: float, plant_port: int)
     while not link.have_new and not stop.is_set():
         now = time.monotonic()
         if now > deadline:
-            raise PlantSilent(f"no sensor sample from 127.0.0.1:{plant_port} within {idle_timeout_s:.0f} s")
+            host, port = link.ep.peer
+            raise PlantSilent(f"no sensor sample from {host}:{port} within {idle_timeout_s:.0f} s")
         if now >= next_hello:
             link.hello()
             next_hello = now + 0.2

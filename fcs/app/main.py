@@ -1,7 +1,7 @@
 """`fcs`: the flight-computer process (observer + PI + DSC at a fixed rate on the executive).
 
 Reads its mission from a scenario TOML (only name, duration_s, dt_s, [commands] and [fcs]; it knows
-nothing of the plant), speaks first to the plant at 127.0.0.1:--plant-port with a signed HEARTBEAT,
+nothing of the plant), speaks first to the plant at --plant (127.0.0.1:14600 by default) with a signed HEARTBEAT,
 then closes the loop over MAVLink 2. Writes fcs_history.npz, fcs_summary.json and fcs_perf.npz into
 --run-dir (mode 0640; the checkpoint 0600), and keeps its replay state beside the key file
 (KEY.replay-1-1.json, fcs.icd.replay_state); logs to stdout. Every input is checked before anything is
@@ -72,8 +72,9 @@ def build_lane(opts: FcsOptions, key: bytes, link: PlantLink, log):
     from fcs.app.standby import Lane
     ccdl = None
     if opts.xch_rate_hz > 0:
-        ccdl = CrossChannelLink(key, opts.lane, link.enc.clock, link.d, opts.cross_channel_bind_port,
-                                opts.cross_channel_port or None)
+        xch = opts.cross_channel_address
+        ccdl = CrossChannelLink(key, opts.lane, link.enc.clock, link.d, opts.cross_channel_bind_address.pair(),
+                                xch.pair() if xch is not None else None)
     return Lane(opts.lane, ccdl, realtime=opts.mode == "realtime", xch_rate_hz=opts.xch_rate_hz, log=log,
                 standby_spin_margin_us=opts.standby_spin_margin_us)
 def check_options_against_mission(opts: FcsOptions, mission: Mission) -> None:
@@ -93,7 +94,8 @@ def check_options_against_mission(opts: FcsOptions, mission: Mission) -> None:
 
 def build_node(mission: Mission, opts: FcsOptions, key: bytes, log, telemetry) -> tuple[FcsNode, PlantLink]:
     """The link and the node the options ask for (telemetry: (sinks, recording id) or None)."""
-    link = PlantLink(key, opts.port, opts.plant_port, lockstep=opts.mode == "lockstep", lane=opts.lane)
+    link = PlantLink(key, opts.bind_address.pair(), opts.plant_address.pair(), lockstep=opts.mode == "lockstep",
+                     lane=opts.lane)
     link.parameters = parameter_list(mission.fcs)
     factory = None
     if telemetry is not None:
@@ -149,9 +151,9 @@ def main(argv: list[str] | None = None) -> int:
     log(f"replay state {replay.path.name}: {'loaded' if replay.found else 'none yet (first use of this key)'}; "
         f"frames signed before now are refused")
     log(f"mission {mission.name}: estimator {mission.fcs.estimator}, {mission.n_steps} steps at "
-        f"{node.rate_hz} Hz, mode {opts.mode}, plant 127.0.0.1:{opts.plant_port}, own port {link.ep.port}"
+        f"{node.rate_hz} Hz, mode {opts.mode}, plant {opts.plant}, own address {link.ep.address[0]}:{link.ep.port}"
         + (f", lane {'AB'[opts.lane]} (system {link.enc.frame.system_id})" if opts.in_pair else "")
-        + (f", cross-channel port {ccdl.port}" if ccdl is not None else ""))
+        + (f", cross-channel {ccdl.ep.address[0]}:{ccdl.port}" if ccdl is not None else ""))
     if checkpoint is not None:
         node.resume(*checkpoint)
         log(f"resumed from the checkpoint of step {node.resumed_from_step}")

@@ -7,9 +7,11 @@ arguments it is about to pass, so a bad option is refused before either process 
 from __future__ import annotations
 
 import argparse
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
+from fcs.icd.address import (LOOPBACK_HOST, AddressError, UdpAddress, address_option, local_address_for, parse_address,
+                             signing_refusal)
 from fcs.runtime.process.options import CommonOptions, StartupError, add_common_arguments, parse_typed
 
 
@@ -18,7 +20,9 @@ class FcsOptions(CommonOptions):
     """What the flight-computer process was asked to do (units in the names)."""
 
     config: str | None = None
+    plant: str = ""                     # the plant's address ADDR:PORT (resolved: never empty after parsing)
     plant_port: int = 14600
+    bind: str = ""                      # own address ADDR:PORT (resolved)
     port: int = 0
     control_budget_us: float = 300.0
     estimator_budget_us: float = 650.0
@@ -30,7 +34,9 @@ class FcsOptions(CommonOptions):
     no_checkpoint: bool = False
     no_blueprint: bool = False
     standby: bool = False
+    cross_channel: str = ""             # the other lane's cross-channel address (resolved; "" = learned)
     cross_channel_port: int = 0
+    cross_channel_bind: str = ""        # own cross-channel address (resolved)
     cross_channel_bind_port: int = 0
     xch_rate_hz: float = 10.0
     standby_spin_margin_us: float = 300.0
@@ -44,6 +50,26 @@ class FcsOptions(CommonOptions):
     def in_pair(self) -> bool:
         """One lane of a redundant pair (the standby, or a primary told where its standby is)."""
         return self.standby or self.cross_channel_port > 0
+
+    # The addresses (a record built without parse_options, e.g. by a benchmark: loopback at the ports)
+    @property
+    def plant_address(self) -> UdpAddress:
+        return parse_address(self.plant or f"{LOOPBACK_HOST}:{self.plant_port}", "--plant")
+
+    @property
+    def bind_address(self) -> UdpAddress:
+        return parse_address(self.bind or f"{LOOPBACK_HOST}:{self.port or 0}", "--bind")
+
+    @property
+    def cross_channel_address(self) -> UdpAddress | None:
+        if self.cross_channel:
+            return parse_address(self.cross_channel, "--cross-channel")
+        return UdpAddress(LOOPBACK_HOST, self.cross_channel_port) if self.cross_channel_port else None
+
+    @property
+    def cross_channel_bind_address(self) -> UdpAddress:
+        return parse_address(self.cross_channel_bind or f"{LOOPBACK_HOST}:{self.cross_channel_bind_port or 0}",
+                             "--cross-channel-bind")
 
     @property
     def file_tag(self) -> str:
@@ -65,8 +91,15 @@ def build_parser(description: str = "") -> argparse.ArgumentParser:
                          spin_note=": the whole period, the flight computer owns a core as on a HIL rig; "
                                    "a smaller margin shares the CPU but wakes on cold caches")
     p.add_argument("--config", help="TOML of gain overrides (same keys as the scenario's [fcs] table), applied last")
-    p.add_argument("--plant-port", type=int, default=14600, help="the plant's UDP port on 127.0.0.1 (default 14600)")
-    p.add_argument("--port", type=int, default=0, help="own UDP port on 127.0.0.1 (default 0: any free port)")
+    p.add_argument("--plant", metavar="ADDR:PORT",
+                   help="the plant's IPv4 address and UDP port, e.g. 10.200.0.1:14600 for a plant on another "
+                        "machine (default 127.0.0.1:14600). Off loopback the link must be signed (--key-file)")
+    p.add_argument("--plant-port", type=int, default=None,
+                   help="the plant's UDP port on 127.0.0.1 (default 14600; the older form of --plant)")
+    p.add_argument("--bind", metavar="ADDR[:PORT]",
+                   help="own IPv4 address and UDP port (default: 127.0.0.1 for a plant on loopback, else the "
+                        "address of the interface that reaches the plant; port: --port)")
+    p.add_argument("--port", type=int, default=None, help="own UDP port (default 0: any free port)")
     p.add_argument("--control-budget-us", type=float, default=300.0,
                    help="time budget of the 1 kHz control task; runs over it are counted as overruns (default 300)")
     p.add_argument("--estimator-budget-us", type=float, default=650.0,
@@ -91,10 +124,16 @@ def build_parser(description: str = "") -> argparse.ArgumentParser:
     g.add_argument("--standby", action="store_true",
                    help="be lane B, the hot standby (system id 3): run the law on every sample, send commands "
                         "only while the plant's samples say this lane is the active one; files carry _b")
-    g.add_argument("--cross-channel-port", type=int, default=0,
-                   help="the other lane's cross-channel port on 127.0.0.1 (its ready file's xch_port); a primary "
-                        "given it is lane A of a pair. Default 0: learned from the other lane's first frame")
-    g.add_argument("--cross-channel-bind-port", type=int, default=0,
+    g.add_argument("--cross-channel", metavar="ADDR:PORT",
+                   help="the other lane's cross-channel address (its ready file's xch_port), e.g. 10.200.0.3:14700 "
+                        "for a lane on another board; a primary given it is lane A of a pair")
+    g.add_argument("--cross-channel-port", type=int, default=None,
+                   help="the other lane's cross-channel port on 127.0.0.1 (the older form of --cross-channel). "
+                        "Default: learned from the other lane's first frame")
+    g.add_argument("--cross-channel-bind", metavar="ADDR[:PORT]",
+                   help="own cross-channel address (default: 127.0.0.1, or the interface that reaches "
+                        "--cross-channel; port: --cross-channel-bind-port)")
+    g.add_argument("--cross-channel-bind-port", type=int, default=None,
                    help="own cross-channel UDP port (default 0: any free port, written as xch_port in the ready file)")
     g.add_argument("--xch-rate-hz", type=float, default=10.0,
                    help="rate of the active lane's state snapshots to the standby (default 10; 0: no cross-channel "
@@ -113,8 +152,39 @@ RANGES = {"plant_port": (1, 65535), "port": (0, 65535), "control_budget_us": (1.
 
 
 def parse_options(argv: list[str] | None, description: str = "") -> FcsOptions:
-    """FcsOptions from a command line; argparse exits 2 on syntax, StartupError on a bad value."""
-    return parse_typed(FcsOptions, build_parser(description), argv, RANGES)
+    """FcsOptions from a command line; argparse exits 2 on syntax, StartupError on a bad value
+    (a bad address, no key off loopback: one line naming the option)."""
+    opts = parse_typed(FcsOptions, build_parser(description), argv, RANGES)
+    try:
+        return resolve_addresses(opts)
+    except AddressError as exc:
+        raise StartupError(str(exc)) from None
+
+
+def resolve_addresses(opts: FcsOptions) -> FcsOptions:
+    """Every address option in its ADDR:PORT form (and the port options to match). The key is checked
+    before any route is looked up: without one, an address off loopback is refused first (StartupError)."""
+    plant = address_option(opts.plant, opts.plant_port, "--plant", "--plant-port", 14600, peer=True)
+    xch = (address_option(opts.cross_channel, opts.cross_channel_port, "--cross-channel", "--cross-channel-port",
+                          0, peer=True) if opts.cross_channel or opts.cross_channel_port else None)
+    given = {"--bind": opts.bind, "--cross-channel-bind": opts.cross_channel_bind}
+    refusal = signing_refusal(opts.key_file, {"--plant": plant, "--cross-channel": xch, **{
+        k: address_option(v, None, k, k, 0, peer=False) if v else None for k, v in given.items()}})
+    if refusal:
+        raise StartupError(refusal)
+    own = _own_address(opts.bind, opts.port, "--bind", "--port", plant)
+    xch_own = _own_address(opts.cross_channel_bind, opts.cross_channel_bind_port, "--cross-channel-bind",
+                           "--cross-channel-bind-port", xch)
+    return replace(opts, plant=str(plant), plant_port=plant.port, bind=str(own), port=own.port,
+                   cross_channel=str(xch) if xch else "", cross_channel_port=xch.port if xch else 0,
+                   cross_channel_bind=str(xch_own), cross_channel_bind_port=xch_own.port)
+
+
+def _own_address(text, port, option: str, port_option: str, peer: UdpAddress | None) -> UdpAddress:
+    """The address given, else the interface that reaches `peer` (loopback for none or a loopback peer)."""
+    if not text:
+        text = local_address_for(peer) if peer is not None else LOOPBACK_HOST
+    return address_option(text, port, option, port_option, 0, peer=False)
 
 
 __all__ = ["FcsOptions", "StartupError", "build_parser", "parse_options"]

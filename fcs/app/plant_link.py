@@ -32,13 +32,16 @@ from fcs.runtime.executive.clock import monotonic_ns
 
 
 class PlantLink:
-    """UDP to the plant at 127.0.0.1:plant_port (the peer is fixed: foreign sources are dropped)."""
+    """UDP to the plant at `plant` (host, port; the peer is fixed: foreign sources are dropped), from
+    `bind` (host, port; port 0: any free port)."""
 
-    def __init__(self, key: bytes, port: int, plant_port: int, lockstep: bool, parameters=(), lane: int = 0) -> None:
+    def __init__(self, key: bytes, bind: tuple[str, int], plant: tuple[str, int], lockstep: bool, parameters=(),
+                 lane: int = 0) -> None:
         self.enc, self.rx = fcs_codec(key, lane=lane)
         self.role = LaneRole(lane)
         self.d = self.rx.dialect
-        self.ep = UdpEndpoint(port, peer=("127.0.0.1", plant_port), lock_peer=True, rx_timestamps=not lockstep)
+        self.ep = UdpEndpoint(bind[1], host=bind[0], peer=plant, lock_peer=True, rx_timestamps=not lockstep,
+                              what="fcs --bind")
         self.lockstep = lockstep
         self.sample = SensorSample()
         self.have_new = False

@@ -28,10 +28,10 @@ from sim_bridge.app.gcs_params import ParamTable
 class FcsLink:
     """UDP from/to the flight computer; every frame sent or accepted into the tlog (if any)."""
 
-    def __init__(self, key: bytes, port: int, tlog_path: str | None = None) -> None:
+    def __init__(self, key: bytes, bind: tuple[str, int], tlog_path: str | None = None) -> None:
         self.enc, self.rx = plant_codec(key)
         self.d = self.rx.dialect
-        self.ep = UdpEndpoint(port, rx_timestamps=True)
+        self.ep = UdpEndpoint(bind[1], host=bind[0], rx_timestamps=True, what="sim-bridge --bind")
         self.tlog = TlogWriter(tlog_path) if tlog_path else None
         self.cmd = ActuatorCommand()
         self.on_command = None          # callback(cmd, rx_mono_ns) for each accepted command

@@ -47,9 +47,9 @@ class _NoEvents:
 class LaneLinks(FcsLink):
     """Both lanes of a redundant pair behind one port; see the module docstring."""
 
-    def __init__(self, key: bytes, port: int, tlog_path: str | None = None, *, lockstep: bool,
+    def __init__(self, key: bytes, bind: tuple[str, int], tlog_path: str | None = None, *, lockstep: bool,
                  switch_ms: float = 20.0, alive_ms: float = 500.0, window_steps: int = 200, log=None) -> None:
-        super().__init__(key, port, tlog_path)
+        super().__init__(key, bind, tlog_path)
         self.rxs = (self.rx, CommandReceiver(key, STANDBY_SYSTEM_ID, FCS_COMPONENT_ID, clock=self.rx.clock,
                                              dialect=self.d))
         self.cmds = (self.cmd, ActuatorCommand())

@@ -1,6 +1,6 @@
 """`sim-bridge`: the plant-simulator process (the vehicle hardware stand-in of the HIL link).
 
-Listens on a UDP port on 127.0.0.1, waits for the flight computer to speak first (a signed
+Listens on --bind (127.0.0.1:14600 by default; any IPv4 address by explicit choice, signed), waits for the flight computer to speak first (a signed
 HEARTBEAT), then publishes HSV_SENSOR at the sensor rate and applies HSV_ACTUATOR commands.
 Writes plant_history.npz, plant_summary.json (mode 0640) and the run's .tlog (0600) into --run-dir, and
 keeps its replay state beside the key file (KEY.replay-2-1.json, fcs.icd.replay_state); logs to stdout.
@@ -48,11 +48,12 @@ def build_node(sc, opts: PlantOptions, key: bytes, log, telemetry, ground_key: b
     """The link and the node the options ask for (telemetry: (sinks, recording id) or None)."""
     run_dir = Path(opts.run_dir)
     tlog = None if opts.no_tlog else str(run_dir / "traffic.tlog")
+    bind = opts.bind_address.pair()
     if opts.lanes == 2:
-        link = LaneLinks(key, opts.port, tlog, lockstep=opts.mode == "lockstep", switch_ms=opts.lane_switch_ms,
+        link = LaneLinks(key, bind, tlog, lockstep=opts.mode == "lockstep", switch_ms=opts.lane_switch_ms,
                          alive_ms=opts.lane_alive_ms, window_steps=opts.standby_window_steps, log=log)
     else:
-        link = FcsLink(key, opts.port, tlog)
+        link = FcsLink(key, bind, tlog)
     ground = port_from_options(opts, ground_key, link.params, link.d, run_dir,
                                f"{sc.name} {opts.mode}, {sc.duration_s:g} s")
     factory = None
@@ -102,7 +103,7 @@ def main(argv: list[str] | None = None) -> int:
     log(f"replay state {replay.path.name}: {'loaded' if replay.found else 'none yet (first use of this key)'}; "
         f"frames signed before now are refused")
     log(f"scenario {sc.name} ({sc.plant_preset}, {sc.sensor_suite} sensors {sc.sensor_preset}), "
-        f"mode {opts.mode}, {sc.n_steps} steps of {sc.dt_s * 1e3:g} ms, listening on 127.0.0.1:{node.link.ep.port}")
+        f"mode {opts.mode}, {sc.n_steps} steps of {sc.dt_s * 1e3:g} ms, listening on {node.link.ep.address[0]}:{node.link.ep.port}")
     if node.ground is not None:
         log(f"ground-station port 127.0.0.1:{node.ground.port} -> 127.0.0.1:{opts.gcs_port} "
             f"(signing {opts.gcs_signing})")

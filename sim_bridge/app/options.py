@@ -7,8 +7,9 @@ pass, so a bad option is refused before either process starts.
 from __future__ import annotations
 
 import argparse
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
+from fcs.icd.address import AddressError, UdpAddress, address_option, parse_address, signing_refusal
 from fcs.runtime.process.options import CommonOptions, StartupError, add_common_arguments, parse_typed
 from sim_bridge.app.gcs_options import GCS_RANGES, add_gcs_arguments
 
@@ -17,6 +18,7 @@ from sim_bridge.app.gcs_options import GCS_RANGES, add_gcs_arguments
 class PlantOptions(CommonOptions):
     """What the plant process was asked to do (units in the names)."""
 
+    bind: str = ""                      # own address ADDR:PORT (resolved: never empty after parsing)
     port: int = 14600
     no_tlog: bool = False
     gcs_port: int = 0
@@ -36,6 +38,10 @@ class PlantOptions(CommonOptions):
     lane_alive_ms: float = 500.0
     standby_window_steps: int = 200
 
+    @property
+    def bind_address(self) -> UdpAddress:
+        return parse_address(self.bind or f"127.0.0.1:{self.port}", "--bind")
+
 
 def build_parser(description: str = "") -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="sim-bridge", description=description,
@@ -44,7 +50,11 @@ def build_parser(description: str = "") -> argparse.ArgumentParser:
                    help="built-in scenario name (fig2..fig7) or scenario TOML path: plant preset, initial "
                         "offsets, sensors, duration, time step")
     add_common_arguments(p, peer="fcs", rrd_name="plant.rrd")
-    p.add_argument("--port", type=int, default=14600, help="UDP port to listen on, 127.0.0.1 (0: any free port)")
+    p.add_argument("--bind", metavar="ADDR[:PORT]",
+                   help="IPv4 address and UDP port to listen on, e.g. 10.200.0.1:14600 for a flight computer on "
+                        "another machine (default 127.0.0.1:14600). Off loopback the link must be signed (--key-file)")
+    p.add_argument("--port", type=int, default=None,
+                   help="UDP port to listen on, 127.0.0.1 (default 14600; 0: any free port; the older form of --bind)")
     p.add_argument("--no-tlog", action="store_true", help="do not write traffic.tlog")
     add_gcs_arguments(p)
     p.add_argument("--connect-timeout-s", type=float, default=30.0,
@@ -77,8 +87,17 @@ RANGES = {"port": (0, 65535), **GCS_RANGES, "connect_timeout_s": (0.1, 3600.0),
 
 
 def parse_options(argv: list[str] | None, description: str = "") -> PlantOptions:
-    """PlantOptions from a command line; argparse exits 2 on syntax, StartupError on a bad value."""
-    return parse_typed(PlantOptions, build_parser(description), argv, RANGES)
+    """PlantOptions from a command line; argparse exits 2 on syntax, StartupError on a bad value
+    (a bad address, no key off loopback: one line naming the option)."""
+    opts = parse_typed(PlantOptions, build_parser(description), argv, RANGES)
+    try:
+        own = address_option(opts.bind, opts.port, "--bind", "--port", 14600, peer=False)
+    except AddressError as exc:
+        raise StartupError(str(exc)) from None
+    refusal = signing_refusal(opts.key_file, {"--bind": own})
+    if refusal:
+        raise StartupError(refusal)
+    return replace(opts, bind=str(own), port=own.port)
 
 
 __all__ = ["PlantOptions", "StartupError", "build_parser", "parse_options"]

@@ -51,9 +51,10 @@ def add_common_arguments(p: argparse.ArgumentParser, peer: str, rrd_name: str,
     p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep",
                    help="lockstep: one step per exchanged sample/command, simulated time, deterministic; "
                         "realtime: a fixed rate on the monotonic clock whatever the other side does")
-    p.add_argument("--key-file", required=True,
+    p.add_argument("--key-file", default="",
                    help="32-byte MAVLink 2 signing key file, mode 0600 (make one with `hsv keygen PATH`); "
-                        "the key itself is never taken on the command line")
+                        "the key itself is never taken on the command line. Required: every frame is signed, "
+                        "and off loopback a process without it refuses to start")
     p.add_argument("--run-dir", default=".", help="folder for this process's outputs (default: .)")
     p.add_argument("--ready-file", help="write {'port': N, 'pid': P} here (atomically) once ready")
     p.add_argument("--duration", type=float, help="override the scenario's duration [s]")

@@ -24,7 +24,7 @@ D = load_dialect()
 
 
 def test_non_command_traffic_from_the_flight_computer_cannot_keep_the_failsafe_away():
-    link = FcsLink(KEY, 0)
+    link = FcsLink(KEY, ("127.0.0.1", 0))
     fs = CommandFailsafe(timeout_ms=50.0, grace_ms=200.0)
     node = PlantNode(load_plant_scenario("fig2", 30.0), link, MonotonicClock(), features=("link",), failsafe=fs)
     fcs = UdpEndpoint(0, peer=link.ep.address)

@@ -30,7 +30,7 @@ D = load_dialect()
 
 @pytest.mark.process  # the flood comes from a process of its own
 def test_a_lost_command_is_asked_for_again_on_its_deadline_during_a_flood(tmp_path):
-    link = FcsLink(KEY, 0)
+    link = FcsLink(KEY, ("127.0.0.1", 0))
     node = PlantNode(load_plant_scenario("fig2", 1.0), link, MonotonicClock(), features=("link",))
     fcs = UdpEndpoint(0, peer=link.ep.address)
     enc, rx = fcs_codec(KEY)

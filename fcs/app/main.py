@@ -205,7 +205,7 @@ def _fly(node: FcsNode, link: PlantLink, opts: FcsOptions, stop: StopFlag, log, 
     """Run the loop the options ask for; write the history, perf and summary whatever happens."""
     prio = apply_realtime_settings(opts, log)
     tlm_start = _start_telemetry(node, link, opts, stop, log) if node.tlm is not None else None
-    pacer = Pacer(node.exec.period_ns, opts.phase_us, link.sample) if opts.mode == "realtime" else None
+    pacer = Pacer(node.exec.period_ns, opts.phase_us, link.sample, link.clock) if opts.mode == "realtime" else None
     code, reason = EXIT_OK, "done"
     try:
         with rt.LoopGc():

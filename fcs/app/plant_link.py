@@ -3,7 +3,7 @@
 `handle(n)` decodes one received datagram (in `ep.rx_buf`): an accepted HSV_SENSOR lands in `sample`
 and sets `have_new`; in lockstep a duplicate of the last sample (the plant resent it: our command
 was lost) is answered with the same command, re-signed; TIMESYNC requests are answered and replies
-measured. `drain()` handles what is pending (real time), at most RX_PER_CYCLE datagrams per cycle
+measured (fcs.icd.clock_sync: the plant's clock against ours, from the samples and the exchanges). `drain()` handles what is pending (real time), at most RX_PER_CYCLE datagrams per cycle
 (fcs.icd.endpoint). The socket admits the plant's address only (a kernel filter: datagrams of any
 other source are dropped before they are queued, and counted as kernel drops). `send_command`,
 `housekeeping` (HEARTBEAT, TIMESYNC, HSV_LINK_STATUS and one of the flight computer's parameters at
@@ -22,11 +22,11 @@ from __future__ import annotations
 from fcs.app.parameters import param_value_message
 from fcs.app.standby import LaneRole
 from fcs.icd import reasons as R
+from fcs.icd.clock_sync import ClockSync
 from fcs.icd.codec import fcs_codec
 from fcs.icd.endpoint import DatagramRates, UdpEndpoint
 from fcs.icd.flood import FloodMonitor
-from fcs.icd.standard import (CUSTOM_MODE_NORMAL, CUSTOM_MODE_SAFE, TimesyncStats, heartbeat, timesync_reply,
-                              timesync_request)
+from fcs.icd.standard import CUSTOM_MODE_NORMAL, CUSTOM_MODE_SAFE, heartbeat, timesync_reply, timesync_request
 from fcs.law.records import PLANT_END_OF_RUN, ActuatorCommand, SensorSample
 from fcs.runtime.executive.clock import monotonic_ns
 
@@ -49,7 +49,7 @@ class PlantLink:
         self.last_rx_ns = 0             # when the last sample was accepted [ns, CLOCK_MONOTONIC]
         self.on_sample = None           # callback(rx_mono_ns) for each accepted sample (real-time pacing)
         self.last_command: ActuatorCommand | None = None
-        self.timesync = TimesyncStats()
+        self.clock = ClockSync()        # the plant's clock against ours (its stamps on our clock)
         self.commands_sent = 0
         self.first_sample_ns = 0        # when the first sample / command went through [ns, CLOCK_MONOTONIC]
         self.first_command_ns = 0
@@ -79,6 +79,7 @@ class PlantLink:
                 self.end_seen = True
             else:
                 self.have_new = True
+                self.clock.on_sample(self.sample.stamp_ns, self.ep.rx_mono_ns or self.last_rx_ns)
                 self.role.update(self.sample.plant_flags, self.sample.step)
                 if not self.first_sample_ns:
                     self.first_sample_ns = self.last_rx_ns
@@ -99,10 +100,11 @@ class PlantLink:
     def _other(self) -> None:
         msg = self.rx.other_message()
         if msg is not None and msg.get_type() == "TIMESYNC":
+            arrival = self.ep.rx_mono_ns or monotonic_ns()     # the kernel's stamp in real time
             if msg.tc1 == 0:
-                self.send_message(timesync_reply(self.d, msg, monotonic_ns()))
+                self.send_message(timesync_reply(self.d, msg, arrival))
             else:
-                self.timesync.on_reply(msg, monotonic_ns())
+                self.clock.on_exchange(msg.ts1, msg.tc1, arrival)
 
     def drain(self) -> None:
         """Handle what is pending now, at most RX_PER_CYCLE datagrams (the rest waits for the next cycle)."""
@@ -159,7 +161,7 @@ class PlantLink:
             "link_rejects": {**{k: v for k, v in R.counts_by_name(self.rx.counts).items() if v},
                              **({"foreign_source": self.ep.foreign_in} if self.ep.foreign_in else {})},
             "steps_skipped": self.rx.steps_skipped,
-            "timesync": self.timesync.summary(),
+            "timesync": self.clock.summary(),
             "role": self.role.summary(),
             "socket": self.ep.summary(),
             "flood": self.flood.summary(),

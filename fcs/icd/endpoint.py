@@ -33,9 +33,10 @@ off the hot path: about 30 us). Per-source counts in `sources` (at most MAX_SOUR
 rest in `sources_overflow`).
 
 Arrival times: with `rx_timestamps=True` every receive also reads the kernel's arrival stamp
-(SO_TIMESTAMPNS, CLOCK_REALTIME) and converts it to CLOCK_MONOTONIC in `rx_mono_ns`, so latency
-measured on arrival does not include the time the receiving process took to wake up. Call
-`refresh_clock_offset()` now and then (e.g. at 1 Hz) to follow slews of the wall clock.
+(SO_TIMESTAMPNS, CLOCK_REALTIME) and converts it to CLOCK_MONOTONIC in `rx_mono_ns` (now on the
+monotonic clock minus the datagram's age on the wall clock: right whatever the wall clock did before,
+a step or a slew), so latency measured on arrival does not include the time the receiving process took
+to wake up.
 """
 from __future__ import annotations
 
@@ -46,6 +47,7 @@ import struct
 import time
 
 from fcs.icd import socket_filter
+from fcs.runtime.executive.clock import monotonic_ns
 
 RX_BUF_BYTES = 65536
 RCVBUF_BYTES = 128 * 1024
@@ -84,21 +86,15 @@ class UdpEndpoint:
         self.sources: dict[tuple[str, int], int] = {}
         self.sources_overflow = 0
         self.rx_mono_ns = 0
-        self._rt_minus_mono_ns = 0
         self._rx_ts = False
         if rx_timestamps:
             try:
                 self._sock.setsockopt(socket.SOL_SOCKET, SO_TIMESTAMPNS, 1)
                 self._rx_ts = True
-                self.refresh_clock_offset()
             except OSError:
                 self._rx_ts = False  # no kernel stamps: rx_mono_ns falls back to the read time
         if peer is not None:
             self.set_peer(peer)
-
-    def refresh_clock_offset(self) -> None:
-        """Re-measure CLOCK_REALTIME - CLOCK_MONOTONIC for converting kernel arrival stamps."""
-        self._rt_minus_mono_ns = time.time_ns() - time.monotonic_ns()
 
     @property
     def port(self) -> int:
@@ -178,10 +174,10 @@ class UdpEndpoint:
                 self.kernel_drops = _U32.unpack_from(data)[0]
             elif kind == SO_TIMESTAMPNS and level == socket.SOL_SOCKET:
                 sec, nsec = _TIMESPEC.unpack_from(data)
-                self.rx_mono_ns = sec * 1_000_000_000 + nsec - self._rt_minus_mono_ns
+                self.rx_mono_ns = monotonic_ns() - (time.time_ns() - (sec * 1_000_000_000 + nsec))
                 stamped = True
         if self._rx_ts and not stamped:
-            self.rx_mono_ns = time.monotonic_ns()
+            self.rx_mono_ns = monotonic_ns()
         sources = self.sources
         if src in sources:
             sources[src] += 1

@@ -75,7 +75,7 @@ class FcsLink:
         msg = self.rx.other_message()
         kind = msg.get_type() if msg is not None else ""
         if kind == "TIMESYNC" and msg.tc1 == 0:
-            self._send(self.enc.encode_message(timesync_reply(self.d, msg, monotonic_ns())))
+            self._send(self.enc.encode_message(timesync_reply(self.d, msg, self.ep.rx_mono_ns)))
         elif kind == "HEARTBEAT":
             self.fcs_mode, self.fcs_heartbeat_ns = msg.custom_mode, monotonic_ns()
         elif kind == "PARAM_VALUE":
@@ -86,9 +86,8 @@ class FcsLink:
         self.ep.drain(self.handle)
 
     def housekeeping(self) -> int:
-        """1 Hz: clock offset for kernel stamps, datagram rates, the replay state to its writer; returns
-        the flood watch's verdict (fcs.icd.flood)."""
-        self.ep.refresh_clock_offset()
+        """1 Hz: datagram rates, the replay state to its writer; returns the flood watch's verdict
+        (fcs.icd.flood)."""
         self.rates.update(1.0)
         if self.replay is not None:
             self.replay.capture()

@@ -132,7 +132,7 @@ class LaneLinks(FcsLink):
         msg = rx.other_message()
         kind = msg.get_type() if msg is not None else ""
         if kind == "TIMESYNC" and msg.tc1 == 0:
-            frame = self.enc.encode_message(timesync_reply(self.d, msg, monotonic_ns()))
+            frame = self.enc.encode_message(timesync_reply(self.d, msg, self.ep.rx_mono_ns))
             self._send_lane(lane, frame)
         elif kind == "HEARTBEAT":
             if lane == self.arbiter.active:

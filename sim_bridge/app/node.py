@@ -14,7 +14,7 @@ command for the last sample. The task table (checked at start-up):
   gcs           --gcs-rate-hz     ATTITUDE / VFR_HUD / GLOBAL_POSITION_INT on the HIL link
   ground        loop (1 kHz)      the ground-station port (sim_bridge.app.gcs_port): its reads within their
                                   budget, its streams and answers, from the vehicle's status record
-  housekeeping  1 Hz              HEARTBEAT, clock offset for kernel stamps, link rates, flood watch,
+  housekeeping  1 Hz              HEARTBEAT, link rates, flood watch,
                                   replay state, reject events
 """
 from __future__ import annotations

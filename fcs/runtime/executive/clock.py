@@ -4,17 +4,58 @@ Every clock has `now_ns() -> int` and `wait_until_ns(deadline_ns, spin_margin_ns
 (returns once `now_ns() >= deadline_ns`).
 
 The one real time base is `monotonic_ns()` (= `time.monotonic_ns`, CLOCK_MONOTONIC on Linux).
-It is system-wide, so the plant and the flight computer can stamp sensor samples and actuator
-commands with it and subtract each other's stamps for cross-process latency. `perf_counter_ns`
-reads the same clock on Linux (CPython 3.11); `monotonic_ns` was picked because its contract
-(never adjusted, one clock for all processes on Linux) is the one the latency figures rely on.
+It is one clock for all processes of a machine, but the plant and the flight computer may run on two
+machines: nothing subtracts one process's stamp from the other's without the offset the link
+estimates (fcs.icd.clock_sync); `perf_counter_ns` reads the same clock on Linux (CPython 3.11).
+
+TEST ONLY: HSV_TEST_ONLY_CLOCK_SHIFT="OFFSET_NS[,DRIFT_PPM]" shifts every reading of this process's
+`monotonic_ns` by OFFSET_NS (and lets it run DRIFT_PPM fast from the import on), as if the process ran
+on a machine with another clock; read here only, once, at import. The tests of the clock offset
+estimate use it (tests/sim_bridge/tools/test_two_machines.py); never set it for a real run.
 """
 from __future__ import annotations
 
+import os
+import sys
 import time
 
+TEST_CLOCK_SHIFT_ENV = "HSV_TEST_ONLY_CLOCK_SHIFT"
+
+
+def _test_shift(spec: str | None) -> tuple[int, float] | None:
+    """(offset [ns], drift [ppm]) of the test-only variable, None if unset; exits 2 naming it if malformed."""
+    if not spec:
+        return None
+    try:
+        parts = [p.strip() for p in spec.split(",")]
+        if len(parts) > 2:
+            raise ValueError
+        offset_ns, drift_ppm = int(parts[0]), float(parts[1]) if len(parts) == 2 else 0.0
+        if not (abs(offset_ns) < 10**17 and abs(drift_ppm) <= 1000.0):
+            raise ValueError
+    except ValueError:
+        print(f"error: {TEST_CLOCK_SHIFT_ENV}={spec!r}: expected OFFSET_NS[,DRIFT_PPM] (integer ns, |ppm| <= 1000); "
+              f"a test-only variable", file=sys.stderr)
+        raise SystemExit(2) from None
+    return offset_ns, drift_ppm
+
+
+def _time_base():
+    shift = _test_shift(os.environ.get(TEST_CLOCK_SHIFT_ENV))
+    if shift is None:
+        return time.monotonic_ns        # the bound builtin: no Python frame per reading
+    offset_ns, drift_ppm = shift
+    raw, t0 = time.monotonic_ns, time.monotonic_ns()
+    ppb = int(round(drift_ppm * 1000))
+
+    def shifted_monotonic_ns() -> int:
+        t = raw()
+        return t + offset_ns + (t - t0) * ppb // 1_000_000_000
+    return shifted_monotonic_ns
+
+
 # The module-level time base used everywhere (fcs and plant): CLOCK_MONOTONIC [ns].
-monotonic_ns = time.monotonic_ns
+monotonic_ns = _time_base()
 
 _NS_PER_S = 1_000_000_000
 

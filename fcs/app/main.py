@@ -27,7 +27,7 @@ from fcs.app.parameters import parameter_list
 from fcs.app.plant_link import PlantLink
 from fcs.app.startup import StartupMarks
 from fcs.icd.codec import FCS_COMPONENT_ID, LANE_SYSTEM_IDS
-from fcs.icd.key_file import KeyFileError, load_key_file
+from fcs.icd.key_file import KeyFileError, key_id, load_key_file
 from fcs.icd.replay_state import ReplayKeeper, ReplayStateError, load_replay_state
 from fcs.law.config import ConfigError, load_config, ukf_correction_period_steps
 from fcs.law.mission import Mission, load_mission
@@ -148,8 +148,8 @@ def main(argv: list[str] | None = None) -> int:
     marks.mark("node")
     ccdl = node.lane.ccdl if node.lane is not None else None
     link.replay = ReplayKeeper(replay, link.rx.verifier, link.enc.clock)
-    log(f"replay state {replay.path.name}: {'loaded' if replay.found else 'none yet (first use of this key)'}; "
-        f"frames signed before now are refused")
+    log(f"signing key {opts.key_file} (key id {key_id(key)}); replay state {replay.path.name}: "
+        f"{'loaded' if replay.found else 'none yet (first use of this key)'}; frames signed before now are refused")
     log(f"mission {mission.name}: estimator {mission.fcs.estimator}, {mission.n_steps} steps at "
         f"{node.rate_hz} Hz, mode {opts.mode}, plant {opts.plant}, own address {link.ep.address[0]}:{link.ep.port}"
         + (f", lane {'AB'[opts.lane]} (system {link.enc.frame.system_id})" if opts.in_pair else "")
@@ -201,6 +201,16 @@ def _start_telemetry(node: FcsNode, link: PlantLink, opts: FcsOptions, stop: Sto
     return lambda: (give_up.set(), t.join(30.0))
 
 
+def _addresses(opts: FcsOptions, link: PlantLink, node: FcsNode) -> dict:
+    """Where this process listened and whom it spoke to (the summary's record of the network)."""
+    out = {"own": f"{link.ep.address[0]}:{link.ep.port}", "plant": opts.plant}
+    ccdl = node.lane.ccdl if node.lane is not None else None
+    if ccdl is not None:
+        out["cross_channel_own"] = f"{ccdl.ep.address[0]}:{ccdl.port}"
+        out["cross_channel_peer"] = f"{ccdl.ep.peer[0]}:{ccdl.ep.peer[1]}" if ccdl.ep.peer else None
+    return out
+
+
 def _fly(node: FcsNode, link: PlantLink, opts: FcsOptions, stop: StopFlag, log, marks: StartupMarks) -> int:
     """Run the loop the options ask for; write the history, perf and summary whatever happens."""
     prio = apply_realtime_settings(opts, log)
@@ -234,7 +244,8 @@ def _fly(node: FcsNode, link: PlantLink, opts: FcsOptions, stop: StopFlag, log, 
             marks.mark("first_command", link.first_command_ns)
         link.ep.drain_at_close()   # counted, so every datagram that reached the socket is in the summary
         link.replay.close()        # the newest timestamps, for the next process with this key
-        summary = {"mode": opts.mode, **node.summary(), **link.summary(),
+        summary = {"mode": opts.mode, "key_id": key_id(link.key), "addresses": _addresses(opts, link, node),
+                   **node.summary(), **link.summary(),
                    **(pacer.summary() if pacer is not None else {}), "startup": marks.summary(),
                    "exit_reason": reason}
         link.close()

@@ -37,6 +37,7 @@ class PlantLink:
 
     def __init__(self, key: bytes, bind: tuple[str, int], plant: tuple[str, int], lockstep: bool, parameters=(),
                  lane: int = 0) -> None:
+        self.key = key
         self.enc, self.rx = fcs_codec(key, lane=lane)
         self.role = LaneRole(lane)
         self.d = self.rx.dialect

@@ -12,6 +12,7 @@ file, owned by the user, not accessible by group or others, exactly 32 bytes.
 """
 from __future__ import annotations
 
+import hashlib
 import os
 from pathlib import Path
 
@@ -83,3 +84,9 @@ def load_key_file(path: str | os.PathLike) -> bytes:
         raise KeyFileError(f"signing key file {p} is {len(data)} bytes; a MAVLink 2 signing key is exactly "
                            f"{KEY_LEN_BYTES} bytes")
     return data
+
+
+def key_id(data: bytes) -> str:
+    """A short public name of a key (16 hex digits of SHA-256 over a label and the key): both machines
+    log it at start, so a user can see that they hold the same key without showing the key itself."""
+    return hashlib.sha256(b"hsv-hil key id\x00" + bytes(data)).hexdigest()[:16]

@@ -17,7 +17,7 @@ import sys
 from pathlib import Path
 
 from fcs.icd.codec import PLANT_COMPONENT_ID, PLANT_SYSTEM_ID
-from fcs.icd.key_file import KeyFileError, load_key_file
+from fcs.icd.key_file import KeyFileError, key_id, load_key_file
 from fcs.icd.replay_state import ReplayKeeper, ReplayStateError, load_replay_state
 from fcs.law.records import PLANT_END_OF_RUN
 from fcs.law.values import ScenarioError
@@ -100,8 +100,8 @@ def main(argv: list[str] | None = None) -> int:
     node.link.replay = ReplayKeeper(replay, node.link.rx.verifier, node.link.enc.clock)
     for rx in getattr(node.link, "rxs", ())[1:]:   # lane B (--lanes 2): the same floor, frames signed before now
         rx.verifier.floor_10us = node.link.replay.floor_10us
-    log(f"replay state {replay.path.name}: {'loaded' if replay.found else 'none yet (first use of this key)'}; "
-        f"frames signed before now are refused")
+    log(f"signing key {opts.key_file} (key id {key_id(key)}); replay state {replay.path.name}: "
+        f"{'loaded' if replay.found else 'none yet (first use of this key)'}; frames signed before now are refused")
     log(f"scenario {sc.name} ({sc.plant_preset}, {sc.sensor_suite} sensors {sc.sensor_preset}), "
         f"mode {opts.mode}, {sc.n_steps} steps of {sc.dt_s * 1e3:g} ms, listening on {node.link.ep.address[0]}:{node.link.ep.port}")
     if node.ground is not None:
@@ -114,10 +114,10 @@ def main(argv: list[str] | None = None) -> int:
             log(f"telemetry: {problem}")
     if opts.ready_file:  # after telemetry: a gRPC server (--telemetry serve) is up by now
         write_json_atomic(opts.ready_file, {"port": node.link.ep.port, "pid": os.getpid()})
-    return _fly(node, opts, stop, log)
+    return _fly(node, opts, stop, log, key_id(key))
 
 
-def _fly(node: PlantNode, opts: PlantOptions, stop: StopFlag, log) -> int:
+def _fly(node: PlantNode, opts: PlantOptions, stop: StopFlag, log, kid: str) -> int:
     """Run the loop the options ask for; write the history, latency and summary whatever happens."""
     link = node.link
     code, ticker = EXIT_OK, None
@@ -138,7 +138,9 @@ def _fly(node: PlantNode, opts: PlantOptions, stop: StopFlag, log) -> int:
                 log(f"telemetry: {problem}")
         link.ep.drain_at_close()   # counted, so every datagram that reached the socket is in the summary
         link.replay.close()        # the newest timestamps, for the next process with this key
-        summary = {"mode": opts.mode, **_timing(node, ticker), **node.summary(), **link.summary()}
+        summary = {"mode": opts.mode, "key_id": kid, "address": f"{link.ep.address[0]}:{link.ep.port}",
+                   "fcs_address": f"{link.ep.peer[0]}:{link.ep.peer[1]}" if link.ep.peer else None,
+                   **_timing(node, ticker), **node.summary(), **link.summary()}
         summary["exit_reason"] = (f"stopped by {stop.signal_name}" if stop.signal_name else
                                   "link gave up" if code == EXIT_FAILED else "done")
         link.close()

@@ -73,6 +73,16 @@ def read_private(path: str | os.PathLike, max_bytes: int, what: str) -> bytes:
     cannot hang the process), then checked on the open descriptor: a regular file, owned by this user,
     not accessible by group or others, at most max_bytes. UnsafeFileError names `what` and the reason;
     FileNotFoundError if it does not exist."""
+    return _read_checked(path, max_bytes, what, private=True)
+
+
+def read_regular(path: str | os.PathLike, max_bytes: int, what: str) -> bytes:
+    """As read_private, for a file the user's group may read (a result file: 0640): a regular file of
+    this user, not a symlink, FIFO or device, at most max_bytes."""
+    return _read_checked(path, max_bytes, what, private=False)
+
+
+def _read_checked(path, max_bytes: int, what: str, private: bool) -> bytes:
     p = Path(path)
     try:
         fd = os.open(p, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_CLOEXEC)
@@ -88,12 +98,19 @@ def read_private(path: str | os.PathLike, max_bytes: int, what: str) -> bytes:
         if st.st_uid != os.geteuid():
             raise UnsafeFileError(f"{what} {p} is owned by uid {st.st_uid}, not by this user (uid "
                                   f"{os.geteuid()}): someone else could read or replace it")
-        if st.st_mode & (stat.S_IRWXG | stat.S_IRWXO):
+        if private and st.st_mode & (stat.S_IRWXG | stat.S_IRWXO):
             raise UnsafeFileError(f"{what} {p} has mode {stat.S_IMODE(st.st_mode):04o}: it must not be "
                                   f"accessible by group or others (chmod 600 {p})")
         if st.st_size > max_bytes:
             raise UnsafeFileError(f"{what} {p} is {st.st_size} bytes, more than {max_bytes}")
-        return os.read(fd, max_bytes + 1)
+        chunks, left = [], max_bytes + 1
+        while left > 0:
+            chunk = os.read(fd, min(left, 1 << 24))
+            if not chunk:
+                break
+            chunks.append(chunk)
+            left -= len(chunk)
+        return b"".join(chunks)
     finally:
         os.close(fd)
 

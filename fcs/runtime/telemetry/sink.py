@@ -18,6 +18,7 @@ rerun 0.41 does on its own, measured on this machine, and what this module does 
 from __future__ import annotations
 
 import argparse
+import ipaddress
 import os
 import socket
 import time
@@ -42,8 +43,10 @@ class SinkConfig:
 
     rrd_path: write the recording to this .rrd file (each process its own file).
     connect_url: stream to a running viewer, e.g. "rerun+http://127.0.0.1:9876/proxy".
-    serve_port: host a gRPC server on 127.0.0.1:serve_port that viewers may attach to late
-        (`rerun rerun+http://127.0.0.1:PORT/proxy`); None = no server.
+    serve_port: host a gRPC server on serve_host:serve_port that viewers may attach to late
+        (`rerun rerun+http://HOST:PORT/proxy`); None = no server.
+    serve_host: its address (127.0.0.1 by default; another IPv4 address by explicit choice, e.g. the
+        workstation's address on the bench network, so that a flight computer on a board streams to it).
     serve_memory_limit: how much the server buffers for late viewers, e.g. "1GiB" or "25%".
     viewer: spawn the bundled viewer (only if a display exists) and stream to it.
     viewer_port: port of the spawned (or already running) viewer.
@@ -53,6 +56,7 @@ class SinkConfig:
     rrd_path: str | Path | None = None
     connect_url: str | None = None
     serve_port: int | None = None
+    serve_host: str = "127.0.0.1"
     serve_memory_limit: str = "1GiB"
     viewer: bool = False
     viewer_port: int = DEFAULT_VIEWER_PORT
@@ -199,15 +203,15 @@ def open_sinks(config: SinkConfig) -> OpenedSinks:
             out.problems.append(f"--connect {config.connect_url}: viewer not reachable ({reason});"
                                 " live view disabled, the run and its .rrd continue")
     if config.serve_port:
-        reason = port_bindable(config.serve_port)
+        reason = port_bindable(config.serve_port, config.serve_host)
         if reason is None:
-            server = rr.GrpcServerSink("127.0.0.1", config.serve_port,
+            server = rr.GrpcServerSink(config.serve_host, config.serve_port,
                                        server_memory_limit=config.serve_memory_limit)
             out.sinks.append(server)
             out.serve_uri = server.uri
             out.names.append(f"serve:{server.uri}")
         else:
-            out.problems.append(f"--serve: cannot listen on 127.0.0.1:{config.serve_port} "
+            out.problems.append(f"--serve: cannot listen on {config.serve_host}:{config.serve_port} "
                                 f"({reason}); no gRPC server for this run")
     if config.viewer:
         _add_viewer(config, out)
@@ -270,9 +274,9 @@ def sink_config_from_args(args: argparse.Namespace) -> SinkConfig:
 def parse_telemetry_spec(spec: str, *, default_rrd: str | Path | None = None) -> SinkConfig:
     """SinkConfig from a compact CLI spec, items joined by commas (combinable):
 
-    off | rrd | rrd:PATH | connect | connect:URL | serve | serve:PORT | viewer
-    e.g. "rrd,connect:rerun+http://127.0.0.1:9876/proxy" or "rrd,serve:9877". "rrd" without a
-    path uses `default_rrd` (e.g. the run folder's fcs.rrd).
+    off | rrd | rrd:PATH | connect | connect:URL | serve | serve:PORT | serve:ADDR:PORT | viewer
+    e.g. "rrd,connect:rerun+http://127.0.0.1:9876/proxy", "rrd,serve:9877" or "rrd,serve:10.200.0.1:9877".
+    "rrd" without a path uses `default_rrd` (e.g. the run folder's fcs.rrd).
     """
     cfg = SinkConfig()
     items = [item.strip() for item in str(spec).split(",") if item.strip()]
@@ -291,14 +295,16 @@ def parse_telemetry_spec(spec: str, *, default_rrd: str | Path | None = None) ->
             cfg.connect_url = arg or f"rerun+http://127.0.0.1:{DEFAULT_VIEWER_PORT}/proxy"
             parse_viewer_url(cfg.connect_url)
         elif kind == "serve":
+            host, _, port = arg.rpartition(":")
             try:
-                cfg.serve_port = int(arg) if arg else DEFAULT_VIEWER_PORT + 1
+                cfg.serve_port = int(port) if port else DEFAULT_VIEWER_PORT + 1
+                cfg.serve_host = str(ipaddress.IPv4Address(host)) if host else "127.0.0.1"
             except ValueError:
-                raise TelemetrySinkError(f"serve port must be a number: {item!r}") from None
+                raise TelemetrySinkError(f"serve wants PORT or ADDR:PORT (an IPv4 address): {item!r}") from None
         elif kind == "viewer" and not arg:
             cfg.viewer = True
         else:
             raise TelemetrySinkError(f"unknown telemetry sink {item!r}; expected off, rrd[:PATH], "
-                                     "connect[:URL], serve[:PORT] or viewer")
+                                     "connect[:URL], serve[:[ADDR:]PORT] or viewer")
     cfg.__post_init__()  # re-validate ports and URL
     return cfg

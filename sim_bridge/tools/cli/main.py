@@ -4,11 +4,12 @@ from __future__ import annotations
 import argparse
 import sys
 
-from sim_bridge.tools.cli import (bench_cmd, campaign_cmd, compare_cmd, dialect_cmd, keygen_cmd, run_cmd,
-                                  scenarios_cmd, screenshot_cmd, timing_cmd, tlog_cmd)
+from sim_bridge.tools.cli import (bench_cmd, campaign_cmd, collect_cmd, compare_cmd, dialect_cmd, keygen_cmd,
+                                  run_cmd, scenarios_cmd, screenshot_cmd, timing_cmd, tlog_cmd)
 
 COMMANDS = {
     "run": run_cmd,
+    "collect": collect_cmd,
     "scenarios": scenarios_cmd,
     "bench": bench_cmd,
     "timing": timing_cmd,

@@ -14,9 +14,10 @@ from pathlib import Path
 from fcs.law.config import ConfigError
 from fcs.runtime.process.files import RUN_UMASK
 from fcs.runtime.process.lifecycle import EXIT_BAD_INPUT
+from sim_bridge.tools.cli import remote_fcs
 from sim_bridge.tools.cli.run_results import finish
 from sim_bridge.tools.cli.rundir import RunDirError, check_out_dir, new_run_dir
-from sim_bridge.tools.cli.telemetry_args import add_telemetry_arguments
+from sim_bridge.tools.cli.telemetry_args import add_telemetry_arguments, serve_address
 from sim_bridge.tools.cli.two_process import check_process_options, run_two_process
 from sim_bridge.tools.closed_loop import run_inprocess
 from sim_bridge.tools.faults.spec import FaultSpecError, parse_fault_spec
@@ -43,6 +44,7 @@ def add_arguments(p) -> None:
     p.add_argument("--standby", action="store_true",
                    help="lockstep/realtime: a second flight computer, the hot standby (lane B, `fcs --standby`), "
                         "runs the same law on every sample and takes over when the primary's commands stop")
+    remote_fcs.add_arguments(p)
 
 
 def add_passthrough_arguments(p) -> None:
@@ -76,6 +78,14 @@ def refusal(sc, args) -> str | None:
     """Why this run cannot start (the message names the key or option), or None; creates nothing."""
     if getattr(args, "standby", False) and args.mode == "inprocess":
         return "--standby needs --mode lockstep or realtime (a standby is a second process)"
+    if getattr(args, "serve", None):
+        try:
+            serve_address(args.serve)
+        except ValueError as exc:
+            return str(exc)
+    problem = remote_fcs.refusal(args)
+    if problem:
+        return problem
     if args.faults:
         if args.mode == "inprocess":
             return "--faults needs --mode lockstep or realtime (there is no link in process)"

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fcs.icd.address import AddressError, parse_address
 from fcs.icd.telemetry import observer_error_schema
 from fcs.runtime.telemetry.merge import merge_rrd
 from fcs.runtime.telemetry.sink import display_available
@@ -24,9 +25,10 @@ def add_telemetry_arguments(p) -> None:
                    help="spawn the bundled rerun viewer and stream the run to it (needs a display)")
     p.add_argument("--connect", metavar="URL",
                    help="stream to a running viewer, e.g. rerun+http://127.0.0.1:9876/proxy")
-    p.add_argument("--serve", nargs="?", type=int, const=DEFAULT_SERVE_PORT, metavar="PORT",
-                   help=f"host a gRPC server on 127.0.0.1:PORT (default {DEFAULT_SERVE_PORT}) that a viewer can "
-                        "attach to late without losing data: rerun rerun+http://127.0.0.1:PORT/proxy")
+    p.add_argument("--serve", nargs="?", const=str(DEFAULT_SERVE_PORT), metavar="[ADDR:]PORT",
+                   help=f"host a gRPC server on 127.0.0.1:PORT (default {DEFAULT_SERVE_PORT}; ADDR:PORT: on that "
+                        "address, e.g. the workstation's on the bench network for a flight computer on a board) "
+                        "that a viewer can attach to late without losing data: rerun rerun+http://ADDR:PORT/proxy")
 
 
 def process_telemetry_args(args) -> tuple[list[str], list[str]]:
@@ -46,12 +48,22 @@ def process_telemetry_args(args) -> tuple[list[str], list[str]]:
                   "recording is still written: open it later with `rerun RUN_DIR/run.rrd`, or use --serve",
                   file=sys.stderr)
     if args.serve:
-        plant.append(f"serve:{args.serve}")
-        fcs.append(f"connect:rerun+http://127.0.0.1:{args.serve}/proxy")
+        host, port = serve_address(args.serve)
+        plant.append(f"serve:{host}:{port}")
+        fcs.append(f"connect:rerun+http://{host}:{port}/proxy")
     rid = str(uuid.uuid4())
     common = ["--recording-id", rid, "--telemetry-rate", str(args.telemetry_rate)]
     return (["--telemetry", ",".join(plant), *common],
             ["--telemetry", ",".join(fcs), *common])  # the fcs sends the run's dashboard
+
+
+def serve_address(text: str) -> tuple[str, int]:
+    """(host, port) of --serve [ADDR:]PORT; ValueError naming the option if malformed."""
+    try:
+        a = parse_address(str(text), "--serve", allow_port_zero=False)
+    except AddressError as exc:
+        raise ValueError(str(exc)) from None
+    return a.host, a.port
 
 
 def recording_id(plant_args: list[str]) -> str | None:

@@ -27,6 +27,7 @@ from fcs.runtime.process.options import StartupError, telemetry_sinks
 from sim_bridge.app.gcs_options import gcs_key
 from sim_bridge.app.main import check_options_against_scenario
 from sim_bridge.app.options import parse_options as parse_plant_options
+from sim_bridge.tools.cli import remote_fcs
 from sim_bridge.tools.cli.process_pair import ChildProcess, wait_ready_file
 from sim_bridge.tools.cli.run_results import collect_results
 from sim_bridge.tools.cli.rundir import write_json
@@ -46,8 +47,13 @@ def process_arguments(args, run_dir: Path, plant_port: int = 1) -> tuple[list[st
     path = str((run_dir / "scenario.toml").resolve())  # written by `hsv run` with the overrides applied
     common = ["--scenario", path, "--mode", args.mode, "--key-file", str(run_dir / "link.key"),
               "--run-dir", str(run_dir)]
-    plant = [*common, *tlm_plant, *standby_plant_args(args), "--port", "0", "--ready-file",
-             str(run_dir / "plant.ready")]
+    listen = remote_fcs.plant_listen_arguments(args) if getattr(args, "remote_fcs", False) else ["--port", "0"]
+    plant = [*common, *tlm_plant, *standby_plant_args(args), *listen, "--ready-file", str(run_dir / "plant.ready")]
+    if getattr(args, "remote_fcs", False):    # the board's command line (its own paths), checked as given
+        bind = remote_fcs.bind_address(args)
+        plant_at = f"{bind.host}:{plant_port if plant_port > 1 else bind.port or 14600}"
+        return ([*plant, *(getattr(args, "plant_args", []) or [])],
+                remote_fcs.fcs_command(args, run_dir, tlm_fcs, plant_at)[1:])
     fcs = [*common, *tlm_fcs, "--plant-port", str(plant_port), "--ready-file", str(run_dir / "fcs.ready")]
     return ([*plant, *(getattr(args, "plant_args", []) or [])], [*fcs, *(getattr(args, "fcs_args", []) or [])])
 
@@ -101,14 +107,25 @@ def run_two_process(sc, args, run_dir: Path) -> int:
                 return EXIT_FAILED
             xch = {"fcs_b": fcs_b.pid, "fcs_b_xch_port": xch_port}
             extra_fcs = extra_fcs + ["--cross-channel-port", str(xch_port)]
+        remote = getattr(args, "remote_fcs", False)
         if getattr(args, "faults", None):
-            proxy = FaultProxyProcess(args.faults, port, work_dir=run_dir)
+            listen = remote_fcs.bind_address(args) if remote else None
+            proxy = FaultProxyProcess(args.faults, port, work_dir=run_dir,
+                                      **({"listen_host": listen.host, "listen_port": listen.port} if listen else {}))
             proxy.start()
             port = proxy.listen_port
-        fcs_argv = process_arguments(args, run_dir, port)[1] + extra_fcs
-        fcs = ChildProcess("fcs", [sys.executable, "-m", "fcs.app.main", *fcs_argv], run_dir / "fcs.log")
-        write_json(run_dir / "pids.json", {"plant": plant.pid, "fcs": fcs.pid, "plant_port": info["port"],
-                                           "proxy_port": port if proxy is not None else None, **xch})
+        if remote:     # the flight computer is started by hand on the board
+            listening = f"{remote_fcs.bind_address(args).host}:{port}"
+            remote_fcs.announce(args, run_dir, [".venv/bin/fcs", *process_arguments(args, run_dir, port)[1]],
+                                listening)
+            write_json(run_dir / "pids.json", {"plant": plant.pid, "fcs": None, "plant_port": info["port"],
+                                               "proxy_port": port if proxy is not None else None,
+                                               "listening": listening})
+        else:
+            fcs_argv = process_arguments(args, run_dir, port)[1] + extra_fcs
+            fcs = ChildProcess("fcs", [sys.executable, "-m", "fcs.app.main", *fcs_argv], run_dir / "fcs.log")
+            write_json(run_dir / "pids.json", {"plant": plant.pid, "fcs": fcs.pid, "plant_port": info["port"],
+                                               "proxy_port": port if proxy is not None else None, **xch})
         _wait_pair(plant, [c for c in (fcs, fcs_b) if c is not None], lambda: requested_stop["signal"])
     finally:
         for child in (fcs, fcs_b, plant):
@@ -118,8 +135,13 @@ def run_two_process(sc, args, run_dir: Path) -> int:
         for s, h in old.items():
             signal.signal(s, h)
     wall_s = time.monotonic() - t0
-    return collect_results(sc, args, run_dir, plant.returncode, fcs.returncode if fcs else None,
+    remote_fcs.write_run_record(args, run_dir, {"plant_exit_code": plant.returncode, "wall_s": round(wall_s, 3),
+                                                "stopped_by": requested_stop["signal"]})
+    code = collect_results(sc, args, run_dir, plant.returncode, fcs.returncode if fcs else None,
                            requested_stop["signal"], wall_s, proxy_stats)
+    if getattr(args, "remote_fcs", False):
+        return remote_fcs.after_run(run_dir, code)
+    return code
 
 
 def _wait_pair(plant, lanes, stop) -> None:

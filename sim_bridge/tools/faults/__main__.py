@@ -9,6 +9,7 @@ bind a socket or write a status file at start-up.
 from __future__ import annotations
 
 import argparse
+import ipaddress
 import os
 import signal
 import sys
@@ -58,6 +59,13 @@ def _nonneg_float_arg(text: str) -> float:
     return value
 
 
+def _host_arg(text: str) -> str:
+    try:
+        return str(ipaddress.IPv4Address(text))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an IPv4 address: {text!r}") from None
+
+
 def _positive_int_arg(text: str) -> int:
     try:
         value = int(text, 10)
@@ -73,7 +81,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="python -m sim_bridge.tools.faults",
         description="Seeded UDP fault-injection proxy between the flight computer (fcs) and the plant, "
-        f"on {LOOPBACK} only. The fcs sends to --listen-port; the proxy forwards to --plant-port from "
+        f"beside the plant (on {LOOPBACK}). The fcs sends to --listen-host:--listen-port; the proxy forwards to "
+        "--plant-port from "
         "--plant-side-port and relays the plant's replies back to the fcs address learned from its first datagram.",
         epilog=_EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -81,6 +90,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--spec", default="", help="fault spec (grammar below); empty = transparent proxy (default: '')")
     parser.add_argument("--listen-port", type=_port_arg, default=0,
                         help="UDP port the fcs sends to; 0 = pick a free port (see the ready file) (default: 0)")
+    parser.add_argument("--listen-host", type=_host_arg, default=LOOPBACK,
+                        help=f"IPv4 address of the listen socket (default {LOOPBACK}; another address of this machine "
+                        "by explicit choice, for a flight computer on another machine)")
     parser.add_argument("--plant-port", type=_port_arg, required=True, help="UDP port the plant listens on (required)")
     parser.add_argument("--plant-side-port", type=_port_arg, default=0,
                         help="source port the proxy uses towards the plant; 0 = pick a free port (default: 0)")
@@ -129,6 +141,7 @@ def main(argv: list[str] | None = None) -> int:
             spec, args.listen_port, (LOOPBACK, args.plant_port), plant_side_port=args.plant_side_port,
             fcs_port=args.fcs_port or None, origin_ns=origin_ns, queue_capacity=args.queue_capacity,
             max_datagram_bytes=args.max_datagram_bytes, socket_buffer_bytes=args.socket_buffer_bytes,
+            listen_host=args.listen_host,
         )
     except (OSError, ValueError) as error:
         print(f"fault proxy: cannot open sockets: {error}", file=sys.stderr)
@@ -141,7 +154,7 @@ def main(argv: list[str] | None = None) -> int:
                 write_json_atomic(args.stats_out, _stats_payload(proxy, final=False))
             if args.ready_file:
                 write_json_atomic(args.ready_file, {
-                    "pid": os.getpid(), "host": LOOPBACK, "listen_port": proxy.listen_port,
+                    "pid": os.getpid(), "host": args.listen_host, "listen_port": proxy.listen_port,
                     "plant_side_port": proxy.plant_side_port, "plant_port": args.plant_port,
                     "spec": args.spec, "origin_ns": origin_ns,
                 })

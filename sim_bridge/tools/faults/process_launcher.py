@@ -36,6 +36,7 @@ class FaultProxyProcess:
         *,
         work_dir: str | os.PathLike,
         listen_port: int = 0,
+        listen_host: str = "127.0.0.1",
         plant_side_port: int = 0,
         fcs_port: int | None = None,
         stats_interval_s: float = 1.0,
@@ -50,7 +51,7 @@ class FaultProxyProcess:
         self.stderr_path = self.work_dir / f"{name}.stderr.txt"
         self.command = [
             sys.executable, "-m", "sim_bridge.tools.faults", "--spec", spec_text,
-            "--listen-port", str(listen_port), "--plant-port", str(plant_port),
+            "--listen-host", listen_host, "--listen-port", str(listen_port), "--plant-port", str(plant_port),
             "--plant-side-port", str(plant_side_port),
             *(("--fcs-port", str(fcs_port)) if fcs_port is not None else ()),
             "--stats-out", str(self.stats_path), "--stats-interval-s", repr(float(stats_interval_s)),

@@ -1,4 +1,8 @@
-"""Seeded UDP fault proxy between the flight computer (fcs) and the plant, on 127.0.0.1 only.
+"""Seeded UDP fault proxy between the flight computer (fcs) and the plant.
+
+The plant is on 127.0.0.1 (the proxy runs beside it); the listen socket is on 127.0.0.1 too, or on
+another IPv4 address of this machine by explicit choice (``listen_host``: a flight computer on another
+machine sends to the proxy across the network, as to the plant).
 
 Topology::
 
@@ -43,12 +47,12 @@ def _check_port(name: str, port: int, allow_zero: bool) -> None:
         raise ValueError(f"{name} must be an integer in [{low}, 65535], got {port!r}")
 
 
-def _udp_socket(port: int, buffer_bytes: int) -> socket.socket:
+def _udp_socket(port: int, buffer_bytes: int, host: str = LOOPBACK) -> socket.socket:
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     try:
         sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, buffer_bytes)
         sock.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, buffer_bytes)
-        sock.bind((LOOPBACK, port))
+        sock.bind((host, port))
     except OSError:
         sock.close()
         raise
@@ -71,6 +75,7 @@ class FaultProxy:
         max_datagram_bytes: int = 2048,
         socket_buffer_bytes: int = DEFAULT_SOCKET_BUFFER_BYTES,
         clock_ns: Callable[[], int] = time.monotonic_ns,
+        listen_host: str = LOOPBACK,
     ) -> None:
         if not isinstance(spec, FaultSpec):
             raise TypeError(f"spec must be a FaultSpec, got {type(spec).__name__}")
@@ -94,7 +99,7 @@ class FaultProxy:
         self._stop_requested = False
         self._sockets: list[socket.socket] = []
         try:
-            self._listen = _udp_socket(listen_port, socket_buffer_bytes)
+            self._listen = _udp_socket(listen_port, socket_buffer_bytes, listen_host)
             self._sockets.append(self._listen)
             self._plant = _udp_socket(plant_side_port, socket_buffer_bytes)
             self._sockets.append(self._plant)
@@ -113,7 +118,7 @@ class FaultProxy:
         self.down = DirectionPipeline(spec.down, direction_rng(spec.seed, "down"), send=None, **pipeline_kwargs)
         self._rlist = [self._listen, self._plant, self._wake_r]
         if fcs_port is not None:
-            self._learn_fcs((LOOPBACK, fcs_port))
+            self._learn_fcs((listen_host, fcs_port))
 
     # ------------------------------------------------------------- properties
     @property

@@ -122,7 +122,8 @@ class LinkEncoder:
             raise LinkEncodeError(f"{msg.get_type()} cannot be encoded: {exc}") from None
         plen = unsigned[1]
         self.frame.buf[PAYLOAD_OFFSET:PAYLOAD_OFFSET + plen] = unsigned[PAYLOAD_OFFSET:PAYLOAD_OFFSET + plen]
-        return self.frame.finish(msg.id, msg.crc_extra, plen)
+        cls = type(msg)  # not msg.id: STATUSTEXT and CANFD_FRAME have a field called "id"
+        return self.frame.finish(cls.id, cls.crc_extra, plen)
 
 
 class _Receiver:

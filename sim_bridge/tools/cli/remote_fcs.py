@@ -41,6 +41,9 @@ def add_arguments(p) -> None:
     g.add_argument("--board", metavar="SSH_TARGET", default="BOARD",
                    help="with --remote-fcs: the board as ssh/scp name it (user@host), only for the printed copy "
                         "commands (default: BOARD)")
+    g.add_argument("--board-project", metavar="DIR", default="hsv-hil",
+                   help="with --remote-fcs: the project's folder on the board relative to the ssh user's home, only "
+                        "for the printed copy commands of a relative --board-dir (default: hsv-hil)")
 
 
 def bind_address(args):
@@ -109,18 +112,19 @@ def fcs_command(args, run_dir: Path, tlm_fcs: list[str], plant_address: str) -> 
 def announce(args, run_dir: Path, argv: list[str], listening: str) -> None:
     """fcs_command.txt and the instructions for the board, on stdout."""
     bd, board = board_dir(args, run_dir), args.board
+    remote = bd if bd.startswith("/") else f"{args.board_project}/{bd}"    # as ssh and scp see it
     line = shlex.join(argv)
-    write_atomic(run_dir / "fcs_command.txt", (line + "\n").encode())
     files = " ".join(str(run_dir / f) for f in BOARD_FILES)
     print(f"hsv: the plant waits for the flight computer on {listening} (up to {CONNECT_TIMEOUT_S} s). On the board,\n"
           f"  in its copy of the project (`make venv` there once):\n"
           f"  1. the key and the scenario (scp -p keeps the key's mode 0600):\n"
-          f"       ssh {board} 'mkdir -p -m 700 {bd}' && scp -p {files} {board}:{bd}/\n"
-          f"  2. the flight computer:\n"
+          f"       ssh {board} 'mkdir -p -m 700 {remote}' && scp -p {files} {board}:{remote}/\n"
+          f"  2. the flight computer, in {args.board_project}:\n"
           f"       {line}\n"
           f"  3. when the run is over, here: its files into the run folder, then finish it:\n"
-          f"       scp -p '{board}:{bd}/fcs*' {run_dir}/ && .venv/bin/hsv collect {run_dir}\n"
+          f"       scp -p '{board}:{remote}/fcs*' {run_dir}/ && .venv/bin/hsv collect {run_dir}\n"
           f"  (firewall: UDP {listening} from the board; docs/two-machines.md)", flush=True)
+    write_atomic(run_dir / "fcs_command.txt", (line + "\n").encode())     # after the text: a reader of both
 
 
 def fcs_files_here(run_dir: Path) -> bool:

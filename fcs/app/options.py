@@ -151,17 +151,18 @@ RANGES = {"plant_port": (1, 65535), "port": (0, 65535), "control_budget_us": (1.
           "xch_rate_hz": (0.0, 1000.0), "standby_spin_margin_us": (0.0, 1e6)}
 
 
-def parse_options(argv: list[str] | None, description: str = "") -> FcsOptions:
+def parse_options(argv: list[str] | None, description: str = "", here: bool = True) -> FcsOptions:
     """FcsOptions from a command line; argparse exits 2 on syntax, StartupError on a bad value
-    (a bad address, no key off loopback: one line naming the option)."""
+    (a bad address, no key off loopback: one line naming the option). here=False: the command line is
+    for another machine (`hsv run --remote-fcs` checks the board's): its own address is not looked up."""
     opts = parse_typed(FcsOptions, build_parser(description), argv, RANGES)
     try:
-        return resolve_addresses(opts)
+        return resolve_addresses(opts, here)
     except AddressError as exc:
         raise StartupError(str(exc)) from None
 
 
-def resolve_addresses(opts: FcsOptions) -> FcsOptions:
+def resolve_addresses(opts: FcsOptions, here: bool = True) -> FcsOptions:
     """Every address option in its ADDR:PORT form (and the port options to match). The key is checked
     before any route is looked up: without one, an address off loopback is refused first (StartupError)."""
     plant = address_option(opts.plant, opts.plant_port, "--plant", "--plant-port", 14600, peer=True)
@@ -172,9 +173,9 @@ def resolve_addresses(opts: FcsOptions) -> FcsOptions:
         k: address_option(v, None, k, k, 0, peer=False) if v else None for k, v in given.items()}})
     if refusal:
         raise StartupError(refusal)
-    own = _own_address(opts.bind, opts.port, "--bind", "--port", plant)
+    own = _own_address(opts.bind, opts.port, "--bind", "--port", plant if here else None)
     xch_own = _own_address(opts.cross_channel_bind, opts.cross_channel_bind_port, "--cross-channel-bind",
-                           "--cross-channel-bind-port", xch)
+                           "--cross-channel-bind-port", xch if here else None)
     return replace(opts, plant=str(plant), plant_port=plant.port, bind=str(own), port=own.port,
                    cross_channel=str(xch) if xch else "", cross_channel_port=xch.port if xch else 0,
                    cross_channel_bind=str(xch_own), cross_channel_bind_port=xch_own.port)

@@ -17,6 +17,7 @@ from fcs.icd import reasons as R
 from fcs.icd.codec import plant_codec
 from fcs.icd.endpoint import DatagramRates, UdpEndpoint
 from fcs.icd.flood import FloodMonitor
+from fcs.icd.signing import NEW_STREAM_WINDOW_10US
 from fcs.icd.standard import timesync_reply
 from fcs.icd.tlog_writer import TlogWriter
 from fcs.law.records import ActuatorCommand
@@ -28,7 +29,9 @@ from sim_bridge.app.gcs_params import ParamTable
 class FcsLink:
     """UDP from/to the flight computer; every frame sent or accepted into the tlog (if any)."""
 
-    def __init__(self, key: bytes, bind: tuple[str, int], tlog_path: str | None = None) -> None:
+    def __init__(self, key: bytes, bind: tuple[str, int], tlog_path: str | None = None, log=None) -> None:
+        self.log = log or (lambda msg: None)
+        self.replays_before_connect = 0
         self.enc, self.rx = plant_codec(key)
         self.d = self.rx.dialect
         self.ep = UdpEndpoint(bind[1], host=bind[0], rx_timestamps=True, what="sim-bridge --bind")
@@ -69,7 +72,24 @@ class FcsLink:
                     self.on_command(self.cmd, self.ep.rx_mono_ns)
             else:
                 self._other()
+        elif r == R.REPLAY and not self.connected:
+            self._replay_before_connect(n)
         return r
+
+    def _replay_before_connect(self, n: int) -> None:
+        """A frame signed with the run's key but old, before the flight computer connected: an earlier
+        run's, or a flight computer whose wall clock (the signing clock) is behind ours. Said once."""
+        self.replays_before_connect += 1
+        if self.replays_before_connect != 1:
+            return
+        buf = self.ep.rx_buf
+        ts = int.from_bytes(buf[n - 12:n - 6], "little")
+        v = self.rx.verifier
+        behind_s = (max(v.floor_10us, v.clock.now_10us() - NEW_STREAM_WINDOW_10US) - ts) / 1e5
+        src = self.ep.last_source
+        self.log(f"refused a frame from {src[0]}:{src[1]} signed with this key {behind_s:.1f} s before this plant "
+                 f"started (a replay). If it is the flight computer, its wall clock is behind this machine's: "
+                 f"set the clocks (chrony, `timedatectl set-ntp true`) and start it again (docs/two-machines.md)")
 
     def _other(self) -> None:
         msg = self.rx.other_message()
@@ -125,6 +145,7 @@ class FcsLink:
             "datagrams_in": self.ep.datagrams_in,
             "datagrams_out": self.ep.datagrams_out,
             "peer_changes": self.ep.peer_changes,
+            "replays_before_connect": self.replays_before_connect,
             "tlog_frames": self.tlog.frames_appended if self.tlog else 0,
             "tlog_dropped": self.tlog.frames_dropped if self.tlog else 0,
             "socket": self.ep.summary(),

@@ -49,7 +49,7 @@ class LaneLinks(FcsLink):
 
     def __init__(self, key: bytes, bind: tuple[str, int], tlog_path: str | None = None, *, lockstep: bool,
                  switch_ms: float = 20.0, alive_ms: float = 500.0, window_steps: int = 200, log=None) -> None:
-        super().__init__(key, bind, tlog_path)
+        super().__init__(key, bind, tlog_path, log=log)
         self.rxs = (self.rx, CommandReceiver(key, STANDBY_SYSTEM_ID, FCS_COMPONENT_ID, clock=self.rx.clock,
                                              dialect=self.d))
         self.cmds = (self.cmd, ActuatorCommand())

@@ -53,7 +53,7 @@ def build_node(sc, opts: PlantOptions, key: bytes, log, telemetry, ground_key: b
         link = LaneLinks(key, bind, tlog, lockstep=opts.mode == "lockstep", switch_ms=opts.lane_switch_ms,
                          alive_ms=opts.lane_alive_ms, window_steps=opts.standby_window_steps, log=log)
     else:
-        link = FcsLink(key, bind, tlog)
+        link = FcsLink(key, bind, tlog, log=log)
     ground = port_from_options(opts, ground_key, link.params, link.d, run_dir,
                                f"{sc.name} {opts.mode}, {sc.duration_s:g} s")
     factory = None

@@ -31,8 +31,31 @@ def _read_history(path: Path) -> dict:
         return {}
 
 
-def write_timing(run_dir: Path, plant: dict, floor: dict | None = None) -> dict | None:
-    """timing.json and timing.png of a real-time run (fcs executive + plant latency)."""
+def clock_figures(fcs: dict) -> dict | None:
+    """timing.json's `clock`: the plant's clock against the fcs's as the fcs estimated it (fcs.icd.clock_sync).
+    The latency above is a round trip on the plant's clock and needs none of it; these do."""
+    ts = fcs.get("timesync") or {}
+    if ts.get("offset_us") is None:
+        return None
+    return {"offset_us": ts["offset_us"], "offset_uncertainty_us": ts.get("offset_uncertainty_us"),
+            "drift_ppm": ts.get("drift_ppm"), "timesync_min_rtt_us": ts.get("min_rtt_us"),
+            "offset_jumps": ts.get("offset_jumps"), "downlink_one_way_us": ts.get("downlink_one_way_us"),
+            "sample_arrival_after_grid_us": fcs.get("sample_arrival_after_grid_us"),
+            "note": "offset = plant clock - fcs clock; one-way figures on the estimate, each +- the uncertainty"}
+
+
+def clock_line(clock: dict | None) -> str | None:
+    """The clocks' line under the timing table (None without an estimate)."""
+    if not clock:
+        return None
+    unc, down = clock.get("offset_uncertainty_us"), clock.get("downlink_one_way_us") or {}
+    pm = f"+- {unc:.0f} us" if unc is not None else "no interval yet"
+    return (f"  clock (plant - fcs)      offset {clock['offset_us']:.0f} us ({pm}), drift {clock['drift_ppm']} ppm; "
+            f"one-way plant->fcs p50/p99 {down.get('p50')}/{down.get('p99')} us (each {pm})")
+
+
+def write_timing(run_dir: Path, plant: dict, floor: dict | None = None, fcs: dict | None = None) -> dict | None:
+    """timing.json and timing.png of a real-time run (fcs executive + plant latency + the clocks)."""
     try:
         perf = load_perf(run_dir / "fcs_perf.npz")
         latency = load_histogram(run_dir / "plant_latency.npz")
@@ -41,10 +64,12 @@ def write_timing(run_dir: Path, plant: dict, floor: dict | None = None) -> dict 
     rep = timing_report(perf, latency=latency, floor=floor, late_commands=plant.get("late_commands", 0),
                         extra={"plant_achieved_rate_hz": plant.get("achieved_rate_hz"),
                                "plant_slips": plant.get("slips"),
-                               "missing_at_deadline": plant.get("missing_at_deadline")})
+                               "missing_at_deadline": plant.get("missing_at_deadline"),
+                               "clock": clock_figures(fcs or {})})
     write_timing_json(run_dir / "timing.json", rep)
     write_timing_png(run_dir / "timing.png", perf, latency=latency)
-    rep["_table"] = format_timing_table(rep)
+    line = clock_line(rep["clock"])
+    rep["_table"] = format_timing_table(rep) + (f"\n{line}" if line else "")
     return rep
 
 
@@ -70,10 +95,10 @@ def collect_results(sc, args, run_dir: Path, plant_rc, fcs_rc, stop_signal, wall
         extra["lanes"] = lane_metrics(lanes, fcs, _read_json(run_dir / "fcs_b_summary.json"))
         lines.append(lane_line(extra["lanes"]))
     if args.mode == "realtime":
-        rep = write_timing(run_dir, plant, getattr(args, "floor", None))
+        rep = write_timing(run_dir, plant, getattr(args, "floor", None), fcs)
         if rep is not None:
             extra["timing"] = {k: rep[k] for k in ("period_error_us", "compute_us", "latency_us", "overruns",
-                                                   "slips", "late_commands")}
+                                                   "slips", "late_commands", "clock")}
             lines.append(rep.pop("_table"))
     result = RunResult(sc, args.mode, hist, bool(plant.get("diverged")), plant.get("divergence_reason", ""),
                        len(hist["t_s"]), plant.get("wall_time_s") or wall_s, {})

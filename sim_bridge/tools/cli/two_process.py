@@ -68,7 +68,7 @@ def check_process_options(sc, args, run_dir: Path) -> str | None:
         check_options_against_scenario(plant, sc.plant_side)
         gcs_key(plant, b"")
         side = "fcs"
-        fcs = parse_fcs_options(fcs_argv)
+        fcs = parse_fcs_options(fcs_argv, here=not getattr(args, "remote_fcs", False))
         check_options_against_mission(fcs, sc.mission)
         telemetry_sinks(fcs, run_dir, "fcs.rrd")
     except StartupError as exc:

@@ -8,6 +8,7 @@ frame's addresses), the interfaces' counters and Ip OutNoRoutes (a send to an ad
 Where the OS denies namespaces (not root, no CAP_NET_ADMIN) the tests skip with the reason.
 """
 import json
+import shlex
 import sys
 import time
 
@@ -22,8 +23,8 @@ from sim_bridge.tools.scenario import load_scenario
 from two_machines import ROOT, Bench, docs_blocks, fly, load_json, wait_for
 
 pytestmark = [pytest.mark.process, pytest.mark.slow]
-PAIR = {f"udp {BOARD_ADDR}>{WORKSTATION_ADDR}", f"udp {WORKSTATION_ADDR}>{BOARD_ADDR}",
-        f"arp {BOARD_ADDR}>{WORKSTATION_ADDR}", f"arp {WORKSTATION_ADDR}>{BOARD_ADDR}"}
+PAIR = {f"{proto} {a}>{b}" for proto in ("udp", "tcp", "arp")
+        for a, b in ((BOARD_ADDR, WORKSTATION_ADDR), (WORKSTATION_ADDR, BOARD_ADDR))}
 SUPPORT = ROOT / "tests" / "support"
 
 
@@ -77,18 +78,41 @@ def test_the_namespaces_have_their_veth_and_loopback_only_and_no_route_beyond_th
         assert r.returncode != 0 and "unreachable" in r.stderr.lower(), r.stderr
 
 
-def test_lockstep_fig6_across_the_machines_is_bit_identical_to_in_process(bench, netns, tmp_path, paper_run):
+def _start_viewer(bench, tmp_path):
+    """The workstation's viewer (docs' `viewer` block), headless here: the same binary saving what it
+    receives; its settings in a folder of this test's (the opt-out must not touch the machine's own)."""
+    opt_out, viewer_line = docs_blocks()["viewer"]
+    got = tmp_path / "viewer.rrd"
+    env = {"XDG_CONFIG_HOME": str(tmp_path / "xdg"), "XDG_DATA_HOME": str(tmp_path / "xdg")}
+    assert bench.ns.exec(bench.ns.ws, "env", *[f"{k}={v}" for k, v in env.items()],
+                         *shlex.split(f"{ROOT}/.venv/bin/{opt_out}")).returncode == 0
+    viewer = bench.start_ws(f"{ROOT}/.venv/bin/{viewer_line} --save {got}", "viewer.log", env=env)
+    deadline = time.monotonic() + 30
+    while "Listening for gRPC" not in (tmp_path / "viewer.log").read_text():
+        assert viewer.poll() is None and time.monotonic() < deadline, (tmp_path / "viewer.log").read_text()
+        time.sleep(0.05)
+    return viewer, got
+
+
+def test_lockstep_fig6_across_the_machines_is_bit_identical_to_in_process_and_streams_to_the_viewer(
+        bench, netns, tmp_path, paper_run):
     docs = docs_blocks()
-    (ws_line,), (copy_line,), (board_line,), (collect_line,) = (docs[k] for k in ("ws-run", "copy-to-board",
-                                                                                 "board", "collect"))
+    (ws_line,), (copy_line,), (board_line,), (collect_line,), (viewer_run,) = (
+        docs[k] for k in ("ws-run", "copy-to-board", "board", "collect", "viewer-run"))
+    assert viewer_run.startswith(ws_line + " --connect ")      # the main recipe, streaming to the viewer
+    viewer, got = _start_viewer(bench, tmp_path)
     cap = Capture(netns, tmp_path, netns.ws_if)
     try:
-        done = fly(bench, ws_line, "logs/hil-fig6")
+        done = fly(bench, viewer_run, "logs/hil-fig6")
     finally:
         wire = cap.stop()
+        viewer.terminate()
+        viewer.wait(20)
     rid = load_json(done["run"] / "run.json")["recording_id"]
     # the page's commands are the ones printed and run (the recording id is each run's own)
-    assert done["copy"] == copy_line and done["fcs"] == board_line.replace("RECORDING_ID", rid)
+    url = viewer_run.split("--connect ")[1]
+    assert done["copy"] == copy_line
+    assert done["fcs"] == board_line.replace("RECORDING_ID", rid).replace("--telemetry rrd", f"--telemetry rrd,connect:{url}")
     assert done["back"] == collect_line and done["hsv_rc"] == 0 and done["fcs_rc"] == 0
     _, ref = paper_run("fig6")
     hist = load_history(done["run"] / "history.npz")
@@ -98,10 +122,14 @@ def test_lockstep_fig6_across_the_machines_is_bit_identical_to_in_process(bench,
     assert plant["address"] == f"{WORKSTATION_ADDR}:14600" and plant["fcs_address"].startswith(BOARD_ADDR + ":")
     assert fcs["addresses"]["own"] == plant["fcs_address"] and fcs["key_id"] == plant["key_id"]
     assert (done["run"] / "run.rrd").stat().st_size > 0 and (bench.board / "logs/hil-fig6/fcs.rrd").exists()
-    _only_the_pair(wire)
+    from fcs.runtime.telemetry.readback import read_rrd
+    seen, local = read_rrd(got), read_rrd(done["run"] / "fcs.rrd")
+    fcs_paths = [p for p in local.entities if p.startswith("/fcs/")]
+    assert fcs_paths and all(p in seen.entities for p in fcs_paths)     # the board's telemetry reached the viewer
+    _only_the_pair(wire)        # the telemetry's TCP too: on the pair's addresses only
     print("lockstep across the veth:", plant["x_realtime"], "x real time; step round trip p50/p99",
           plant["latency_us"]["p50"], plant["latency_us"]["p99"], "us; frames on the wire", wire["frames"],
-          "largest UDP payload", wire["max_udp_payload"], "B")
+          "largest UDP payload", wire["max_udp_payload"], "B; viewer entities", len(seen.entities))
 
 
 def _compare_with_in_process(hist: dict, seconds: float) -> dict:
@@ -113,25 +141,9 @@ def _compare_with_in_process(hist: dict, seconds: float) -> dict:
 
 
 @pytest.mark.realtime
-def test_realtime_fig2_across_the_machines_meets_its_in_process_figures_and_streams_to_the_viewer(bench, netns,
-                                                                                                 tmp_path):
-    docs = docs_blocks()
-    opt_out, viewer_line = docs["viewer"]
-    rt_line, = docs["rt-run"]
-    got = tmp_path / "viewer.rrd"
-    # the workstation's viewer, headless here: the same binary saving what it receives (no display); its
-    # settings in a folder of this test's (the opt-out must not change the machine's own rerun settings)
-    env = {"XDG_CONFIG_HOME": str(tmp_path / "xdg"), "XDG_DATA_HOME": str(tmp_path / "xdg")}
-    assert bench.ns.exec(bench.ns.ws, "env", *[f"{k}={v}" for k, v in env.items()],
-                         f"{ROOT}/.venv/bin/{opt_out}").returncode == 0
-    viewer = bench.start_ws(f"{ROOT}/.venv/bin/{viewer_line} --save {got}", "viewer.log", env=env)
-    deadline = time.monotonic() + 30
-    while "Listening for gRPC" not in (tmp_path / "viewer.log").read_text():
-        assert viewer.poll() is None and time.monotonic() < deadline, (tmp_path / "viewer.log").read_text()
-        time.sleep(0.05)
+def test_realtime_fig2_across_the_machines_meets_its_in_process_figures(bench, netns):
+    rt_line, = docs_blocks()["rt-run"]
     done = fly(bench, rt_line + " --duration 20", "logs/hil-fig2")
-    viewer.terminate()
-    viewer.wait(20)
     run = done["run"]
     m = load_json(run / "metrics.json")
     cmp = _compare_with_in_process(load_history(run / "history.npz"), 20.0)
@@ -144,16 +156,12 @@ def test_realtime_fig2_across_the_machines_meets_its_in_process_figures_and_stre
     assert not m["diverged"] and cmp["n"] >= 19_900
     # in-process figures: the same climb to within 10 ft (a real-time run on one machine is within a few ft of
     # the in-process one; 10 ft is the margin for a loaded machine's late samples and slips), and the elevator
-    # within the one-machine real-time test's 12 deg (1.2 in process; the spikes are a starved flight
-    # computer's: here a viewer and four processes share 2 cores with the other work of the machine)
+    # within the one-machine real-time test's 12 deg (1.2 in process; spikes are a starved flight computer's)
     assert cmp["max_dh_ft"] <= 10.0 and cmp["max_dE_deg"] <= 12.0
     assert abs(m["plant_achieved_rate_hz"] - 1000) < 20
     # one clock here: the estimate must say zero, within its own uncertainty and far within 1 ms
     assert abs(sync["offset_us"]) <= sync["offset_uncertainty_us"] + 1.0 and sync["offset_uncertainty_us"] < 1000
-    from fcs.runtime.telemetry.readback import read_rrd
-    seen, local = read_rrd(got), read_rrd(run / "fcs.rrd")
-    fcs_paths = [p for p in local.entities if p.startswith("/fcs/")]
-    assert fcs_paths and all(p in seen.entities for p in fcs_paths)     # the board's telemetry reached the viewer
+    assert (run / "timing.json").exists() and load_json(run / "timing.json")["clock"]["offset_us"] == sync["offset_us"]
 
 
 @pytest.mark.realtime
@@ -259,3 +267,23 @@ def test_the_offset_estimate_is_within_1_ms_of_an_offset_injected_into_the_board
     down = sync["downlink_one_way_us"]
     # one-way delays from the first interval on (about 1 s in), less what a loaded machine loses: plausible ones
     assert down["count"] > 0.8 * seconds * 1000 and -sync["offset_uncertainty_us"] <= down["p50"] <= 1000
+
+
+@pytest.mark.acceptance
+@pytest.mark.realtime
+def test_realtime_fig2_60_s_across_the_machines_meets_the_one_machine_figures(bench, netns):
+    """The whole 60 s (make acceptance): the figures of the one-machine test of the same run
+    (test_failsafe_realtime.py), which are the paper's at 60 s with real-time margins."""
+    line, = docs_blocks()["ws-run"]
+    line = line.replace("fig6", "fig2").replace("lockstep", "realtime")
+    done = fly(bench, line, "logs/hil-fig2", tag="rt60")
+    m = load_json(done["run"] / "metrics.json")
+    print("60 s real time across the veth:", {k: m.get(k) for k in (
+        "altitude_settling_time_s", "altitude_overshoot_ft", "altitude_final_error_ft", "speed_max_deviation_fps",
+        "elevator_max_abs_deg", "plant_achieved_rate_hz", "fcs_achieved_rate_hz", "late_commands")},
+        "timing", m.get("timing"))
+    assert not m["diverged"]
+    assert m["altitude_settling_time_s"] is not None and m["altitude_settling_time_s"] <= 40.0
+    assert m["altitude_overshoot_ft"] <= 40.0 and abs(m["altitude_final_error_ft"]) <= 15.0
+    assert m["speed_max_deviation_fps"] <= 1.0 and m["elevator_max_abs_deg"] <= 12.0
+    assert abs(m["plant_achieved_rate_hz"] - 1000) < 20

@@ -14,10 +14,11 @@ BLOCKS = docs_blocks()
 
 
 def test_the_page_has_every_block_the_tests_run():
-    assert set(BLOCKS) >= {"ws-run", "copy-to-board", "board", "collect", "lossy-run", "viewer", "rt-run", "by-hand"}
+    assert set(BLOCKS) >= {"ws-run", "copy-to-board", "board", "collect", "lossy-run", "viewer", "viewer-run",
+                           "rt-run", "by-hand"}
 
 
-@pytest.mark.parametrize("name", ["ws-run", "lossy-run", "rt-run"])
+@pytest.mark.parametrize("name", ["ws-run", "lossy-run", "rt-run", "viewer-run"])
 def test_the_workstations_hsv_run_lines_are_accepted_before_anything_starts(name, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)     # the run folder the line names must not exist yet: a fresh place
     line, = BLOCKS[name]

@@ -122,6 +122,10 @@ def test_lockstep_fig6_across_the_machines_is_bit_identical_to_in_process_and_st
     assert plant["address"] == f"{WORKSTATION_ADDR}:14600" and plant["fcs_address"].startswith(BOARD_ADDR + ":")
     assert fcs["addresses"]["own"] == plant["fcs_address"] and fcs["key_id"] == plant["key_id"]
     assert (done["run"] / "run.rrd").stat().st_size > 0 and (bench.board / "logs/hil-fig6/fcs.rrd").exists()
+    # each machine keeps its own replay state beside its copy of the key (a restart on either refuses old frames)
+    assert (bench.board / "logs/hil-fig6/link.key.replay-1-1.json").exists()
+    assert (done["run"] / "link.key.replay-2-1.json").exists()
+    assert not (bench.board / "logs/hil-fig6/link.key.replay-2-1.json").exists()
     from fcs.runtime.telemetry.readback import read_rrd
     seen, local = read_rrd(got), read_rrd(done["run"] / "fcs.rrd")
     fcs_paths = [p for p in local.entities if p.startswith("/fcs/")]

@@ -13,14 +13,13 @@ of another run are refused. --from copies only the flight computer's outputs (fc
 """
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
 
 from fcs.runtime.process.files import PRIVATE_MODE, SHARED_MODE, UnsafeFileError, read_regular, write_atomic
 from fcs.runtime.process.lifecycle import EXIT_BAD_INPUT
 from sim_bridge.tools.cli.remote_fcs import RUN_RECORD, args_from_record, fcs_files_here
-from sim_bridge.tools.cli.run_results import collect_results
+from sim_bridge.tools.cli.run_results import collect_results, read_json
 from sim_bridge.tools.scenario import ScenarioError, load_scenario
 
 HELP = "Bring a remote flight computer's files into a run folder of `hsv run --remote-fcs` and finish it."
@@ -47,34 +46,30 @@ def copy_fcs_files(source: Path, run_dir: Path) -> list[str]:
                    if p.name.startswith("fcs") and p.suffix in FCS_SUFFIXES and not p.name.startswith("fcs.ready"))
     if source.resolve() == run_dir.resolve():
         return names
-    for name in names:
+    data = {}
+    for name in names:     # every one read and checked first: a bad one, and nothing is written
         try:
-            data = read_regular(source / name, MAX_FILE_BYTES, "flight-computer file")
+            data[name] = read_regular(source / name, MAX_FILE_BYTES, "flight-computer file")
         except (UnsafeFileError, OSError) as exc:
             raise CollectError(str(exc)) from None
-        write_atomic(run_dir / name, data, PRIVATE_MODE if name.endswith(".bin") else SHARED_MODE)
+    for name, content in data.items():
+        write_atomic(run_dir / name, content, PRIVATE_MODE if name.endswith(".bin") else SHARED_MODE)
     return names
 
 
-def _json(path: Path) -> dict:
-    try:
-        return json.loads(path.read_text())
-    except (OSError, ValueError):
-        return {}
-
-
-def check_run(run_dir: Path) -> dict:
-    """run.json of RUN, and the flight computer's files there belong to this run; CollectError if not."""
-    rec = _json(run_dir / RUN_RECORD)
+def check_run(run_dir: Path, fcs_dir: Path) -> dict:
+    """run.json of RUN, and the flight computer's files in fcs_dir (RUN, or --from) belong to this run;
+    CollectError if not (before anything is copied)."""
+    rec = read_json(run_dir / RUN_RECORD)
     if not rec:
         raise CollectError(f"{run_dir} is not a run folder of `hsv run` (no readable {RUN_RECORD})")
-    if not fcs_files_here(run_dir):
-        raise CollectError(f"{run_dir} has no fcs_summary.json and fcs_history.npz: copy the flight computer's "
-                           f"files here first (scp -p 'BOARD:DIR/fcs*' {run_dir}/) or give --from DIR")
-    plant_key = _json(run_dir / "plant_summary.json").get("key_id")
-    fcs_key = _json(run_dir / "fcs_summary.json").get("key_id")
+    if not fcs_files_here(fcs_dir):
+        raise CollectError(f"{fcs_dir} has no fcs_summary.json and fcs_history.npz: copy the flight computer's "
+                           f"files into {run_dir} first (scp -p 'BOARD:DIR/fcs*' {run_dir}/) or give --from DIR")
+    plant_key = read_json(run_dir / "plant_summary.json").get("key_id")
+    fcs_key = read_json(fcs_dir / "fcs_summary.json").get("key_id")
     if plant_key and fcs_key != plant_key:
-        raise CollectError(f"the flight computer's files in {run_dir} are of another run: signed with key id "
+        raise CollectError(f"the flight computer's files in {fcs_dir} are of another run: signed with key id "
                            f"{fcs_key}, this run's key is {plant_key}")
     return rec
 
@@ -84,16 +79,18 @@ def main(args) -> int:
     try:
         if not (run_dir / RUN_RECORD).exists():
             raise CollectError(f"{run_dir} is not a run folder of `hsv run` (no {RUN_RECORD})")
+        if args.source and not Path(args.source).is_dir():
+            raise CollectError(f"--from {args.source}: not a folder")
+        rec = check_run(run_dir, Path(args.source) if args.source else run_dir)
         copied = copy_fcs_files(Path(args.source), run_dir) if args.source else []
-        rec = check_run(run_dir)
         sc = load_scenario(str(run_dir / "scenario.toml"))
     except (CollectError, ScenarioError) as exc:
         print(f"hsv: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     if copied:
         print(f"hsv collect: copied {len(copied)} files of the flight computer: {', '.join(copied)}")
-    fcs = _json(run_dir / "fcs_summary.json")
+    fcs = read_json(run_dir / "fcs_summary.json")
     fcs_rc = 0 if str(fcs.get("exit_reason", "")).startswith(("done", "stopped by")) else 1
-    proxy = _json(run_dir / "fault_proxy.stats.json") or None
+    proxy = read_json(run_dir / "fault_proxy.stats.json") or None
     return collect_results(sc, args_from_record(rec), run_dir, rec.get("plant_exit_code"), fcs_rc,
                            rec.get("stopped_by"), float(rec.get("wall_s") or 0.0), proxy)

@@ -17,7 +17,8 @@ from sim_bridge.tools.closed_loop import RunResult
 from sim_bridge.tools.metrics import compute_metrics
 
 
-def _read_json(path: Path) -> dict:
+def read_json(path: Path) -> dict:
+    """A JSON file's object, {} if it is missing or unreadable."""
     try:
         return json.loads(path.read_text())
     except (OSError, ValueError):
@@ -76,8 +77,8 @@ def write_timing(run_dir: Path, plant: dict, floor: dict | None = None, fcs: dic
 def collect_results(sc, args, run_dir: Path, plant_rc, fcs_rc, stop_signal, wall_s: float,
                     proxy_stats: dict | None) -> int:
     """Join both processes' outputs into the run folder, print the summary, return hsv's exit code."""
-    plant = _read_json(run_dir / "plant_summary.json")
-    fcs = _read_json(run_dir / "fcs_summary.json")
+    plant = read_json(run_dir / "plant_summary.json")
+    fcs = read_json(run_dir / "fcs_summary.json")
     lanes = plant.get("lanes") or {}
     fcs_hist = _read_history(run_dir / "fcs_history.npz")
     if lanes:    # a redundant pair: each step from the lane the plant applied
@@ -92,7 +93,7 @@ def collect_results(sc, args, run_dir: Path, plant_rc, fcs_rc, stop_signal, wall
     extra.update(plant_exit_code=plant_rc, fcs_exit_code=fcs_rc, stopped_by=stop_signal)
     lines = _summary_lines(args.mode, plant, fcs, tlm, proxy_stats)
     if lanes:
-        extra["lanes"] = lane_metrics(lanes, fcs, _read_json(run_dir / "fcs_b_summary.json"))
+        extra["lanes"] = lane_metrics(lanes, fcs, read_json(run_dir / "fcs_b_summary.json"))
         lines.append(lane_line(extra["lanes"]))
     if args.mode == "realtime":
         rep = write_timing(run_dir, plant, getattr(args, "floor", None), fcs)

@@ -144,13 +144,16 @@ def _compare_with_in_process(hist: dict, seconds: float) -> dict:
             "ref_max_dE_deg": float(np.degrees(np.max(np.abs(ref["elevator_rad"][:n])))), "n": n}
 
 
+def _fly_20_s(bench, block: str, run_rel: str):
+    """The docs' real-time run `block` for 20 s: (run folder, metrics, its comparison with in process)."""
+    line, = docs_blocks()[block]
+    run = fly(bench, line + " --duration 20", run_rel)["run"]
+    return run, load_json(run / "metrics.json"), _compare_with_in_process(load_history(run / "history.npz"), 20.0)
+
+
 @pytest.mark.realtime
 def test_realtime_fig2_across_the_machines_meets_its_in_process_figures(bench, netns):
-    rt_line, = docs_blocks()["rt-run"]
-    done = fly(bench, rt_line + " --duration 20", "logs/hil-fig2")
-    run = done["run"]
-    m = load_json(run / "metrics.json")
-    cmp = _compare_with_in_process(load_history(run / "history.npz"), 20.0)
+    run, m, cmp = _fly_20_s(bench, "rt-run", "logs/hil-fig2")
     sync = load_json(run / "fcs_summary.json")["timesync"]
     print("real time across the veth:", {k: m.get(k) for k in ("plant_achieved_rate_hz", "fcs_achieved_rate_hz",
                                                                 "late_commands", "missing_at_deadline")},
@@ -170,11 +173,7 @@ def test_realtime_fig2_across_the_machines_meets_its_in_process_figures(bench, n
 
 @pytest.mark.realtime
 def test_the_fault_proxy_between_the_machines_at_5_percent_loss_still_flies(bench, netns):
-    line, = docs_blocks()["lossy-run"]
-    done = fly(bench, line + " --duration 20", "logs/hil-lossy")
-    run = done["run"]
-    m = load_json(run / "metrics.json")
-    cmp = _compare_with_in_process(load_history(run / "history.npz"), 20.0)
+    _, m, cmp = _fly_20_s(bench, "lossy-run", "logs/hil-lossy")
     up, down = m["fault_proxy"]["up"], m["fault_proxy"]["down"]
     print("5 % loss across the veth:", cmp, "lost up/down", up["dropped_loss"], down["dropped_loss"], "of",
           up["received"], down["received"], "missing at deadline", m["missing_at_deadline"])

@@ -1,7 +1,7 @@
 """`fcs`: the flight-computer process (observer + PI + DSC at a fixed rate on the executive).
 
 Reads its mission from a scenario TOML (only name, duration_s, dt_s, [commands] and [fcs]; it knows
-nothing of the plant), speaks first to the plant at 127.0.0.1:--plant-port with a signed HEARTBEAT,
+nothing of the plant), speaks first to the plant at --plant (127.0.0.1:14600 by default) with a signed HEARTBEAT,
 then closes the loop over MAVLink 2. Writes fcs_history.npz, fcs_summary.json and fcs_perf.npz into
 --run-dir (mode 0640; the checkpoint 0600), and keeps its replay state beside the key file
 (KEY.replay-1-1.json, fcs.icd.replay_state); logs to stdout. Every input is checked before anything is
@@ -27,7 +27,7 @@ from fcs.app.parameters import parameter_list
 from fcs.app.plant_link import PlantLink
 from fcs.app.startup import StartupMarks
 from fcs.icd.codec import FCS_COMPONENT_ID, LANE_SYSTEM_IDS
-from fcs.icd.key_file import KeyFileError, load_key_file
+from fcs.icd.key_file import KeyFileError, key_id, load_key_file
 from fcs.icd.replay_state import ReplayKeeper, ReplayStateError, load_replay_state
 from fcs.law.config import ConfigError, load_config, ukf_correction_period_steps
 from fcs.law.mission import Mission, load_mission
@@ -73,8 +73,9 @@ def build_lane(opts: FcsOptions, key: bytes, link: PlantLink, log):
     from fcs.app.standby import Lane
     ccdl = None
     if opts.xch_rate_hz > 0:
-        ccdl = CrossChannelLink(key, opts.lane, link.enc.clock, link.d, opts.cross_channel_bind_port,
-                                opts.cross_channel_port or None)
+        xch = opts.cross_channel_address
+        ccdl = CrossChannelLink(key, opts.lane, link.enc.clock, link.d, opts.cross_channel_bind_address.pair(),
+                                xch.pair() if xch is not None else None)
     return Lane(opts.lane, ccdl, realtime=opts.mode == "realtime", xch_rate_hz=opts.xch_rate_hz, log=log,
                 standby_spin_margin_us=opts.standby_spin_margin_us)
 def check_options_against_mission(opts: FcsOptions, mission: Mission) -> None:
@@ -94,7 +95,8 @@ def check_options_against_mission(opts: FcsOptions, mission: Mission) -> None:
 
 def build_node(mission: Mission, opts: FcsOptions, key: bytes, log, telemetry) -> tuple[FcsNode, PlantLink]:
     """The link and the node the options ask for (telemetry: (sinks, recording id) or None)."""
-    link = PlantLink(key, opts.port, opts.plant_port, lockstep=opts.mode == "lockstep", lane=opts.lane)
+    link = PlantLink(key, opts.bind_address.pair(), opts.plant_address.pair(), lockstep=opts.mode == "lockstep",
+                     lane=opts.lane)
     link.parameters = parameter_list(mission.fcs)
     factory = None
     if telemetry is not None:
@@ -151,12 +153,12 @@ def main(argv: list[str] | None = None) -> int:
     marks.mark("node")
     ccdl = node.lane.ccdl if node.lane is not None else None
     link.replay = ReplayKeeper(replay, link.rx.verifier, link.enc.clock)
-    log(f"replay state {replay.path.name}: {'loaded' if replay.found else 'none yet (first use of this key)'}; "
-        f"frames signed before now are refused")
+    log(f"signing key {opts.key_file} (key id {key_id(key)}); replay state {replay.path.name}: "
+        f"{'loaded' if replay.found else 'none yet (first use of this key)'}; frames signed before now are refused")
     log(f"mission {mission.name}: estimator {mission.fcs.estimator}, {mission.n_steps} steps at "
-        f"{node.rate_hz} Hz, mode {opts.mode}, plant 127.0.0.1:{opts.plant_port}, own port {link.ep.port}"
+        f"{node.rate_hz} Hz, mode {opts.mode}, plant {opts.plant}, own address {link.ep.address[0]}:{link.ep.port}"
         + (f", lane {'AB'[opts.lane]} (system {link.enc.frame.system_id})" if opts.in_pair else "")
-        + (f", cross-channel port {ccdl.port}" if ccdl is not None else ""))
+        + (f", cross-channel {ccdl.ep.address[0]}:{ccdl.port}" if ccdl is not None else ""))
     if checkpoint is not None:
         node.resume(*checkpoint)
         log(f"resumed from the checkpoint of step {node.resumed_from_step}")
@@ -204,6 +206,16 @@ def _start_telemetry(node: FcsNode, link: PlantLink, opts: FcsOptions, stop: Sto
     return lambda: (give_up.set(), t.join(30.0))
 
 
+def _addresses(opts: FcsOptions, link: PlantLink, node: FcsNode) -> dict:
+    """Where this process listened and whom it spoke to (the summary's record of the network)."""
+    out = {"own": f"{link.ep.address[0]}:{link.ep.port}", "plant": opts.plant}
+    ccdl = node.lane.ccdl if node.lane is not None else None
+    if ccdl is not None:
+        out["cross_channel_own"] = f"{ccdl.ep.address[0]}:{ccdl.port}"
+        out["cross_channel_peer"] = f"{ccdl.ep.peer[0]}:{ccdl.ep.peer[1]}" if ccdl.ep.peer else None
+    return out
+
+
 def _fly(node: FcsNode, link: PlantLink, opts: FcsOptions, stop: StopFlag, log, marks: StartupMarks) -> int:
     """Run the loop the options ask for; write the history, perf and summary whatever happens."""
     rt_status = apply_realtime_settings(opts, log)
@@ -237,7 +249,8 @@ def _fly(node: FcsNode, link: PlantLink, opts: FcsOptions, stop: StopFlag, log, 
             marks.mark("first_command", link.first_command_ns)
         link.ep.drain_at_close()   # counted, so every datagram that reached the socket is in the summary
         link.replay.close()        # the newest timestamps, for the next process with this key
-        summary = {"mode": opts.mode, **node.summary(), **link.summary(),
+        summary = {"mode": opts.mode, "key_id": key_id(link.key), "addresses": _addresses(opts, link, node),
+                   **node.summary(), **link.summary(),
                    **(pacer.summary() if pacer is not None else {}), "startup": marks.summary(),
                    "realtime_policy": rt_status.summary() if rt_status is not None else None,
                    "host_steal": steal.stop(), "exit_reason": reason}

@@ -14,8 +14,9 @@ different machines (the envelope follows a drift between the two clocks: it move
 later over two blocks of BLOCK samples). Arrivals relative to the grid go into a histogram
 (`sample_arrival_after_grid_us`): they say how to choose the deadline.
 
-Its clock is the kernel's CLOCK_MONOTONIC itself (`time.monotonic_ns`): the endpoint's arrival stamps
-and ppoll's deadlines are on it. `wait_next()` is the ticker the executive runs on: it returns the tick of the cycle to run (the
+Its clock is the process's time base (fcs.runtime.executive.clock.monotonic_ns: CLOCK_MONOTONIC itself,
+unless a test shifts it), as the endpoint's arrival stamps are; ppoll's deadlines are carried over to the
+kernel's clock by the two clocks' difference (`wait_own_until_ns`: the kernel's own wait when unshifted). `wait_next()` is the ticker the executive runs on: it returns the tick of the cycle to run (the
 newest sample's step if that is ahead: after a stall the law runs on its own sample's time, and the
 ticks in between are one slip) and sets `deadline_ns` to that tick's grid time (the executive's
 period error is the start's lateness after it). It reads one datagram at a time and stops as soon as
@@ -30,8 +31,18 @@ import time
 
 from fcs.icd.endpoint import NONE, RX_PER_CYCLE
 from fcs.runtime.executive import phases as P
+from fcs.runtime.executive.clock import monotonic_ns
 from fcs.runtime.executive.histogram import LatencyHistogram
 from fcs.runtime.executive.sleep import wait_readable_until_ns
+
+
+def _wait_shifted(fd: int, deadline_ns: int) -> bool:
+    """wait_readable_until_ns with a deadline on this process's (test-shifted) time base."""
+    return wait_readable_until_ns(fd, deadline_ns - monotonic_ns() + time.monotonic_ns())
+
+
+# the wait to a deadline of the process's time base: the kernel's own when the time base is unshifted
+wait_own_until_ns = wait_readable_until_ns if monotonic_ns is time.monotonic_ns else _wait_shifted
 
 BLOCK = 512                       # samples per block of the grid's lower envelope
 WAIT_READS = 3 * RX_PER_CYCLE     # datagrams read at most per wait
@@ -43,15 +54,15 @@ class SamplePacer:
     handle(n), sample, have_new, ep.recv_nowait(), ep.fileno(), ep.pending() and an `on_sample` hook)."""
 
     def __init__(self, period_ns: int, deadline_us: float, link, perf=None, ring: P.PhaseRing | None = None,
-                 spin_margin_ns: int = 0, now_ns=time.monotonic_ns, wait_readable=wait_readable_until_ns) -> None:
+                 spin_margin_ns: int = 0, now_ns=None, wait_readable=None) -> None:
         self.period_ns = int(period_ns)
         self.deadline_offset_ns = int(deadline_us * 1000)
         self.spin_margin_ns = int(spin_margin_ns)
         self.link = link
         self.perf = perf                  # the executive's counters: late samples are counted there
         self.ring = ring
-        self._now = now_ns
-        self._wait = wait_readable
+        self._now = now_ns if now_ns is not None else monotonic_ns
+        self._wait = wait_readable if wait_readable is not None else wait_own_until_ns
         self._fd = link.ep.fileno()
         self.grid_ns = None               # expected arrival of sample 0 [ns, own CLOCK_MONOTONIC]
         self._blk_min = self._prev_min = _FAR

@@ -47,9 +47,9 @@ class _NoEvents:
 class LaneLinks(FcsLink):
     """Both lanes of a redundant pair behind one port; see the module docstring."""
 
-    def __init__(self, key: bytes, port: int, tlog_path: str | None = None, *, lockstep: bool,
+    def __init__(self, key: bytes, bind: tuple[str, int], tlog_path: str | None = None, *, lockstep: bool,
                  switch_ms: float = 20.0, alive_ms: float = 500.0, window_steps: int = 200, log=None) -> None:
-        super().__init__(key, port, tlog_path)
+        super().__init__(key, bind, tlog_path, log=log)
         self.rxs = (self.rx, CommandReceiver(key, STANDBY_SYSTEM_ID, FCS_COMPONENT_ID, clock=self.rx.clock,
                                              dialect=self.d))
         self.cmds = (self.cmd, ActuatorCommand())
@@ -132,7 +132,7 @@ class LaneLinks(FcsLink):
         msg = rx.other_message()
         kind = msg.get_type() if msg is not None else ""
         if kind == "TIMESYNC" and msg.tc1 == 0:
-            frame = self.enc.encode_message(timesync_reply(self.d, msg, monotonic_ns()))
+            frame = self.enc.encode_message(timesync_reply(self.d, msg, self.ep.rx_mono_ns))
             self._send_lane(lane, frame)
         elif kind == "HEARTBEAT":
             if lane == self.arbiter.active:

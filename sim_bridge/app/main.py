@@ -1,6 +1,6 @@
 """`sim-bridge`: the plant-simulator process (the vehicle hardware stand-in of the HIL link).
 
-Listens on a UDP port on 127.0.0.1, waits for the flight computer to speak first (a signed
+Listens on --bind (127.0.0.1:14600 by default; any IPv4 address by explicit choice, signed), waits for the flight computer to speak first (a signed
 HEARTBEAT), then publishes HSV_SENSOR at the sensor rate and applies HSV_ACTUATOR commands.
 Writes plant_history.npz, plant_summary.json (mode 0640) and the run's .tlog (0600) into --run-dir, and
 keeps its replay state beside the key file (KEY.replay-2-1.json, fcs.icd.replay_state); logs to stdout.
@@ -17,7 +17,7 @@ import sys
 from pathlib import Path
 
 from fcs.icd.codec import PLANT_COMPONENT_ID, PLANT_SYSTEM_ID
-from fcs.icd.key_file import KeyFileError, load_key_file
+from fcs.icd.key_file import KeyFileError, key_id, load_key_file
 from fcs.icd.replay_state import ReplayKeeper, ReplayStateError, load_replay_state
 from fcs.law.records import PLANT_END_OF_RUN
 from fcs.law.values import ScenarioError
@@ -49,11 +49,12 @@ def build_node(sc, opts: PlantOptions, key: bytes, log, telemetry, ground_key: b
     """The link and the node the options ask for (telemetry: (sinks, recording id) or None)."""
     run_dir = Path(opts.run_dir)
     tlog = None if opts.no_tlog else str(run_dir / "traffic.tlog")
+    bind = opts.bind_address.pair()
     if opts.lanes == 2:
-        link = LaneLinks(key, opts.port, tlog, lockstep=opts.mode == "lockstep", switch_ms=opts.lane_switch_ms,
+        link = LaneLinks(key, bind, tlog, lockstep=opts.mode == "lockstep", switch_ms=opts.lane_switch_ms,
                          alive_ms=opts.lane_alive_ms, window_steps=opts.standby_window_steps, log=log)
     else:
-        link = FcsLink(key, opts.port, tlog)
+        link = FcsLink(key, bind, tlog, log=log)
     ground = port_from_options(opts, ground_key, link.params, link.d, run_dir,
                                f"{sc.name} {opts.mode}, {sc.duration_s:g} s")
     factory = None
@@ -103,10 +104,10 @@ def main(argv: list[str] | None = None) -> int:
     node.link.replay = ReplayKeeper(replay, node.link.rx.verifier, node.link.enc.clock)
     for rx in getattr(node.link, "rxs", ())[1:]:   # lane B (--lanes 2): the same floor, frames signed before now
         rx.verifier.floor_10us = node.link.replay.floor_10us
-    log(f"replay state {replay.path.name}: {'loaded' if replay.found else 'none yet (first use of this key)'}; "
-        f"frames signed before now are refused")
+    log(f"signing key {opts.key_file} (key id {key_id(key)}); replay state {replay.path.name}: "
+        f"{'loaded' if replay.found else 'none yet (first use of this key)'}; frames signed before now are refused")
     log(f"scenario {sc.name} ({sc.plant_preset}, {sc.sensor_suite} sensors {sc.sensor_preset}), "
-        f"mode {opts.mode}, {sc.n_steps} steps of {sc.dt_s * 1e3:g} ms, listening on 127.0.0.1:{node.link.ep.port}")
+        f"mode {opts.mode}, {sc.n_steps} steps of {sc.dt_s * 1e3:g} ms, listening on {node.link.ep.address[0]}:{node.link.ep.port}")
     if node.ground is not None:
         log(f"ground-station port 127.0.0.1:{node.ground.port} -> 127.0.0.1:{opts.gcs_port} "
             f"(signing {opts.gcs_signing})")
@@ -117,10 +118,10 @@ def main(argv: list[str] | None = None) -> int:
             log(f"telemetry: {problem}")
     if opts.ready_file:  # after telemetry: a gRPC server (--telemetry serve) is up by now
         write_json_atomic(opts.ready_file, {"port": node.link.ep.port, "pid": os.getpid()})
-    return _fly(node, opts, stop, log, rt_status)
+    return _fly(node, opts, stop, log, key_id(key), rt_status)
 
 
-def _fly(node: PlantNode, opts: PlantOptions, stop: StopFlag, log, rt_status=None) -> int:
+def _fly(node: PlantNode, opts: PlantOptions, stop: StopFlag, log, kid: str, rt_status=None) -> int:
     """Run the loop the options ask for; write the history, latency and summary whatever happens."""
     link = node.link
     code, ticker = EXIT_OK, None
@@ -142,7 +143,9 @@ def _fly(node: PlantNode, opts: PlantOptions, stop: StopFlag, log, rt_status=Non
                 log(f"telemetry: {problem}")
         link.ep.drain_at_close()   # counted, so every datagram that reached the socket is in the summary
         link.replay.close()        # the newest timestamps, for the next process with this key
-        summary = {"mode": opts.mode, **_timing(node, ticker), **node.summary(), **link.summary(),
+        summary = {"mode": opts.mode, "key_id": kid, "address": f"{link.ep.address[0]}:{link.ep.port}",
+                   "fcs_address": f"{link.ep.peer[0]}:{link.ep.peer[1]}" if link.ep.peer else None,
+                   **_timing(node, ticker), **node.summary(), **link.summary(),
                    "realtime_policy": rt_status.summary() if rt_status is not None else None,
                    "host_steal": steal.stop()}
         summary["exit_reason"] = (f"stopped by {stop.signal_name}" if stop.signal_name else

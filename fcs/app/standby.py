@@ -12,8 +12,9 @@ standby and stays quiet.
   lane           50 Hz   HSV_LANE_STATUS to the plant (the standby's liveness; in lockstep, every
                          20 steps, how far the standby has run: the plant's flow control); a CCDL hello
                          at 1 Hz
-  cross_channel  10 Hz   active lane: its state to the other lane (fcs.app.cross_channel);
-                         standby in lockstep: its own state at the same step, to compare
+  cross_channel  10 Hz   active lane: its state to the other lane (fcs.app.cross_channel), unless
+                         it is in safe mode (no fresh samples: its state is no better than the
+                         standby's own); standby in lockstep: its own state at the same step, to compare
   before_step    every sample, before the law: the newest snapshot from the active lane (real time:
                  applied, then the samples since its step replayed; lockstep: compared, never
                  applied: the lanes are equal bit for bit by running on the same inputs)
@@ -114,6 +115,7 @@ class Lane:
         self.steps_replayed = 0
         self.snapshots_stale = 0        # too old for the replay ring, or refused (layout)
         self.snapshots_ignored = 0      # arrived while this lane was the active one
+        self.snapshots_withheld = 0     # not sent: this lane was the active one, in safe mode
         self.compared = 0
         self.identical = 0
         self.drift_max_deg = 0.0
@@ -251,6 +253,9 @@ class Lane:
         if step < 0:
             return
         if self.link.role.active:
+            if self.fc.safe_mode:
+                self.snapshots_withheld += 1    # no fresh samples (stalled, cut off): nothing to teach the standby
+                return
             self.ccdl.send_state(step, self.layout.crc, self.layout.pack(self.fc.state()))
         elif not self.realtime:
             self._own[step] = self.layout.pack(self.fc.state())
@@ -263,6 +268,7 @@ class Lane:
                "syncs_applied": self.syncs_applied, "sync_step": None if self.sync_step == NO_SYNC else self.sync_step,
                "steps_replayed": self.steps_replayed, "snapshots_stale": self.snapshots_stale,
                "snapshots_ignored_while_active": self.snapshots_ignored,
+               "snapshots_withheld_in_safe_mode": self.snapshots_withheld,
                "lockstep_compared": self.compared, "lockstep_identical": self.identical,
                "drift_elevator_deg_max": round(self.drift_max_deg, 6),
                "drift_elevator_deg_last": None if self.drift_last_deg is None else round(self.drift_last_deg, 6)}

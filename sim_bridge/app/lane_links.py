@@ -10,7 +10,8 @@ and followed when it changes (a restarted lane).
 
 Every sample goes to both lanes, encoded once, with PLANT_LANE_B_ACTIVE set while lane B is the
 active one (sim_bridge.app.lanes.LaneArbiter decides, in `drain()` in real time and before each
-resend in lockstep). A valid command of the lane that is not active is refused and counted, never
+resend in lockstep, from what it hears: each lane's commands, its HSV_LANE_STATUS (step, last sync)
+and its HEARTBEAT (safe mode or not)). A valid command of the lane that is not active is refused and counted, never
 passed to the node (`handle` returns OTHER for it, so the lockstep loop ignores it). Lockstep: before
 sample k goes out, the standby must have run within `window_steps` of it (its HSV_LANE_STATUS says
 how far; a standby silent for `alive_ms` is not waited for): a standby never falls so far behind that
@@ -26,7 +27,7 @@ import numpy as np
 from fcs.icd import reasons as R
 from fcs.icd.codec import FCS_COMPONENT_ID, STANDBY_SYSTEM_ID, CommandReceiver
 from fcs.icd.mavlink_frame import MAGIC_V2, PAYLOAD_OFFSET
-from fcs.icd.standard import timesync_reply
+from fcs.icd.standard import CUSTOM_MODE_SAFE, timesync_reply
 from fcs.law.records import PLANT_LANE_B_ACTIVE, ActuatorCommand
 from fcs.runtime.executive.clock import monotonic_ns
 from sim_bridge.app.fcs_link import FcsLink
@@ -48,13 +49,14 @@ class LaneLinks(FcsLink):
     """Both lanes of a redundant pair behind one port; see the module docstring."""
 
     def __init__(self, key: bytes, port: int, tlog_path: str | None = None, *, lockstep: bool,
-                 switch_ms: float = 20.0, alive_ms: float = 500.0, window_steps: int = 200, log=None) -> None:
+                 switch_ms: float = 30.0, alive_ms: float = 500.0, steady_ms: float = 500.0, window_steps: int = 200,
+                 log=None) -> None:
         super().__init__(key, port, tlog_path)
         self.rxs = (self.rx, CommandReceiver(key, STANDBY_SYSTEM_ID, FCS_COMPONENT_ID, clock=self.rx.clock,
                                              dialect=self.d))
         self.cmds = (self.cmd, ActuatorCommand())
         self.counts = np.zeros(R.N_REASONS, dtype=np.uint64)   # both lanes (the node's telemetry reads it)
-        self.arbiter = LaneArbiter(2, switch_ms, alive_ms)
+        self.arbiter = LaneArbiter(2, switch_ms, alive_ms, steady_ms=steady_ms)
         self.lockstep = lockstep
         self.window_steps = int(window_steps)
         self.log = log or (lambda msg: None)
@@ -135,6 +137,7 @@ class LaneLinks(FcsLink):
             frame = self.enc.encode_message(timesync_reply(self.d, msg, monotonic_ns()))
             self._send_lane(lane, frame)
         elif kind == "HEARTBEAT":
+            self.arbiter.mode(lane, msg.custom_mode == CUSTOM_MODE_SAFE)
             if lane == self.arbiter.active:
                 self.fcs_mode, self.fcs_heartbeat_ns = msg.custom_mode, monotonic_ns()
         elif kind == "PARAM_VALUE":
@@ -144,7 +147,8 @@ class LaneLinks(FcsLink):
         """HSV_LANE_STATUS: how far the lane's law has run (struct, no message object)."""
         payload = bytes(self.ep.rx_buf[PAYLOAD_OFFSET:PAYLOAD_OFFSET + rx.verifier.payload_len])
         payload += bytes(_STATUS.size - len(payload)) if len(payload) < _STATUS.size else b""
-        step, _sync, _withheld, skipped, _lane, _active = _STATUS.unpack_from(payload, 0)
+        step, sync, _withheld, skipped, _lane, _active = _STATUS.unpack_from(payload, 0)
+        self.arbiter.status(lane, monotonic_ns(), step, sync)
         self.status_step[lane] = step
         self.status_skipped[lane] = skipped
 
@@ -194,7 +198,9 @@ class LaneLinks(FcsLink):
     def publish(self, sample) -> None:
         if self.lockstep:
             self._flow_control(sample.step)
-        self.arbiter.arm(monotonic_ns())
+        now = monotonic_ns()
+        self.arbiter.arm(now)
+        self.arbiter.awake(now)
         self._sample_step = sample.step
         self._flag(sample)
         super().publish(sample)

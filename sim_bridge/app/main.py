@@ -50,7 +50,8 @@ def build_node(sc, opts: PlantOptions, key: bytes, log, telemetry, ground_key: b
     tlog = None if opts.no_tlog else str(run_dir / "traffic.tlog")
     if opts.lanes == 2:
         link = LaneLinks(key, opts.port, tlog, lockstep=opts.mode == "lockstep", switch_ms=opts.lane_switch_ms,
-                         alive_ms=opts.lane_alive_ms, window_steps=opts.standby_window_steps, log=log)
+                         alive_ms=opts.lane_alive_ms, steady_ms=opts.lane_steady_ms,
+                         window_steps=opts.standby_window_steps, log=log)
     else:
         link = FcsLink(key, opts.port, tlog)
     ground = port_from_options(opts, ground_key, link.params, link.d, run_dir,

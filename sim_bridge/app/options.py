@@ -32,7 +32,8 @@ class PlantOptions(CommonOptions):
     failsafe_timeout_ms: float = 50.0
     failsafe_grace_ms: float = 200.0
     lanes: int = 1
-    lane_switch_ms: float = 20.0
+    lane_switch_ms: float = 30.0
+    lane_steady_ms: float = 500.0
     lane_alive_ms: float = 500.0
     standby_window_steps: int = 200
 
@@ -61,8 +62,12 @@ def build_parser(description: str = "") -> argparse.ArgumentParser:
     g.add_argument("--lanes", type=int, default=1, choices=(1, 2),
                    help="2: a primary (system 1) and a hot standby (system 3, `fcs --standby`) on the same port; "
                         "the plant applies one lane's commands at a time (default 1)")
-    g.add_argument("--lane-switch-ms", type=float, default=20.0,
-                   help="switch to the standby after the active lane's commands have stopped this long (default 20)")
+    g.add_argument("--lane-switch-ms", type=float, default=30.0,
+                   help="switch to a fresh, healthy standby that is in step after the active lane's commands have "
+                        "stopped this long while the plant ran (default 30; docs/standby.md)")
+    g.add_argument("--lane-steady-ms", type=float, default=500.0,
+                   help="a standby takes over only after its status has come without a break this long (and, "
+                        "for a deposed lane, since it was deposed: the hysteresis; default 500)")
     g.add_argument("--lane-alive-ms", type=float, default=500.0,
                    help="a lane is alive if heard within this time (it sends HSV_LANE_STATUS at 50 Hz; default 500)")
     g.add_argument("--standby-window-steps", type=int, default=200,
@@ -72,7 +77,8 @@ def build_parser(description: str = "") -> argparse.ArgumentParser:
 
 RANGES = {"port": (0, 65535), **GCS_RANGES, "connect_timeout_s": (0.1, 3600.0),
           "resend_ms": (0.1, 10_000.0), "lockstep_timeout_s": (0.1, 3600.0), "failsafe_timeout_ms": (1.0, 60_000.0),
-          "failsafe_grace_ms": (0.0, 60_000.0), "lane_switch_ms": (1.0, 60_000.0), "lane_alive_ms": (10.0, 600_000.0),
+          "failsafe_grace_ms": (0.0, 60_000.0), "lane_switch_ms": (1.0, 60_000.0),
+          "lane_steady_ms": (0.0, 600_000.0), "lane_alive_ms": (10.0, 600_000.0),
           "standby_window_steps": (20, 100_000)}
 
 

@@ -3,6 +3,8 @@
 `trim(params, V_fps, h_ft)` finds alpha, deltaE, beta with Vdot = gammadot = qdot = 0 by Newton's
 method on the exact residuals (central-difference Jacobian), polished until the residuals are at
 the floating-point floor (|Vdot| [ft/s^2], |gammadot| [rad/s], |qdot| [rad/s^2] < 1e-9).
+`idle_deceleration_fps2` is how fast the vehicle loses speed from that trim with the throttle at its
+lowest: the bound of a slow-down (drag is all that decelerates it).
 """
 from __future__ import annotations
 
@@ -10,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sim_bridge.plant.model import IX_GAMMA, IX_Q, IX_V, N_STATE, coeffs, rhs
+from sim_bridge.plant.model import IX_BETA, IX_GAMMA, IX_Q, IX_V, N_STATE, coeffs, rhs
 from sim_bridge.plant.params import PlantParams
 
 V_TRIM_FPS = 15060.0
@@ -64,6 +66,16 @@ def trim(params: PlantParams, V_fps: float = V_TRIM_FPS, h_ft: float = H_TRIM_FT
     if not np.all(np.abs(r) < 1e-9):
         raise RuntimeError(f"trim did not converge at V={V_fps} ft/s, h={h_ft} ft: residual {r}")
     return Trim(V_fps, h_ft, float(z[0]), float(z[1]), float(z[2]), tuple(float(v) for v in r))
+
+
+def idle_deceleration_fps2(params: PlantParams, V_fps: float = V_TRIM_FPS, h_ft: float = H_TRIM_FT,
+                           throttle: float = 0.0) -> float:
+    """-Vdot [ft/s^2] at the level trim of `params` at (V_fps, h_ft) with the engine settled at `throttle`
+    (0: no thrust, eq (14)), the trim's alpha and elevator held: (D - T cos alpha) / m, eq (1) at gamma = 0."""
+    t = trim(params, V_fps, h_ft)
+    x = t.state()
+    x[IX_BETA] = throttle
+    return -rhs(*x.tolist(), throttle, t.elevator_rad, coeffs(params))[IX_V]
 
 
 def linearise(params: PlantParams, x0: np.ndarray, u0: np.ndarray, rel_step: float = 1e-6):

@@ -5,12 +5,20 @@ speed 2 ft/s) of the final raw command until the end of the run; None if it neve
 Deviation: for a scenario without an altitude step, the largest |h - h0|; with one, the largest lag
 |h - h_d| behind the filtered demand (ERRATA E8). The same for speed. Estimate errors are truth minus
 estimate over t >= 5 s.
+
+A slow-down is bounded by the airframe: with the throttle at its lowest only drag decelerates the
+vehicle. `speed_settling_drag_bound_s` (slow-downs only) is the first speed step's time plus
+|dV| / idle deceleration, the latter at the run's own trim (its plant, its initial speed and altitude,
+sim_bridge.plant.trim.idle_deceleration_fps2) with the throttle at the actuator's minimum (0 unless the
+scenario limits it higher): the earliest a slow-down can settle, from t = 0 like the settling time.
 """
 from __future__ import annotations
 
 import math
 
 import numpy as np
+
+from sim_bridge.plant.trim import idle_deceleration_fps2
 
 ALTITUDE_BAND_FT = 40.0
 SPEED_BAND_FPS = 2.0
@@ -33,6 +41,20 @@ def _f(x) -> float | None:
         return None
     x = float(x)
     return x if math.isfinite(x) else None
+
+
+def speed_drag_bound_s(scenario) -> float | None:
+    """The drag-limited settling bound of a slow-down [s] (module docstring); None for a speed-up or no step."""
+    sched = scenario.schedule
+    dV = sched.final_V_cmd_fps() - sched.V0_fps
+    if not dV < 0:
+        return None
+    x0 = scenario.initial_state()
+    throttle = max(0.0, scenario.actuators.throttle_min or 0.0)
+    decel = idle_deceleration_fps2(scenario.plant, float(x0[0]), float(x0[1]), throttle)
+    if not decel > 0:
+        return None      # a vehicle that cannot slow down at all has no bound
+    return _f(min(t for t, _ in sched.speed_steps) + abs(dV) / decel)
 
 
 def compute_metrics(hist: dict[str, np.ndarray], scenario, mode: str, diverged: bool,
@@ -66,6 +88,8 @@ def compute_metrics(hist: dict[str, np.ndarray], scenario, mode: str, diverged: 
     m["altitude_final_error_ft"] = _f(h[-1] - h_final)
     m["speed_settling_time_s"] = None if diverged else settling_time(t, V, V_final, SPEED_BAND_FPS)
     m["speed_final_error_fps"] = _f(V[-1] - V_final)
+    m["speed_step_fps"] = _f(dV_step)
+    m["speed_settling_drag_bound_s"] = speed_drag_bound_s(scenario)
     if dV_step != 0:
         m["speed_max_deviation_fps"] = _f(np.nanmax(np.abs(V - hist["V_filt_fps"]))) if "V_filt_fps" in hist else None
     else:

@@ -47,6 +47,23 @@ def numeric_params(spec: CampaignSpec, rows: list[dict]) -> dict[str, np.ndarray
     return out
 
 
+def _limit_of(c, row: dict) -> float | None:
+    lo, hi = c.limits(row)
+    v = hi if hi is not None else lo
+    return None if v is None or math.isnan(v) else round(v, 6)
+
+
+def _spread(c, rows: list[dict]) -> dict:
+    """The metric's range over the runs judged (and the per-run limits' range): what a reader compares."""
+    vals = [r.get(c.metric) for r in rows if isinstance(r.get(c.metric), (int, float))
+            and not isinstance(r.get(c.metric), bool)]
+    out = {"value_min": min(vals), "value_max": max(vals)} if vals else {}
+    lims = [x for x in (_limit_of(c, r) for r in rows) if x is not None] if c.per_run else []
+    if lims:
+        out.update(limit_min=min(lims), limit_max=max(lims))
+    return out
+
+
 def _metric_array(rows: list[dict], metric: str) -> np.ndarray:
     return np.asarray([r.get(metric) if isinstance(r.get(metric), (int, float)) else np.nan for r in rows],
                       dtype=float)
@@ -64,11 +81,14 @@ def build_report(spec: CampaignSpec, folder: Path, rows: list[dict], histories: 
     runs_dir = folder / "runs"
     written: dict[int, Path] = {}
     for c in spec.criteria:
-        k = sum(1 for r in rows if r.get(c.column))
-        entry = {"name": c.name, "metric": c.metric, "limit": c.describe(), "missing": c.missing, **_rate(k, n)}
+        judged = [r for r in rows if r.get("error") or r.get(c.column) is not None]   # `when` leaves some out
+        k = sum(1 for r in judged if r.get(c.column))
+        entry = {"name": c.name, "metric": c.metric, "limit": c.describe(), "missing": c.missing,
+                 **_rate(k, len(judged)), **_spread(c, [r for r in judged if not r.get("error")])}
         crit.append(entry)
         # equals (e.g. diverged == false): only the runs that fail are "worst"; the others are all alike
-        cands = [r for r in ok_rows if not r.get(c.column)] if c.equals is not None else ok_rows
+        cands = [r for r in ok_rows if r.get(c.column) is not None]
+        cands = [r for r in cands if not r.get(c.column)] if c.equals is not None else cands
         ranked = sorted(cands, key=lambda r: (-c.badness(r), r["run"]))[: spec.worst]
         lst = []
         for r in ranked:
@@ -79,6 +99,7 @@ def build_report(spec: CampaignSpec, folder: Path, rows: list[dict], histories: 
                 path.write_text(derive_run(spec, i).toml)
                 written[i] = path
             lst.append({"run": i, "seed": r["seed"], "value": r.get(c.metric), "passed": bool(r.get(c.column)),
+                        **({"limit": _limit_of(c, r)} if c.per_run else {}),
                         "dispersed": {col: r.get(col) for col in spec.dispersion_columns()},
                         "toml": str(written[i].relative_to(folder)), "command": refly_command(spec, written[i])})
         worst[c.name] = lst
@@ -141,11 +162,16 @@ def format_markdown(rep: dict) -> str:
              f"Wall time {c.get('wall_s', '-')} s on {c.get('workers', '-')} worker(s) "
              f"({c.get('engine', '-')}); spec digest `{c['digest'][:16]}`.", "",
              "## Pass rates", "", f"95 % confidence intervals: {rep['ci_method']}.", "",
-             "| criterion | limit | passed | runs | pass rate | 95 % CI |", "|---|---|---|---|---|---|"]
+             "| criterion | limit | passed | runs | pass rate | 95 % CI | values (runs judged) |",
+             "|---|---|---|---|---|---|---|"]
     for cr in rep["criteria"]:
         ci = cr["ci95"]
+        spread = f"{_val(cr['value_min'])} .. {_val(cr['value_max'])}" if "value_min" in cr else "-"
+        if "limit_min" in cr:
+            spread += f" (limits {_val(cr['limit_min'])} .. {_val(cr['limit_max'])})"
         lines.append(f"| {cr['name']} | `{cr['limit']}` (missing: {cr['missing']}) | {cr['passed']} | {cr['runs']} | "
-                     f"{_pct(cr['pass_rate'])} | {_pct(ci[0]) if ci else '-'} .. {_pct(ci[1]) if ci else '-'} |")
+                     f"{_pct(cr['pass_rate'])} | {_pct(ci[0]) if ci else '-'} .. {_pct(ci[1]) if ci else '-'} | "
+                     f"{spread} |")
     o = rep["overall"]
     ci = o["ci95"]
     lines.append(f"| **all** | every criterion | {o['passed']} | {o['runs']} | {_pct(o['pass_rate'])} | "
@@ -162,9 +188,12 @@ def format_markdown(rep: dict) -> str:
         if not lst:
             lines.append("No run failed this criterion.")
             continue
-        lines += ["| run | value | passed | re-fly |", "|---|---|---|---|"]
+        per_run = any("limit" in w for w in lst)
+        lines += ["| run | value | " + ("limit | " if per_run else "") + "passed | re-fly |",
+                  "|---|---|" + ("---|" if per_run else "") + "---|---|"]
         for w in lst:
-            lines.append(f"| {w['run']} | {_val(w['value'])} | {'yes' if w['passed'] else 'no'} | `{w['command']}` |")
+            lim = f"{_val(w.get('limit'))} | " if per_run else ""
+            lines.append(f"| {w['run']} | {_val(w['value'])} | {lim}{'yes' if w['passed'] else 'no'} | `{w['command']}` |")
     imp = rep["importance"]
     if imp["scores"]:
         lines += ["", "## Which parameters matter", "", f"Score: {imp['method']}.", "",

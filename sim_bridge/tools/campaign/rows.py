@@ -1,5 +1,6 @@
 """The results-table row of one run: run, seed, every dispersed value, every metric, pass per
-criterion, overall pass, error, and where and how fast it ran (sim_bridge.tools.campaign.store writes it)."""
+criterion (empty where a criterion's `when` leaves the run out), overall pass, error, and where and how
+fast it ran (sim_bridge.tools.campaign.store writes it)."""
 from __future__ import annotations
 
 from sim_bridge.tools.campaign.run_metrics import KNOWN_METRICS
@@ -32,10 +33,10 @@ def make_row(spec: CampaignSpec, index: int, seed: int, values: dict, result: di
     row = {"run": index, "seed": seed, **values}
     row.update({k: m.get(k) for k in KNOWN_METRICS})
     row.update({k: v for k, v in m.items() if k not in KNOWN_METRICS and isinstance(v, (bool, int, float, str))})
-    passes = [c.passed(m) if not error else False for c in spec.criteria]
+    passes = [c.passed(m) if not error else False for c in spec.criteria]   # None: the criterion does not apply
     for c, ok in zip(spec.criteria, passes):
-        row[c.column] = bool(ok)
-    row["pass"] = bool(all(passes)) and not error
+        row[c.column] = None if ok is None else bool(ok)
+    row["pass"] = all(ok is not False for ok in passes) and not error
     row["error"] = error
     row["wall_s"] = result.get("task_wall_s")
     row["flight_wall_s"] = result.get("flight_wall_s")

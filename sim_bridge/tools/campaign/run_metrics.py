@@ -20,6 +20,7 @@ CORE_METRICS = {
     "steps": "int", "plant_preset": "str", "estimator": "str", "sensor_preset": "str",
     "altitude_settling_time_s": "number", "altitude_overshoot_ft": "number", "altitude_max_deviation_ft": "number",
     "altitude_final_error_ft": "number", "speed_settling_time_s": "number", "speed_final_error_fps": "number",
+    "speed_step_fps": "number", "speed_settling_drag_bound_s": "number",
     "speed_max_deviation_fps": "number", "elevator_max_abs_deg": "number", "throttle_max": "number",
     "throttle_min": "number", "gamma_est_rmse_deg": "number", "alpha_est_rmse_deg": "number",
     "gamma_est_max_abs_err_deg": "number", "alpha_est_max_abs_err_deg": "number",

@@ -117,6 +117,7 @@ class LaneArbiter:
 
     def command(self, lane: int, now_ns: int, step: int) -> bool:
         """A valid command of `lane`: True if it is to be applied (the lane is the active one)."""
+        self.awake(now_ns)                   # the plant is reading it: awake up to now
         self.last_heard_ns[lane] = now_ns
         if lane != self.active:
             self.refused[lane] += 1

@@ -11,6 +11,13 @@ from pathlib import Path
 
 import numpy as np
 
+# The loops under SCHED_FIFO, sleeping to 50 us before each tick instead of spinning (docs/standby.md): under
+# SCHED_OTHER another process on the two cores starves a healthy lane for up to 48 ms, and spinning FIFO loops
+# (the plant, two lanes, the fault proxy) can exceed the kernel's RT budget of a core (95 %), which stops all
+# of them on that core for the rest of the second. (The defaults of the real-time scheduling work.)
+RT_SCHED = ("--fcs-arg=--rt-priority", "--fcs-arg=--spin-margin-us=50", "--fcs-arg=--standby-spin-margin-us=50",
+            "--plant-arg=--rt-priority", "--plant-arg=--spin-margin-us=50")
+
 
 def hsv(*args: str, timeout: float = 300.0, check: bool = True) -> subprocess.CompletedProcess:
     r = subprocess.run([sys.executable, "-m", "sim_bridge.tools.cli.main", *args], capture_output=True,

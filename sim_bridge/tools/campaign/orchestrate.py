@@ -27,7 +27,7 @@ from sim_bridge.tools.campaign.report import build_report
 from sim_bridge.tools.campaign.session import CampaignSession
 from sim_bridge.tools.campaign.spec import CampaignSpec, SpecError, load_spec, parse_spec, spec_file
 from sim_bridge.tools.campaign.store import ResultStore
-from sim_bridge.tools.cli.rundir import RunDirError, new_run_dir, write_json
+from sim_bridge.tools.cli.rundir import RunDirError, check_out_dir, new_run_dir, write_json
 
 EXIT_OK, EXIT_INCOMPLETE, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 FORMAT = 1
@@ -44,11 +44,16 @@ class Options:
 
 
 def open_new(spec_path: str, out: str | None) -> tuple[CampaignSpec, Path]:
-    spec = load_spec(spec_path)
-    check_campaign(spec)
     if out is not None and (Path(out) / "campaign.json").exists():
         raise SpecError(f"{out} already holds a campaign: continue it with --resume {out}, or choose "
                         "another --out")
+    if out is not None:
+        try:
+            check_out_dir(out)      # before the spec's every run is checked (seconds): a bad --out is said at once
+        except RunDirError as exc:
+            raise SpecError(str(exc)) from None
+    spec = load_spec(spec_path)
+    check_campaign(spec)
     try:
         folder = new_run_dir(f"campaign-{spec.name}", out)
     except RunDirError as exc:

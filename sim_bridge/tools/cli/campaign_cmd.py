@@ -4,6 +4,7 @@ from __future__ import annotations
 import os
 import sys
 from importlib import resources
+from pathlib import Path
 
 from fcs.law.config import ConfigError
 from fcs.law.values import ScenarioError
@@ -63,6 +64,12 @@ def main(args) -> int:
         return _error("give a campaign spec (SPEC.toml) or --resume DIR")
     if args.resume and args.out:
         return _error("--resume DIR continues the campaign in DIR; --out does not apply")
+    if args.out and not (Path(args.out) / "campaign.json").exists():
+        from sim_bridge.tools.cli.rundir import RunDirError, check_out_dir
+        try:
+            check_out_dir(args.out)      # before dask is imported and every run of the spec is checked (seconds)
+        except RunDirError as exc:
+            return _error(str(exc))
     from sim_bridge.tools.campaign.engine import EngineError
     from sim_bridge.tools.campaign.orchestrate import Options, execute, open_new, open_resume
     from sim_bridge.tools.campaign.spec import SpecError

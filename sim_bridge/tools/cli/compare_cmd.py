@@ -27,8 +27,6 @@ def add_arguments(p) -> None:
 
 
 def main(args) -> int:
-    from sim_bridge.tools.campaign.engine import EngineError  # dask: only when comparing
-    from sim_bridge.tools.compare.campaign import run_comparison  # matplotlib, filterpy: only when comparing
     if args.duration is not None and not args.duration > 0:
         print(f"hsv: error: --duration must be positive, got {args.duration}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -36,6 +34,8 @@ def main(args) -> int:
         print("hsv: error: --workers must be >= 1 and --seed >= 0", file=sys.stderr)
         return EXIT_BAD_INPUT
     run_dir = new_run_dir(f"compare-{args.sensors}", args.out)
+    from sim_bridge.tools.campaign.engine import EngineError  # dask: only when comparing
+    from sim_bridge.tools.compare.campaign import run_comparison  # matplotlib, filterpy: only when comparing
     try:
         summary = run_comparison(run_dir, args.sensors, args.duration, args.workers, args.seed,
                                  scheduler=args.scheduler)

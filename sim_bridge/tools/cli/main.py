@@ -4,6 +4,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from fcs.runtime.process.lifecycle import EXIT_BAD_INPUT
+
 from sim_bridge.tools.cli import (bench_cmd, campaign_cmd, compare_cmd, dialect_cmd, keygen_cmd, run_cmd,
                                   scenarios_cmd, screenshot_cmd, timing_cmd, tlog_cmd)
 
@@ -34,9 +36,25 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _bad_input_errors() -> tuple[type[BaseException], ...]:
+    """What a sub-command raises on input it cannot use (a folder, a file, a key, a value): each an
+    error of the user's, said in one line (exit 2), never a traceback."""
+    from fcs.icd.key_file import KeyFileError
+    from fcs.law.config import ConfigError
+    from fcs.law.values import ScenarioError
+    from fcs.runtime.process.files import UnsafeFileError
+    from fcs.runtime.process.options import StartupError
+    from sim_bridge.tools.cli.rundir import RunDirError
+    return RunDirError, UnsafeFileError, KeyFileError, ScenarioError, ConfigError, StartupError
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    return int(args._run(args) or 0)
+    try:
+        return int(args._run(args) or 0)
+    except _bad_input_errors() as exc:
+        print(f"hsv {args.command}: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
 
 
 if __name__ == "__main__":

@@ -20,7 +20,6 @@ def add_arguments(p) -> None:
 
 
 def main(args) -> int:
-    from fcs.runtime.telemetry.screenshot import ScreenshotUnavailable, render_screenshot  # rerun: only here
     src = Path(args.run)
     rrd = src / "run.rrd" if src.is_dir() else src
     if not rrd.is_file():
@@ -28,6 +27,14 @@ def main(args) -> int:
               file=sys.stderr)
         return EXIT_BAD_INPUT
     png = Path(args.out) if args.out else rrd.with_name("dashboard.png")
+    if png.is_dir() or png.is_symlink():
+        print(f"hsv screenshot: error: --out {png} is a {'folder' if png.is_dir() else 'symbolic link'}: "
+              f"give the path of the PNG to write", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    if not png.parent.is_dir():
+        print(f"hsv screenshot: error: --out {png}: no folder {png.parent}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    from fcs.runtime.telemetry.screenshot import ScreenshotUnavailable, render_screenshot  # rerun: only here
     try:
         render_screenshot(rrd, png, timeout_s=args.timeout)
     except ScreenshotUnavailable as exc:

@@ -10,6 +10,7 @@ Exit codes: 0 done, 2 bad input (no such folder or file, truncated or corrupt tl
 from __future__ import annotations
 
 import csv
+import io
 import json
 import sys
 from pathlib import Path
@@ -63,21 +64,31 @@ def _rejects(run_dir: Path) -> dict:
 
 
 def _export(tlog: Path, fmt: str, out_dir: Path, allow_truncated: bool) -> list[Path]:
-    from sim_bridge.tools.cli.tlog_reader import EXPORT_MESSAGES, columns
+    """hsv_sensor.<fmt> and hsv_actuator.<fmt> into out_dir (an existing folder keeps its other files;
+    each export replaces its own file atomically, never through a symbolic link)."""
+    from fcs.runtime.process.files import write_atomic
+    from sim_bridge.tools.cli.tlog_reader import EXPORT_MESSAGES, TlogError, columns
+    if out_dir.exists() and not out_dir.is_dir() or out_dir.is_symlink():
+        raise TlogError(f"--out {out_dir} is not a folder" + (" (a symbolic link)" if out_dir.is_symlink() else ""))
     out_dir.mkdir(parents=True, exist_ok=True)
     written = []
     for name in EXPORT_MESSAGES:
         cols = columns(tlog, name, allow_truncated)
         path = out_dir / f"{name.lower()}.{fmt}"
+        if path.is_symlink() or path.exists() and not path.is_file():
+            raise TlogError(f"{path} exists and is not a regular file: not replaced")
+        buf = io.BytesIO()
         if fmt == "csv":
-            with open(path, "w", newline="") as fh:
-                w = csv.writer(fh)
-                w.writerow(cols.keys())
-                w.writerows(zip(*cols.values()))
+            text = io.TextIOWrapper(buf, newline="", encoding="utf-8", write_through=True)
+            w = csv.writer(text)
+            w.writerow(cols.keys())
+            w.writerows(zip(*cols.values()))
+            text.detach()
         else:
             import pyarrow as pa
             import pyarrow.parquet as pq
-            pq.write_table(pa.table(cols), path)
+            pq.write_table(pa.table(cols), buf)
+        write_atomic(path, buf.getvalue())
         written.append(path)
     return written
 

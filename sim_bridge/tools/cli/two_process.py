@@ -35,6 +35,11 @@ from sim_bridge.tools.cli.standby_pair import start_standby
 from sim_bridge.tools.cli.telemetry_args import process_telemetry_args, recording_id
 from sim_bridge.tools.faults.process_launcher import FaultProxyProcess
 
+# The fault proxy stands for the network between the processes: SCHED_FIFO like the loops (if allowed),
+# so that another process's CPU does not hold the link up (a starved proxy delayed a healthy lane's
+# commands by 50 ms with one core busy, and the plant took it for a dead lane).
+PROXY_RT_PRIORITY = 50
+
 
 def process_arguments(args, run_dir: Path, plant_port: int = 1) -> tuple[list[str], list[str]]:
     """(plant's, fcs's) options as `hsv run` passes them, the user's --plant-arg / --fcs-arg last (so
@@ -102,7 +107,8 @@ def run_two_process(sc, args, run_dir: Path) -> int:
             xch = {"fcs_b": fcs_b.pid, "fcs_b_xch_port": xch_port}
             extra_fcs = extra_fcs + ["--cross-channel-port", str(xch_port)]
         if getattr(args, "faults", None):
-            proxy = FaultProxyProcess(args.faults, port, work_dir=run_dir)
+            proxy = FaultProxyProcess(args.faults, port, work_dir=run_dir,
+                                      extra_args=("--rt-priority", str(PROXY_RT_PRIORITY)))
             proxy.start()
             port = proxy.listen_port
         fcs_argv = process_arguments(args, run_dir, port)[1] + extra_fcs

@@ -12,6 +12,7 @@ import argparse
 import os
 import signal
 import sys
+import threading
 import time
 
 from sim_bridge.tools.faults.direction_pipeline import COUNTER_NAMES
@@ -68,6 +69,16 @@ def _positive_int_arg(text: str) -> int:
     return value
 
 
+def _nonneg_int_arg(text: str) -> int:
+    try:
+        value = int(text, 10)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if not 0 <= value <= 99:
+        raise argparse.ArgumentTypeError(f"must be in [0, 99], got {value}")
+    return value
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Argument parser of the fault-proxy process (every option documented in --help)."""
     parser = argparse.ArgumentParser(
@@ -105,6 +116,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help="longer datagrams are rejected and counted (rejected_oversize) (default: 2048)")
     parser.add_argument("--socket-buffer-bytes", type=_positive_int_arg, default=1 << 20,
                         help="SO_RCVBUF/SO_SNDBUF requested for both sockets (kernel caps it) (default: 1048576)")
+    parser.add_argument("--rt-priority", type=_nonneg_int_arg, default=0,
+                        help="SCHED_FIFO priority of the proxy's loop, as the loops it sits between (it stands for "
+                             "the network, which another process's CPU does not delay); 0 = none (default: 0)")
     return parser
 
 
@@ -133,6 +147,9 @@ def main(argv: list[str] | None = None) -> int:
     except (OSError, ValueError) as error:
         print(f"fault proxy: cannot open sockets: {error}", file=sys.stderr)
         return 1
+    if args.rt_priority:
+        from fcs.runtime.executive.realtime import raise_priority
+        print(f"fault proxy: real-time priority: {raise_priority(args.rt_priority).detail}", file=sys.stderr)
     with proxy:
         for signum in (signal.SIGINT, signal.SIGTERM):
             signal.signal(signum, lambda _signum, _frame: proxy.stop())
@@ -158,30 +175,71 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+class _StatsWriter(threading.Thread):
+    """Writes the newest stats payload it is given, off the forwarding loop: a file write can block for
+    tens of ms when the disk is busy, and the proxy stands for the network, which does not stop for it."""
+
+    def __init__(self, path: str) -> None:
+        super().__init__(name="fault-proxy-stats", daemon=True)
+        self.path = path
+        self._cv = threading.Condition()
+        self._payload: dict | None = None
+        self._closing = False
+        self.error: OSError | None = None
+
+    def put(self, payload: dict) -> None:
+        with self._cv:
+            self._payload = payload
+            self._cv.notify()
+
+    def run(self) -> None:
+        while True:
+            with self._cv:
+                while self._payload is None and not self._closing:
+                    self._cv.wait()
+                payload, self._payload = self._payload, None
+                if payload is None:
+                    return
+            try:
+                write_json_atomic(self.path, payload)
+            except OSError as error:
+                if self.error is None:
+                    self.error = error
+                    print(f"fault proxy: cannot write stats: {error}", file=sys.stderr)
+
+    def close(self) -> None:
+        """Write what is pending, then stop."""
+        with self._cv:
+            self._closing = True
+            self._cv.notify()
+        self.join(timeout=10.0)
+
+
 def _serve(proxy: FaultProxy, args: argparse.Namespace) -> None:
-    """Forward until stopped by a signal or --duration-s, writing periodic stats."""
+    """Forward until stopped by a signal or --duration-s; periodic stats go to a writer thread."""
     interval_ns = round(args.stats_interval_s * 1e9) if args.stats_out and args.stats_interval_s > 0 else 0
     start_ns = time.monotonic_ns()
     end_ns = start_ns + round(args.duration_s * 1e9) if args.duration_s is not None else None
     next_stats_ns = start_ns + interval_ns if interval_ns else None
-    stats_error_reported = False
-    while not proxy.stop_requested:
-        now_ns = time.monotonic_ns()
-        wake_ns = end_ns
-        if next_stats_ns is not None and (wake_ns is None or next_stats_ns < wake_ns):
-            wake_ns = next_stats_ns
-        proxy.poll_once(None if wake_ns is None else max(wake_ns - now_ns, 0) / 1e9)
-        now_ns = time.monotonic_ns()
-        if end_ns is not None and now_ns >= end_ns:
-            return
-        if next_stats_ns is not None and now_ns >= next_stats_ns:
-            next_stats_ns = max(next_stats_ns + interval_ns, now_ns + interval_ns // 2)
-            try:
-                write_json_atomic(args.stats_out, _stats_payload(proxy, final=False))
-            except OSError as error:
-                if not stats_error_reported:
-                    print(f"fault proxy: cannot write stats: {error}", file=sys.stderr)
-                    stats_error_reported = True
+    writer = _StatsWriter(args.stats_out) if interval_ns else None
+    if writer is not None:
+        writer.start()
+    try:
+        while not proxy.stop_requested:
+            now_ns = time.monotonic_ns()
+            wake_ns = end_ns
+            if next_stats_ns is not None and (wake_ns is None or next_stats_ns < wake_ns):
+                wake_ns = next_stats_ns
+            proxy.poll_once(None if wake_ns is None else max(wake_ns - now_ns, 0) / 1e9)
+            now_ns = time.monotonic_ns()
+            if end_ns is not None and now_ns >= end_ns:
+                return
+            if next_stats_ns is not None and now_ns >= next_stats_ns:
+                next_stats_ns = max(next_stats_ns + interval_ns, now_ns + interval_ns // 2)
+                writer.put(_stats_payload(proxy, final=False))
+    finally:
+        if writer is not None:
+            writer.close()    # before the final stats, which the caller writes
 
 
 if __name__ == "__main__":

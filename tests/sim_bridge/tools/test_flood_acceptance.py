@@ -1,26 +1,30 @@
-"""Acceptance (issue 14), real time, both processes: floods at each port and a stopped flight computer.
+"""Floods at each port and a stopped flight computer (issue 14), real time, both processes.
 
-Floods during a real-time fig2 run (20 s; from a process of their own, loopback), at the plant's port
-and, separately, at the flight computer's port: 1,000,000 junk datagrams at 100,000/s (10 s), and a
+Floods during a real-time fig2 run (from a process of their own, loopback), at the plant's port and,
+separately, at the flight computer's port: 1,000,000 junk datagrams at 100,000/s (10 s), and a
 2,000,000-datagram burst as fast as the flood process can send (4-10 s here). Each starts once the
-flight computer has flown 1.5 s (its checkpoint says so). Against runs in the same session (module
-fixtures), always: every datagram of the flood either read and counted (by source) or counted as a
-kernel drop of that socket, the sum within 1 % of what left the flood's socket, and the flood event;
-no divergence. For the 100,000/s flood (the issue's acceptance): altitude within 50 ft of a clean run,
-and the control task's slips at most twice those of a baseline that carries the attacker's own CPU
-cost (the same flood at an unread socket of the test's: on this 2-core VM the flood process alone
-takes most of a core from the two spinning processes; the issue measured that case as its control),
-plus a stated margin of 200 (clean 20 s runs gave 66-199 slips within one hour here, with other work
-on the cores; a flood that takes control away shows as divergence, altitude or a stall, judged apart). For the burst (a whole core
-for 4-10 s): no stall of the flight computer of 1 s or more (the issue measured 3.4 s); its altitude
-and slips are printed. Divergence, altitude and slips are judged only when the machine lets a
-real-time flight be judged: when the clean run or the attacker-cost baseline itself diverged, or the
-baseline was more than 25 ft (half the limit) off the clean run (other work on the 2 shared cores
-starving the processes), the test says so and is skipped after the load-independent checks.
+flight computer has flown 1.5 s (its checkpoint says so).
 
-SIGSTOP of the flight computer for 1 s: on SIGCONT it detects its stall, goes to safe mode (an event
-in its recording), re-seeds from a fresh sample, and no command computed from what waited in its
-socket is applied by the plant: every command the plant received after SIGCONT answers a sample sent
+Two tiers (docs/tests.md):
+- `make test` (whatever the machine's load): the 100,000/s floods at both ports, 14 s flights: every
+  datagram of the flood either read and counted (by source) or counted as a kernel drop of that socket,
+  the sum within 1 % of what left the flood's socket, and the flood event. Counting does not depend on
+  the CPU the processes get, so these hold under `make test-under-load`.
+- `make acceptance` (a machine without other work): the flight itself, judged, never skipped: against
+  runs in the same session (module fixtures), for the 100,000/s flood (the issue's acceptance): no
+  divergence, altitude within 50 ft of a clean run, and the control task's slips at most twice those
+  of a baseline that carries the attacker's own CPU cost (the same flood at an unread socket of the
+  test's: on this 2-core VM the flood process alone takes most of a core), plus a stated margin of 200
+  (clean 20 s runs gave 66-199 slips within one hour here, with other work on the cores); for the
+  burst (a whole core for 4-10 s): its counts, no divergence and no stall of the flight computer of
+  1 s or more (the issue measured 3.4 s); its altitude and slips are printed. Under another process's
+  load these flight figures are the machine's, not the flood's (README: 59 ft at load 7.8, a diverged
+  burst run while the machine was overloaded): that is why they are acceptance figures, run where
+  the machine is the flight's.
+
+SIGSTOP of the flight computer for 1 s (`make test`): on SIGCONT it detects its stall, goes to safe mode
+(an event in its recording), re-seeds from a fresh sample, and no command computed from what waited in
+its socket is applied by the plant: every command the plant received after SIGCONT answers a sample sent
 at most the sensor timeout (20 ms, + 5 ms margin) before SIGCONT, except at most one that a stop
 between the fcs's last check and its send let out, which the plant refuses as stale (counted).
 """
@@ -37,17 +41,17 @@ import pytest
 
 from flooder import Flooder
 from fcs.runtime.telemetry.readback import read_rrd
-from hsv_harness import hsv, hsv_running, load, wait_for_flight_step
+from hsv_harness import RT_SCHED, hsv, hsv_running, load, wait_for_flight_step
 from sim_bridge.tools.cli.tlog_reader import columns
 
 pytestmark = [pytest.mark.process, pytest.mark.slow, pytest.mark.realtime]
-DURATION_S = 20.0
+DURATION_S = 20.0          # the judged flights (acceptance)
+COUNTED_S = 14.0           # the counted ones: the 100,000/s flood (10 s from t = 1.5 s) ends inside the flight
 FLOODS = {"100k/s": (100_000, 1_000_000), "2M burst": (0, 2_000_000)}  # (rate [1/s], 0: as fast as it can; count)
 FLOOD_FROM_STEP = 1500
 SLIP_MARGIN = 200  # clean 20 s runs gave 66-199 slips within one hour on this shared VM (other work)
 ALT_LIMIT_FT = 50.0
 STALL_LIMIT_MS = 1000.0
-LOADED_DH_FT = ALT_LIMIT_FT / 2  # a baseline further off than this: the machine, not the flood, decides
 
 
 def _summaries(run):
@@ -56,7 +60,7 @@ def _summaries(run):
 
 def _run_args(run, duration=DURATION_S, telemetry="off"):
     return ("run", "--scenario", "fig2", "--mode", "realtime", "--duration", str(duration), "--out", str(run),
-            "--no-plots", "--telemetry", telemetry)
+            "--no-plots", "--telemetry", telemetry, *RT_SCHED)
 
 
 def _flood(port: int, kind: str, work_dir) -> dict:
@@ -72,9 +76,7 @@ def _flood(port: int, kind: str, work_dir) -> dict:
 def clean(tmp_path_factory):
     run = tmp_path_factory.mktemp("clean") / "run"
     r = hsv(*_run_args(run), timeout=300, check=False)
-    if r.returncode == 3:  # diverged without any flood: other work on the 2 cores starves the processes
-        pytest.skip(f"the machine is too loaded to fly in real time: the clean run diverged ({r.stderr.strip()[-200:]})")
-    assert r.returncode == 0, r.stderr[-2000:]
+    assert r.returncode == 0, f"the clean run (no flood) did not complete: {r.stderr[-2000:]}"
     m, hist = load(run)
     return m, hist, *_summaries(run)
 
@@ -90,9 +92,9 @@ def attacker_cost(tmp_path_factory, clean):
             wait_for_flight_step(run, FLOOD_FROM_STEP)
             flood = _flood(unread.getsockname()[1], "100k/s", work)
             out, err = p.communicate(timeout=300)
-    assert p.returncode in (0, 3), err[-2000:]  # 3: diverged (a machine too loaded to fly in real time)
+    assert p.returncode == 0, err[-2000:]
     slips = _summaries(run)[1]["executive"]["slips"]
-    dh = _dh(load(run)[1], clean[1]) if p.returncode == 0 else float("inf")
+    dh = _dh(load(run)[1], clean[1])
     print(f"baseline with the flood at an unread socket: sent {flood['sent']}; fcs slips {slips}; |dh| vs clean "
           f"{dh:.1f} ft; exit {p.returncode}")
     return slips, dh
@@ -106,61 +108,72 @@ def _dh(hist, clean_hist) -> float:
     return float(np.max(np.abs(a[ok] - b[ok])))
 
 
-def _flooded(tmp_path, target: str, kind: str):
+def _flooded(tmp_path, target: str, kind: str, duration: float = DURATION_S):
     run = tmp_path / "run"
-    with hsv_running(*_run_args(run), run_dir=run) as (p, pids):
+    with hsv_running(*_run_args(run, duration), run_dir=run) as (p, pids):
         port = pids["plant_port"] if target == "plant" else json.loads((run / "fcs.ready").read_text())["port"]
         wait_for_flight_step(run, FLOOD_FROM_STEP)  # into the flight: fig2's altitude step is flown under the flood
         flood = _flood(port, kind, tmp_path)
         still_running = p.poll() is None
         out, err = p.communicate(timeout=300)
-    assert p.returncode in (0, 3), err[-2000:]  # 3: diverged, judged in _compare
+    assert p.returncode in (0, 3), err[-2000:]  # 3: diverged, judged by the acceptance tier
     m, hist = load(run)
     return m, hist, *_summaries(run), flood, p.returncode == 0 and still_running
 
 
-def _compare(clean, baseline, flooded, side: str, kind: str):
-    cm, ch, cplant, cfcs = clean
-    base_slips, base_dh = baseline
+def _counted(flooded, side: str, kind: str) -> None:
+    """The load-independent checks: the flood the issue asks for, every datagram counted, the flood told."""
     m, hist, plant, fcs, flood, completed = flooded  # completed: exit 0, and the whole flood hit the flight
-    dh = _dh(hist, ch) if completed else float("inf")
-    slips, c_slips = fcs["executive"]["slips"], cfcs["executive"]["slips"]
     sock = (plant if side == "plant" else fcs)["socket"]
     read = sock["sources"].get(flood["source"], 0)
     counted = read + sock["kernel_drops"]
     rate = flood["sent"] / flood["elapsed_s"]
-    stall_ms = fcs["watchdog"]["longest_stall_ms"]
     print(f"{kind} flood at the {side}'s port: sent {flood['sent']} in {flood['elapsed_s']:.2f} s ({rate:.0f}/s); "
           f"read {read}, kernel drops {sock['kernel_drops']} (sum {counted}); budget exhausted "
-          f"{sock['budget_exhausted']}; |dh| vs clean max {dh:.1f} ft (attacker-cost baseline {base_dh:.1f}); "
-          f"fcs slips {slips} (clean {c_slips}, attacker-cost baseline {base_slips}); longest fcs stall {stall_ms} ms; "
-          f"safe-mode entries {fcs['safe_mode_entries']} (clean {cfcs['safe_mode_entries']}); plant failsafe "
+          f"{sock['budget_exhausted']}; fcs slips {fcs['executive']['slips']}; longest fcs stall "
+          f"{fcs['watchdog']['longest_stall_ms']} ms; safe-mode entries {fcs['safe_mode_entries']}; plant failsafe "
           f"{plant['failsafe']['hold_entries']} holds; flood episodes plant {plant['flood']} fcs {fcs['flood']}")
     rate_hz, count = FLOODS[kind]
     assert flood["sent"] >= 0.99 * count and rate >= 0.95 * rate_hz  # the flood the issue asks for
-    if completed:
-        assert abs(counted - flood["sent"]) <= 0.01 * flood["sent"]
-        assert (plant if side == "plant" else fcs)["flood"]["episodes"] >= 1  # the flood was seen and told
-    if not base_dh <= LOADED_DH_FT:
-        pytest.skip(f"the flight not judged: the machine is too loaded to fly in real time (the attacker-cost "
-                    f"baseline, no datagram at our sockets, was {base_dh:.0f} ft off the clean run, > "
-                    f"{LOADED_DH_FT:.0f}; counted: {completed})")
-    assert completed and not m["diverged"]
-    if rate_hz:
+    assert completed, "the run ended before the flood did, or failed"
+    assert abs(counted - flood["sent"]) <= 0.01 * flood["sent"]
+    assert (plant if side == "plant" else fcs)["flood"]["episodes"] >= 1  # the flood was seen and told
+
+
+def _judged(clean, baseline, flooded, side: str, kind: str) -> None:
+    """The flight under the flood, against the clean run and the attacker-cost baseline (module docstring)."""
+    _counted(flooded, side, kind)
+    cm, ch, cplant, cfcs = clean
+    base_slips, base_dh = baseline
+    m, hist, plant, fcs, flood, completed = flooded
+    dh = _dh(hist, ch)
+    slips, c_slips = fcs["executive"]["slips"], cfcs["executive"]["slips"]
+    stall_ms = fcs["watchdog"]["longest_stall_ms"]
+    print(f"  judged: |dh| vs clean max {dh:.1f} ft (attacker-cost baseline {base_dh:.1f}); fcs slips {slips} "
+          f"(clean {c_slips}, attacker-cost baseline {base_slips}); longest fcs stall {stall_ms} ms")
+    assert not m["diverged"]
+    if FLOODS[kind][0]:
         assert dh <= ALT_LIMIT_FT
         assert slips <= 2 * max(base_slips, c_slips) + SLIP_MARGIN
     else:  # the burst takes a whole core for 4-10 s: its altitude and slips are reported, not gated
         assert stall_ms < STALL_LIMIT_MS
 
 
+@pytest.mark.parametrize("side", ["plant", "fcs"])
+def test_a_100k_per_s_flood_at_either_port_is_counted_datagram_by_datagram(tmp_path, side):
+    _counted(_flooded(tmp_path, side, "100k/s", COUNTED_S), side, "100k/s")
+
+
+@pytest.mark.acceptance
 @pytest.mark.parametrize("kind", list(FLOODS))
 def test_a_flood_at_the_plant_port_changes_nothing_and_every_datagram_is_counted(tmp_path, clean, attacker_cost, kind):
-    _compare(clean, attacker_cost, _flooded(tmp_path, "plant", kind), "plant", kind)
+    _judged(clean, attacker_cost, _flooded(tmp_path, "plant", kind), "plant", kind)
 
 
+@pytest.mark.acceptance
 @pytest.mark.parametrize("kind", list(FLOODS))
 def test_a_flood_at_the_fcs_port_changes_nothing_and_every_datagram_is_counted(tmp_path, clean, attacker_cost, kind):
-    _compare(clean, attacker_cost, _flooded(tmp_path, "fcs", kind), "fcs", kind)
+    _judged(clean, attacker_cost, _flooded(tmp_path, "fcs", kind), "fcs", kind)
 
 
 def test_a_stopped_flight_computer_goes_to_safe_mode_reseeds_and_sends_nothing_stale(tmp_path):

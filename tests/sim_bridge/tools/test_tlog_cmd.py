@@ -108,3 +108,23 @@ def test_bad_input_is_refused_clearly_with_exit_2(run_dir, tmp_path):
     shutil.copy2(run_dir / "traffic.tlog", tmp_path / "alone.tlog")
     r = tlog_cmd(str(tmp_path / "alone.tlog"))
     assert r.returncode == 0 and "not checked" in r.stdout  # a bare file: no key beside it
+
+
+def test_export_into_a_non_empty_folder_keeps_its_files_and_never_writes_through_a_link(run_dir, tmp_path):
+    """--out is an export folder (RUN_DIR by default, never empty): the export goes beside what is there,
+    replaces its own files atomically, and refuses (exit 2, one line) to write through a planted link."""
+    out = tmp_path / "exports"
+    out.mkdir()
+    (out / "notes.txt").write_text("mine\n")
+    for _ in range(2):                          # the second export replaces the first
+        r = tlog_cmd(str(run_dir), "--export", "csv", "--out", str(out))
+        assert r.returncode == 0, r.stderr
+    assert sorted(p.name for p in out.iterdir()) == ["hsv_actuator.csv", "hsv_sensor.csv", "notes.txt"]
+    assert (out / "notes.txt").read_text() == "mine\n"
+    victim = tmp_path / "victim.txt"
+    victim.write_text("not yours\n")
+    (out / "hsv_sensor.csv").unlink()
+    (out / "hsv_sensor.csv").symlink_to(victim)
+    r = tlog_cmd(str(run_dir), "--export", "csv", "--out", str(out))
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "not a regular file" in r.stderr, r.stderr
+    assert victim.read_text() == "not yours\n"

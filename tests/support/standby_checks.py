@@ -1,10 +1,12 @@
 """The hot standby's real-time runs and their gates (tests/sim_bridge/tools/test_standby.py and its
 acceptance twin): the checks of a takeover, and the link-outage run.
 
-Real time (fig2, 16 s, both lanes and the plant as processes on loopback). The fault comes at an event
-of the run, not after a sleep: once the active lane's checkpoint says it has run step 4,500 (t = 4.5 s,
-in the climb; checkpoints are written at 1 Hz, so the fault lands between 4.5 and 5.5 s, later if the
-lane skipped the tick of a checkpoint under load; the run lasts 16 s so that 10 s follow the takeover).
+Real time (fig2, 32 s, both lanes and the plant as processes on loopback). The fault comes at an event
+of the run, not after a sleep: once the active lane's checkpoint says it has run step 19,500 (t = 19.5 s;
+checkpoints are written at 1 Hz, so the fault lands between 19.5 and 20.5 s, later if the lane skipped
+the tick of a checkpoint under load; the run lasts 32 s so that 10 s follow the takeover). Not earlier:
+in the climb (t = 5 s) a real-time run's elevator itself moves by 0.5-1.4 deg within 100 ms on this
+machine (the law on late samples), with or without a takeover, so the 0.5 deg gate would judge that.
 The lane that is active then is the one faulted (the plant's log names it: on a loaded machine a
 healthy lane can be deposed by a stall of the whole machine before the fault, and then the other
 lane is the primary). Figures
@@ -41,12 +43,12 @@ import numpy as np
 
 from hsv_harness import RT_SCHED, checkpoint_step, hsv_running, load
 
-DURATION_S = 16.0
+DURATION_S = 32.0
 RT = ("run", "--scenario", "fig2", "--mode", "realtime", "--duration", f"{DURATION_S:g}", "--standby", "--no-plots",
       "--telemetry", "off", *RT_SCHED)
-FAULT_STEP = 4_500
-OUTAGE = "outage=5:1.5,seed=1"     # the proxy's clock starts at the first datagram, the plant's step 0 a few ms later
-OUTAGE_FROM_STEP = 4_900
+FAULT_STEP = 19_500
+OUTAGE = "outage=20:1.5,seed=1"     # the proxy's clock starts at the first datagram, the plant's step 0 a few ms later
+OUTAGE_FROM_STEP = 19_900
 TAKEOVER_GATE_MS = 2 * 50.0
 ALTITUDE_GATE_FT = 5.0 + 5.0
 HOLD_TIMEOUT_MS = 50.0
@@ -113,7 +115,7 @@ def check_takeover(run: Path, lane: str, fault_step: int, ref: dict) -> dict:
 
 
 def fly_link_outage(tmp_path: Path, reference: dict) -> dict:
-    """The fault proxy on lane A's link only: 1.5 s of outage from t = 5 s (both directions): lane B takes
+    """The fault proxy on lane A's link only: 1.5 s of outage from t = 20 s (both directions): lane B takes
     over, lane A flies on behind the outage and comes back as the standby. Returns the switch-over."""
     with hsv_running(*RT, "--out", str(tmp_path), "--faults", OUTAGE, run_dir=tmp_path) as (p, _):
         out, err = p.communicate(timeout=180)

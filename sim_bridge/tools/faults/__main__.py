@@ -59,24 +59,21 @@ def _nonneg_float_arg(text: str) -> float:
     return value
 
 
-def _positive_int_arg(text: str) -> int:
-    try:
-        value = int(text, 10)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
-    return value
+def _int_arg(lo: int, hi: int | None = None):
+    """An argparse type: an integer in [lo, hi] (no upper bound if hi is None)."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text, 10)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+        if value < lo or hi is not None and value > hi:
+            raise argparse.ArgumentTypeError(f"must be >= {lo}, got {value}" if hi is None
+                                             else f"must be in [{lo}, {hi}], got {value}")
+        return value
+    return parse
 
 
-def _nonneg_int_arg(text: str) -> int:
-    try:
-        value = int(text, 10)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if not 0 <= value <= 99:
-        raise argparse.ArgumentTypeError(f"must be in [0, 99], got {value}")
-    return value
+_positive_int_arg = _int_arg(1)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -116,7 +113,7 @@ def build_parser() -> argparse.ArgumentParser:
                         help="longer datagrams are rejected and counted (rejected_oversize) (default: 2048)")
     parser.add_argument("--socket-buffer-bytes", type=_positive_int_arg, default=1 << 20,
                         help="SO_RCVBUF/SO_SNDBUF requested for both sockets (kernel caps it) (default: 1048576)")
-    parser.add_argument("--rt-priority", type=_nonneg_int_arg, default=0,
+    parser.add_argument("--rt-priority", type=_int_arg(0, 99), default=0,
                         help="SCHED_FIFO priority of the proxy's loop, as the loops it sits between (it stands for "
                              "the network, which another process's CPU does not delay); 0 = none (default: 0)")
     return parser

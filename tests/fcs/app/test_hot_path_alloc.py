@@ -6,6 +6,8 @@ networks, NN-form SMO in the loop), and the command datagram is encoded and sent
 """
 import tracemalloc
 
+import pytest
+
 from fcs.app.main import build_node
 from fcs.app.options import FcsOptions
 from fcs.icd.codec import plant_codec
@@ -16,6 +18,7 @@ from hostile import trim_sample
 from sim_bridge.plant.scenario import scenario_path
 
 
+@pytest.mark.slow  # 10,000 real cycles under tracemalloc (about 9 s)
 def test_ten_thousand_real_cycles_do_not_grow_memory():
     key = bytes(range(32))
     plant = UdpEndpoint(0)

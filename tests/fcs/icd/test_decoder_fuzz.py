@@ -5,6 +5,7 @@ import math
 import random
 import time
 
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -65,6 +66,7 @@ mutation = st.one_of(
 )
 
 
+@pytest.mark.slow  # thousands of fuzzed frames (3-4 s)
 @settings(max_examples=1500, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.sampled_from(range(len(VALID_FRAMES))), st.lists(mutation, min_size=1, max_size=4))
 def test_mutated_valid_frames_never_raise_count_once_and_are_never_accepted(index, mutations):
@@ -133,6 +135,7 @@ def _fuzz_datagrams(rng: random.Random, count: int, expected: list[int]):
         yield d
 
 
+@pytest.mark.slow  # thousands of fuzzed frames (3-4 s)
 def test_bounded_fuzz_through_a_real_socket_then_a_valid_sample_is_accepted():
     total, batch = 100_000, 250
     rng = random.Random(20240611)

@@ -26,6 +26,7 @@ def real_step(duration_s, seed=1, actuators=None, fcs=None):
                          actuators=actuators or {"preset": "realistic"}, fcs={"estimator": "ukf", **(fcs or {})})
 
 
+@pytest.mark.slow  # a closed-loop flight in process (2-6 s)
 @pytest.mark.parametrize("law", ["limit-aware", "paper"])
 def test_the_command_never_leaves_the_actuator_limits(law):
     """A +-1 deg elevator (the 2000 ft climb needs about 1.2 deg): both laws' commands stay within
@@ -40,6 +41,7 @@ def test_the_command_never_leaves_the_actuator_limits(law):
     assert 0.0 <= np.min(h["throttle"]) and np.max(h["throttle"]) <= 1.0
 
 
+@pytest.mark.slow  # a closed-loop flight in process (2-6 s)
 def test_compensated_errors_keep_the_networks_from_winding_up_while_the_elevator_saturates():
     """Same +-1 deg elevator: with the compensated errors v_i = S_i - xi_i in the update laws the
     networks stay near their trim size and the law's own elevator u0 within a few degrees; with S_i
@@ -71,6 +73,7 @@ def test_no_start_up_transient():
         assert excursion <= 5.0
 
 
+@pytest.mark.slow  # a closed-loop flight in process (2-6 s)
 def test_noise_does_not_chatter_the_elevator():
     """After 10 s the commanded elevator's RMS rate is a few deg/s with most of its variance below 2 Hz;
     the paper's 5 ms filters (38), (42) on the same estimates pass more of the noise."""

@@ -40,6 +40,7 @@ def _metrics(sc):
     return m
 
 
+@pytest.mark.slow  # a closed-loop flight in process (3-10 s)
 def test_acceptance_fig6_nominal_ideal_sensors_estimate_accuracy():
     m = _metrics(scenario_from_dict(FIG6_NOMINAL))
     assert not m["diverged"]
@@ -47,6 +48,7 @@ def test_acceptance_fig6_nominal_ideal_sensors_estimate_accuracy():
     assert m["alpha_est_rmse_deg"] <= 0.05
 
 
+@pytest.mark.slow  # a closed-loop flight in process (3-10 s)
 def test_acceptance_fig6_corner_plant_ukf_in_the_loop_settles():
     sc = load_scenario("fig6", fcs={"estimator": "ukf"})
     assert sc.plant_preset == "paper-corner" and sc.sensor_suite == "air-data"
@@ -55,6 +57,7 @@ def test_acceptance_fig6_corner_plant_ukf_in_the_loop_settles():
     assert m["altitude_settling_time_s"] is not None and m["altitude_settling_time_s"] <= 45.0
 
 
+@pytest.mark.slow  # a closed-loop flight in process (3-10 s)
 def test_speed_step_makes_the_aero_scale_observable_on_the_corner_plant():
     """fig7 (throttle step): k_aero = (1 + drho)(1 + dS)/(1 + dm) - 1 = 0.2153 is estimated from V'
     (the thrust is known), and with it alpha from the lift, with V, h, q only."""

@@ -82,3 +82,18 @@ def test_unknown_preset_and_parameter_are_refused():
         plant_params("worst")
     with pytest.raises(ValueError, match="unknown plant parameter"):
         plant_params("nominal", dmass=0.1)
+
+
+def test_idle_deceleration_is_drag_over_mass_at_the_trim_with_no_thrust():
+    """A slow-down's bound (issue 20): eq (1) at gamma = 0 with C_T(0) = 0 is -D/m, D = qbar S C_D(alpha_trim)."""
+    from sim_bridge.plant.trim import idle_deceleration_fps2
+    for preset in ("nominal", "paper-corner"):
+        p = plant_params(preset)
+        t = trim(p)
+        qbar_S = 0.5 * p.rho_slugft3 * t.V_fps ** 2 * p.S_ft2
+        CD = 0.6450 * t.alpha_rad ** 2 + 0.0043378 * t.alpha_rad + 0.003772            # eq (13)
+        assert idle_deceleration_fps2(p) == pytest.approx(qbar_S * CD / p.m_slug, rel=1e-12)
+    p = plant_params()
+    assert idle_deceleration_fps2(p) == pytest.approx(4.81, abs=0.01)              # README: 4.8 ft/s^2 nominal
+    assert idle_deceleration_fps2(p, throttle=0.1) < idle_deceleration_fps2(p)     # some thrust left: slower
+    assert idle_deceleration_fps2(p, V_fps=14_000.0) < idle_deceleration_fps2(p)   # slower: less dynamic pressure

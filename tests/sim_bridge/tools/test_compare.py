@@ -11,6 +11,8 @@ from fcs.law.estimation.ukf_tuning import ukf_tuning
 from sim_bridge.tools.compare.run import ROWS, build_scenario
 from sim_bridge.plant.sensors import REALISTIC
 
+pytestmark = [pytest.mark.process, pytest.mark.slow]   # an embedded Dask cluster: worker processes (about 20 s)
+
 DURATION_S = 6.0   # > 5 s, so the estimate errors (t >= 5 s) exist
 
 

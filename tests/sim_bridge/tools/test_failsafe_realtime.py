@@ -23,25 +23,39 @@ def _summary(run, name):
     return json.loads((run / name).read_text())
 
 
-def test_realtime_fig2_60_s_tracks_and_reports_rates_and_late_commands(tmp_path):
-    # the whole 60 s: the final-error figure (<= 15 ft) is the paper's at 60 s (at 45 s it is 15.8 ft)
-    hsv("run", "--scenario", "fig2", "--mode", "realtime", "--out", str(tmp_path), timeout=200)
-    m, _ = load(tmp_path)
-    assert not m["diverged"]
-    assert m["altitude_settling_time_s"] is not None and m["altitude_settling_time_s"] <= 40.0
-    assert m["altitude_overshoot_ft"] <= 40.0 and abs(m["altitude_final_error_ft"]) <= 15.0
-    assert m["speed_max_deviation_fps"] <= 1.0 and m["elevator_max_abs_deg"] <= 12.0
-    # The plant steps the wall clock (it integrates every interval, catching up after a late wake-up):
-    # 1000 Hz within 2 %. The fcs's achieved rate depends on the CPU it gets (700-850 Hz with another
-    # process keeping a core busy): printed, not gated; what must hold is that every tick of its grid
-    # is either run or counted as skipped, and that the grid itself keeps 1 kHz.
-    ex = _summary(tmp_path, "fcs_summary.json")["executive"]
+def _rates_accounted(run) -> dict:
+    """The plant steps the wall clock (it integrates every interval, catching up after a late wake-up):
+    1000 Hz within 2 %. The fcs's achieved rate depends on the CPU it gets (700-850 Hz with another
+    process keeping a core busy): printed, not gated; what must hold is that every tick of its grid is
+    either run or counted as skipped, and that the grid itself keeps 1 kHz."""
+    m, _ = load(run)
+    ex = _summary(run, "fcs_summary.json")["executive"]
     assert abs(m["plant_achieved_rate_hz"] - 1000) < 20
     assert ex["cycles"] == ex["cycles_run"] + ex["ticks_skipped"]
     assert abs((ex["cycles"] - 1) / ex["span_s"] - 1000) < 20
     assert m["late_commands"] is not None
     print("rates plant/fcs", m["plant_achieved_rate_hz"], m["fcs_achieved_rate_hz"], "late commands",
           m["late_commands"], "missing at deadline", m["missing_at_deadline"], "fcs ticks skipped", ex["ticks_skipped"])
+    return m
+
+
+def test_realtime_fig2_smoke_keeps_the_rate_and_accounts_for_every_tick(tmp_path):
+    """The real-time mode's smoke test in `make test`: 10 s, the rates and the accounting of the 60 s run."""
+    hsv("run", "--scenario", "fig2", "--mode", "realtime", "--duration", "10", "--no-plots", "--out", str(tmp_path),
+        timeout=200)
+    m = _rates_accounted(tmp_path)
+    assert not m["diverged"] and m["elevator_max_abs_deg"] <= 12.0
+
+
+@pytest.mark.acceptance
+def test_realtime_fig2_60_s_tracks_and_reports_rates_and_late_commands(tmp_path):
+    # the whole 60 s: the final-error figure (<= 15 ft) is the paper's at 60 s (at 45 s it is 15.8 ft)
+    hsv("run", "--scenario", "fig2", "--mode", "realtime", "--out", str(tmp_path), timeout=200)
+    m = _rates_accounted(tmp_path)
+    assert not m["diverged"]
+    assert m["altitude_settling_time_s"] is not None and m["altitude_settling_time_s"] <= 40.0
+    assert m["altitude_overshoot_ft"] <= 40.0 and abs(m["altitude_final_error_ft"]) <= 15.0
+    assert m["speed_max_deviation_fps"] <= 1.0 and m["elevator_max_abs_deg"] <= 12.0
 
 
 def test_outage_of_half_a_second_trips_both_failsafes_and_control_resumes(tmp_path):
@@ -133,6 +147,7 @@ def test_sigkilled_fcs_resumes_from_its_checkpoint_without_an_elevator_kick(tmp_
     json.loads((tmp_path / "metrics.json").read_text())
 
 
+@pytest.mark.acceptance   # minutes of real time; make test's lossy real-time run: test_realtime_observers (fig7)
 @pytest.mark.parametrize("spec, settle_s, seconds", [("loss=0.05,dup=0.02,reorder=0.01,seed=2", 45.0, 48),
                                                      ("loss=0.20,seed=3", None, 30)])
 def test_realtime_fig2_through_a_lossy_link(tmp_path, spec, settle_s, seconds):

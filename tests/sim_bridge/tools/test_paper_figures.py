@@ -8,6 +8,8 @@ import pytest
 
 from sim_bridge.tools.metrics import compute_metrics
 
+pytestmark = pytest.mark.slow   # six 60 s flights in process (5-7 s each), and shorter ones; all in make test
+
 
 def metrics(paper_run, name, estimator=None):
     sc, r = paper_run(name, estimator)

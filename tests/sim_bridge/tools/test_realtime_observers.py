@@ -31,6 +31,7 @@ def _fly(tmp_path, scenario: str, seconds: float, faults: str | None) -> tuple[d
 
 @pytest.mark.process
 @pytest.mark.slow
+@pytest.mark.acceptance   # 50 s of real time; fig7 below is make test's real-time observer run
 def test_fig6_in_real_time_through_a_lossy_link_meets_its_in_process_figures(tmp_path):
     m, fcs = _fly(tmp_path, "fig6", 50.0, "loss=0.05,seed=4")
     assert not m["diverged"]

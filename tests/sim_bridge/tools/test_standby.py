@@ -54,7 +54,7 @@ def test_sigstop_of_the_primary_for_2_s_it_comes_back_as_the_standby(tmp_path, r
 
 
 def test_link_outage_to_the_primary_only_the_standby_takes_over(tmp_path, reference):
-    """The fault proxy on lane A's link only: 1.5 s of outage from t = 5 s (both directions)."""
+    """The fault proxy on lane A's link only: 1.5 s of outage from t = 20 s (both directions)."""
     fly_link_outage(tmp_path, reference)
 
 

@@ -3,6 +3,7 @@ import gc
 import tracemalloc
 
 import numpy as np
+import pytest
 
 from fcs.runtime.executive.clock import FakeClock, MonotonicClock
 from fcs.runtime.executive.executive import Executive
@@ -57,6 +58,7 @@ def measure_growth(run_n):
     return after - before, peak - before, top
 
 
+@pytest.mark.slow  # thousands of cycles under tracemalloc (3 s)
 def test_executive_cycles_do_not_grow_memory_fake_clock():
     clock = FakeClock()
     ex = build(clock, Ticker(P, clock))
@@ -68,6 +70,7 @@ def test_executive_cycles_do_not_grow_memory_fake_clock():
     assert peak < 64 * 1024, top
 
 
+@pytest.mark.slow  # thousands of cycles under tracemalloc (3 s)
 def test_run_cycle_on_the_real_clock_does_not_grow_memory():
     clock = MonotonicClock()
     ex = build(clock, None)

@@ -10,7 +10,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from campaign_harness import write_spec
-from sim_bridge.tools.campaign.criteria import parse_criterion
+from sim_bridge.tools.campaign.criteria import CriterionError, parse_criterion
 from sim_bridge.tools.campaign.derive import check_campaign, derive_run, run_seed
 from sim_bridge.tools.campaign.dispersions import parse_dispersion
 from sim_bridge.tools.campaign.keypath import KeyPathError, get_value, parse_key, set_value
@@ -247,3 +247,68 @@ def test_progress_counts_rate_and_eta(tmp_path):
     assert snap["runs_per_s"] > 0 and snap["eta_s"] == pytest.approx(3 / snap["runs_per_s"], abs=0.1)
     assert "7/10 done (pass 1, fail 1, error 1)  running 2  lost 1" in out.getvalue()
     assert (tmp_path / "progress.json").is_file()
+
+
+def test_the_drag_bound_of_a_slow_down_is_its_step_over_the_idle_deceleration_at_the_runs_trim():
+    from sim_bridge.plant.trim import idle_deceleration_fps2
+    from sim_bridge.tools.metrics import speed_drag_bound_s
+    from sim_bridge.tools.scenario import load_scenario
+    slow = load_scenario("real-step", commands={"altitude_steps": [], "speed_steps": [[0.0, -100.0]]},
+                         plant={"preset": "nominal", "dm": 0.05}, initial={"V_fps": 200.0})
+    decel = idle_deceleration_fps2(slow.plant, 15_260.0, 110_000.0, 0.0)   # its own plant and initial speed
+    assert speed_drag_bound_s(slow) == pytest.approx(100.0 / decel, rel=1e-12)
+    assert 100.0 / 5.9 < speed_drag_bound_s(slow) < 100.0 / 3.8
+    later = load_scenario("real-step", commands={"altitude_steps": [], "speed_steps": [[3.0, -60.0], [5.0, -40.0]]})
+    assert speed_drag_bound_s(later) == pytest.approx(3.0 + 100.0 / idle_deceleration_fps2(later.plant), rel=1e-6)
+    fast = load_scenario("real-step", commands={"altitude_steps": [], "speed_steps": [[0.0, 100.0]]})
+    assert speed_drag_bound_s(fast) is None and speed_drag_bound_s(load_scenario("fig2")) is None
+
+
+def test_a_criterion_with_a_per_run_limit_judges_only_the_runs_it_applies_to():
+    c = parse_criterion(0, {"name": "slow", "metric": "speed_settling_time_s",
+                            "max": {"metric": "speed_settling_drag_bound_s", "scale": 1.15, "offset": 2.0},
+                            "when": {"metric": "speed_step_fps", "below": 0.0}})
+    slow = {"speed_step_fps": -100.0, "speed_settling_drag_bound_s": 20.0}
+    assert c.passed({**slow, "speed_settling_time_s": 25.0})                    # <= 1.15 x 20 + 2 = 25
+    assert not c.passed({**slow, "speed_settling_time_s": 25.01})
+    assert not c.passed({**slow, "speed_settling_time_s": None})                # never settled
+    assert not c.passed({"speed_step_fps": -100.0, "speed_settling_time_s": 5.0})   # no bound: fails
+    assert c.passed({"speed_step_fps": 100.0, "speed_settling_time_s": 30.0}) is None   # a speed-up: not judged
+    assert c.badness({**slow, "speed_settling_time_s": 24.0}) == pytest.approx(-1.0)    # the margin ranks
+    assert c.describe() == ("speed_settling_time_s <= 1.15 x speed_settling_drag_bound_s + 2 "
+                            "when speed_step_fps < 0")
+    for bad, key in (({"max": {"metric": "nope"}}, "metric"), ({"max": {"metric": "diverged"}}, "not a number"),
+                     ({"max": {"metric": "speed_step_fps", "scale": "x"}}, "scale"),
+                     ({"max": 1.0, "when": {"metric": "speed_step_fps"}}, "above and/or below"),
+                     ({"max": 1.0, "when": {"metric": "speed_step_fps", "above": 1.0, "below": 0.0}}, "no run"),
+                     ({"max": 1.0, "when": {"metric": "speed_step_fps", "over": 1.0}}, "unknown key"),
+                     ({"abs_max": {"metric": "speed_step_fps"}}, "finite number")):
+        with pytest.raises(CriterionError, match=key):
+            parse_criterion(1, {"metric": "speed_settling_time_s", **bad})
+
+
+def test_rows_and_report_count_a_when_criterion_over_its_own_runs(tmp_path):
+    from sim_bridge.tools.campaign.report import build_report
+    from sim_bridge.tools.campaign.rows import make_row
+    spec = _spec(criteria=[{"metric": "diverged", "equals": False},
+                           {"name": "up", "metric": "speed_settling_time_s", "max": 12.0,
+                            "when": {"metric": "speed_step_fps", "above": 0.0}},
+                           {"name": "down", "metric": "speed_settling_time_s",
+                            "max": {"metric": "speed_settling_drag_bound_s", "scale": 1.15, "offset": 2.0},
+                            "when": {"metric": "speed_step_fps", "below": 0.0}}], runs=4)
+    metrics = [{"diverged": False, "speed_step_fps": 100.0, "speed_settling_time_s": 8.0},
+               {"diverged": False, "speed_step_fps": 100.0, "speed_settling_time_s": 13.0},
+               {"diverged": False, "speed_step_fps": -100.0, "speed_settling_time_s": 21.0,
+                "speed_settling_drag_bound_s": 18.0},
+               {"diverged": False, "speed_step_fps": -100.0, "speed_settling_time_s": 23.0,
+                "speed_settling_drag_bound_s": 19.0}]
+    rows = [make_row(spec, i, i, {}, {"metrics": m}) for i, m in enumerate(metrics)]
+    assert [(r["pass_up"], r["pass_down"], r["pass"]) for r in rows] == [(True, None, True), (False, None, False),
+                                                                         (None, True, True), (None, True, True)]
+    rep = build_report(spec, tmp_path, rows, {}, {})
+    by = {c["name"]: c for c in rep["criteria"]}
+    assert (by["up"]["passed"], by["up"]["runs"]) == (1, 2) and (by["down"]["passed"], by["down"]["runs"]) == (2, 2)
+    assert (by["down"]["limit_min"], by["down"]["limit_max"]) == (pytest.approx(22.7), pytest.approx(23.85))
+    assert [w["run"] for w in rep["worst"]["down"]] == [3, 2] and rep["worst"]["down"][0]["limit"] == 23.85
+    md = (tmp_path / "report.md").read_text()
+    assert "when speed_step_fps < 0" in md and "limits 22.7 .. 23.85" in md

@@ -49,7 +49,7 @@ class LaneLinks(FcsLink):
     """Both lanes of a redundant pair behind one port; see the module docstring."""
 
     def __init__(self, key: bytes, port: int, tlog_path: str | None = None, *, lockstep: bool,
-                 switch_ms: float = 30.0, alive_ms: float = 500.0, steady_ms: float = 500.0, window_steps: int = 200,
+                 switch_ms: float = 35.0, alive_ms: float = 500.0, steady_ms: float = 500.0, window_steps: int = 200,
                  log=None) -> None:
         super().__init__(key, port, tlog_path)
         self.rxs = (self.rx, CommandReceiver(key, STANDBY_SYSTEM_ID, FCS_COMPONENT_ID, clock=self.rx.clock,

@@ -9,7 +9,7 @@ A switch-over to the standby happens only when all of these hold at an `update` 
 in real time, at each resend in lockstep):
   1. the run is past its first `startup_grace_ms` (1 s: the processes' own start-up is not judged);
   2. the active lane has been silent (no applied command, or none since it became active) for more
-     than `switch_ms` (30 ms) of the plant's *awake* time: the time between two updates counts at
+     than `switch_ms` (35 ms) of the plant's *awake* time: the time between two updates counts at
      most `awake_cap_ms` (5 ms), so a stall of the plant itself (or of the whole machine, which
      stalls the active lane with it) is not taken for the lane's silence;
   3. the standby is fresh, healthy and in step:
@@ -28,11 +28,13 @@ the standby; its commands are refused until the other fails in turn. The new lan
 a sample says it is active (fcs.app.standby.LaneRole), and no switch back can come within `steady_ms`
 of a switch-over, so the new lane's commands are never refused.
 
-Why 30 ms: the takeover spec is the standby's first command applied within 50 ms of the primary's
-last; the standby answers the first sample that says it is active within one period when it runs,
-so 30 ms leave 20 ms for a standby that is itself late. A healthy primary on this machine is silent
-for at most 20-25 ms with another process keeping a core busy (SCHED_OTHER, spinning lanes), a few ms
-under SCHED_FIFO: `command_gaps_ms` of the summary measures it on every run.
+Why 35 ms: the takeover spec is the standby's first command applied within 50 ms of the primary's
+last; the standby answers the first sample that says it is active within a period or two when it runs
+(1-11 ms measured), so 35 ms leave 15 ms for it. A healthy primary here, under SCHED_FIFO with sleeping
+loops and another process keeping a core busy, was silent for at most 13 ms in 10 minutes, and 28 ms
+in 10 minutes while the host stole 2 % of the CPU time (docs/standby.md); under SCHED_OTHER with
+spinning lanes up to 48 ms, which no threshold within the spec can tell from a dead lane.
+`command_gaps_ms` and `max_awake_silence_ms` of the summary measure it on every run.
 Each switch is kept (step, lanes, silence, and the takeover gap: from the deposed lane's last applied
 command to the new lane's first) and counted; the caller turns it into events and log lines.
 """
@@ -41,6 +43,7 @@ from __future__ import annotations
 from fcs.runtime.executive.histogram import LatencyHistogram
 
 LANE_NAMES = "AB"
+SWITCH_MS = 35.0                # the active lane's silence that deposes it (module docstring)
 NO_SYNC = 0xFFFFFFFF            # HSV_LANE_STATUS.sync_step of a lane that has applied no sync
 _GAP_BIN_NS = 500_000           # the command-gap histogram: 0.5 ms bins up to 250 ms
 _GAP_BINS = 500
@@ -49,7 +52,7 @@ _GAP_BINS = 500
 class LaneArbiter:
     """One active lane of `n_lanes` (1 or 2); see the module docstring."""
 
-    def __init__(self, n_lanes: int = 2, switch_ms: float = 30.0, alive_ms: float = 500.0,
+    def __init__(self, n_lanes: int = 2, switch_ms: float = SWITCH_MS, alive_ms: float = 500.0,
                  startup_grace_ms: float = 1000.0, *, fresh_ms: float = 60.0, steady_ms: float = 500.0,
                  awake_cap_ms: float = 5.0, sync_window_steps: int = 1000) -> None:
         if n_lanes not in (1, 2):

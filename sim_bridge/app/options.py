@@ -32,7 +32,7 @@ class PlantOptions(CommonOptions):
     failsafe_timeout_ms: float = 50.0
     failsafe_grace_ms: float = 200.0
     lanes: int = 1
-    lane_switch_ms: float = 30.0
+    lane_switch_ms: float = 35.0
     lane_steady_ms: float = 500.0
     lane_alive_ms: float = 500.0
     standby_window_steps: int = 200
@@ -62,9 +62,9 @@ def build_parser(description: str = "") -> argparse.ArgumentParser:
     g.add_argument("--lanes", type=int, default=1, choices=(1, 2),
                    help="2: a primary (system 1) and a hot standby (system 3, `fcs --standby`) on the same port; "
                         "the plant applies one lane's commands at a time (default 1)")
-    g.add_argument("--lane-switch-ms", type=float, default=30.0,
+    g.add_argument("--lane-switch-ms", type=float, default=35.0,
                    help="switch to a fresh, healthy standby that is in step after the active lane's commands have "
-                        "stopped this long while the plant ran (default 30; docs/standby.md)")
+                        "stopped this long while the plant ran (default 35; docs/standby.md)")
     g.add_argument("--lane-steady-ms", type=float, default=500.0,
                    help="a standby takes over only after its status has come without a break this long (and, "
                         "for a deposed lane, since it was deposed: the hysteresis; default 500)")

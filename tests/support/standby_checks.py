@@ -13,7 +13,7 @@ lane is the primary). Figures
 measured, the spec, and the gate (with its margin where the figure is a timing one):
 
   takeover gap: the plant's applied commands, from the deposed lane's last to the new lane's first
-      (LaneArbiter: switch after 30 ms of silence to a fresh, healthy standby in step)    spec 50 ms,
+      (LaneArbiter: switch after 35 ms of silence to a fresh, healthy standby in step)    spec 50 ms,
       gated at 100 ms (2x: a loaded 2-core machine wakes a sleeping process tens of ms late; the
       figure is printed)
   the new lane's commands refused as not active: 0 (it commands only once a sample says it is

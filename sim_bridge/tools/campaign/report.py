@@ -175,7 +175,7 @@ def format_markdown(rep: dict) -> str:
     o = rep["overall"]
     ci = o["ci95"]
     lines.append(f"| **all** | every criterion | {o['passed']} | {o['runs']} | {_pct(o['pass_rate'])} | "
-                 f"{_pct(ci[0]) if ci else '-'} .. {_pct(ci[1]) if ci else '-'} |")
+                 f"{_pct(ci[0]) if ci else '-'} .. {_pct(ci[1]) if ci else '-'} | - |")
     if rep["errors"]:
         lines += ["", f"{len(rep['errors'])} run(s) raised an error (counted as failures): "
                   + ", ".join(str(e["run"]) for e in rep["errors"][:20])]

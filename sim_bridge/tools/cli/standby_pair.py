@@ -80,7 +80,7 @@ def lane_metrics(lanes: dict, fcs_a: dict, fcs_b: dict) -> dict:
                 "lockstep_compared": own.get("lockstep_compared"), "lockstep_identical": own.get("lockstep_identical"),
                 "exit_reason": summ.get("exit_reason")}
     keys = ("switch_overs", "switches", "commands_applied", "commands_refused_not_active", "max_command_gap_ms",
-            "rejects_by_lane", "active_at_end")
+            "command_gaps_ms", "max_awake_silence_ms", "silences_not_covered", "rejects_by_lane", "active_at_end")
     return {**{k: lanes.get(k) for k in keys}, "A": lane(fcs_a), "B": lane(fcs_b)}
 
 

@@ -229,7 +229,7 @@ def test_a_snapshot_older_than_the_replay_ring_is_refused_as_stale(pair):
         p.cycle(0, k)
     p.cycle(1, 117 + RING_STEPS + 10)
     b = p.lanes[1]
-    assert b.snapshots_stale == 1 and b.syncs_applied == 0 and b.sync_step is None or b.sync_step == NO_SYNC
+    assert b.snapshots_stale == 1 and b.syncs_applied == 0 and b.sync_step == NO_SYNC
 
 
 def test_a_snapshot_of_another_layout_is_refused(pair):

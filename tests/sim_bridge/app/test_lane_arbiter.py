@@ -16,7 +16,7 @@ class Bench:
     """The plant's cycle at 1 kHz around one arbiter; `alive` says which lanes answer (and report)."""
 
     def __init__(self, **kw) -> None:
-        self.arb = LaneArbiter(2, **kw)
+        self.arb = LaneArbiter(2, **{"switch_ms": 30.0, **kw})     # the figures below are for 30 ms
         self.t = 0
         self.k = 0
         self.alive = {A: True, B: True}
@@ -46,6 +46,10 @@ class Bench:
     def run(self, ms: int, **kw) -> list[int]:
         """ms cycles; the steps at which the active lane changed."""
         return [self.k - 1 for _ in range(ms) if self.cycle(**kw)]
+
+
+def test_the_default_switch_threshold_is_35_ms():
+    assert LaneArbiter(2).switch_ns == 35_000_000
 
 
 def test_bad_configurations_are_refused():
@@ -229,7 +233,7 @@ def test_a_dead_deposed_lane_never_gets_the_vehicle_back():
 
 def test_updates_every_5_ms_lockstep_resends_switch_after_switch_ms():
     """Lockstep: the plant waits for step k's command and arbitrates at each resend (5 ms)."""
-    arb = LaneArbiter(2)
+    arb = LaneArbiter(2, switch_ms=30.0)
     arb.arm(0)
     t = 0
     for k in range(2_000):            # 2 s of steps answered at once by A; B's status answers each step's resend

@@ -54,6 +54,7 @@ def test_a_non_empty_out_is_refused_in_one_line_and_nothing_is_written(command, 
     """(hsv tlog's --out is an export folder that may hold other files: test_tlog_cmd.py, on a real run.)"""
     args, kind = CASES[command]
     args = [str(tmp_path / "KEY") if a == "KEY" else str(tmp_path) if a == "RUN" else a for a in args]
+    (tmp_path / "run.rrd").write_bytes(b"a recording (never read: --out is refused first)")
     before = sorted(os.listdir(full))
     rc, err = _hsv([command, *args, "--out", str(full)], capsys)
     lines = [ln for ln in err.splitlines() if ln.strip()]
@@ -64,7 +65,7 @@ def test_a_non_empty_out_is_refused_in_one_line_and_nothing_is_written(command, 
     if kind == "run folder":
         assert lines == errors and "is not empty" in errors[0] and str(full) in errors[0]
     elif kind == "png":
-        assert "is a folder" in errors[0] or "no recording" in errors[0]
+        assert "is a folder" in errors[0]
     else:
         assert "unrecognized arguments: --out" in errors[0]
     assert sorted(os.listdir(full)) == before

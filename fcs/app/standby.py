@@ -28,10 +28,11 @@ from __future__ import annotations
 
 from fcs.app.cross_channel import CrossChannelLink, LayoutError, StateLayout
 from fcs.app.recorder import FCS_KEYS
+from fcs.icd.codec import LANE_STATUS_NO_SYNC
 from fcs.icd.mavlink_frame import PAYLOAD_OFFSET
 from fcs.law.records import PLANT_LANE_B_ACTIVE, SensorSample
 
-NO_SYNC = 0xFFFFFFFF
+NO_SYNC = LANE_STATUS_NO_SYNC
 RING_STEPS = 64              # samples kept for the replay after a sync (a snapshot arrives 1-3 steps late)
 STATUS_RATE_HZ = 50
 XCH_RATE_HZ = 10

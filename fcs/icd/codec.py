@@ -41,6 +41,7 @@ PLANT_SYSTEM_ID = 2
 PLANT_COMPONENT_ID = 1
 STANDBY_SYSTEM_ID = 3      # lane B, the hot-standby flight computer (its own system: one autopilot per system)
 LANE_SYSTEM_IDS = (FCS_SYSTEM_ID, STANDBY_SYSTEM_ID)   # by lane: 0 = A (primary), 1 = B (standby)
+LANE_STATUS_NO_SYNC = 0xFFFFFFFF   # HSV_LANE_STATUS.sync_step of a lane that has applied no sync yet
 LINK_STATUS_SLOTS = 24     # length of HSV_LINK_STATUS.decode_counts
 
 # wire order of the payload fields (mavgen sorts by type size; checked against the dialect)

@@ -40,11 +40,12 @@ command to the new lane's first) and counted; the caller turns it into events an
 """
 from __future__ import annotations
 
+from fcs.icd.codec import LANE_STATUS_NO_SYNC
 from fcs.runtime.executive.histogram import LatencyHistogram
 
 LANE_NAMES = "AB"
 SWITCH_MS = 35.0                # the active lane's silence that deposes it (module docstring)
-NO_SYNC = 0xFFFFFFFF            # HSV_LANE_STATUS.sync_step of a lane that has applied no sync
+NO_SYNC = LANE_STATUS_NO_SYNC
 _GAP_BIN_NS = 500_000           # the command-gap histogram: 0.5 ms bins up to 250 ms
 _GAP_BINS = 500
 

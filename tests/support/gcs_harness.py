@@ -10,10 +10,10 @@ import threading
 import time
 from pathlib import Path
 
-from hsv_harness import hsv_background
+from hsv_harness import RT_SCHED, hsv_background
 
 BIN = Path(sys.executable).parent
-RUN_ARGS = ("--scenario", "fig2", "--mode", "realtime", "--no-plots", "--telemetry", "off")
+RUN_ARGS = ("--scenario", "fig2", "--mode", "realtime", "--no-plots", "--telemetry", "off", *RT_SCHED)
 
 
 def free_udp_port() -> int:

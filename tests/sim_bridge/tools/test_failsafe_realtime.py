@@ -11,7 +11,7 @@ import pytest
 
 from fcs.app.checkpoint import read_checkpoint
 from fcs.runtime.telemetry.readback import read_rrd
-from hsv_harness import hsv, hsv_running, load, wait_for_file, wait_for_step
+from hsv_harness import RT_SCHED, hsv, hsv_running, load, wait_for_file, wait_for_step
 from sim_bridge.tools.metrics import compute_metrics
 from sim_bridge.tools.closed_loop import run_inprocess
 from sim_bridge.tools.scenario import load_scenario
@@ -42,7 +42,7 @@ def _rates_accounted(run) -> dict:
 def test_realtime_fig2_smoke_keeps_the_rate_and_accounts_for_every_tick(tmp_path):
     """The real-time mode's smoke test in `make test`: 10 s, the rates and the accounting of the 60 s run."""
     hsv("run", "--scenario", "fig2", "--mode", "realtime", "--duration", "10", "--no-plots", "--out", str(tmp_path),
-        timeout=200)
+        *RT_SCHED, timeout=200)
     m = _rates_accounted(tmp_path)
     assert not m["diverged"] and m["elevator_max_abs_deg"] <= 12.0
 
@@ -50,7 +50,7 @@ def test_realtime_fig2_smoke_keeps_the_rate_and_accounts_for_every_tick(tmp_path
 @pytest.mark.acceptance
 def test_realtime_fig2_60_s_tracks_and_reports_rates_and_late_commands(tmp_path):
     # the whole 60 s: the final-error figure (<= 15 ft) is the paper's at 60 s (at 45 s it is 15.8 ft)
-    hsv("run", "--scenario", "fig2", "--mode", "realtime", "--out", str(tmp_path), timeout=200)
+    hsv("run", "--scenario", "fig2", "--mode", "realtime", "--out", str(tmp_path), *RT_SCHED, timeout=200)
     m = _rates_accounted(tmp_path)
     assert not m["diverged"]
     assert m["altitude_settling_time_s"] is not None and m["altitude_settling_time_s"] <= 40.0
@@ -60,7 +60,7 @@ def test_realtime_fig2_60_s_tracks_and_reports_rates_and_late_commands(tmp_path)
 
 def test_outage_of_half_a_second_trips_both_failsafes_and_control_resumes(tmp_path):
     hsv("run", "--scenario", "fig2", "--mode", "realtime", "--duration", "30", "--out", str(tmp_path),
-        "--faults", "outage=20:0.5,seed=1", timeout=200)
+        "--faults", "outage=20:0.5,seed=1", *RT_SCHED, timeout=200)
     m, hist = load(tmp_path)
     plant, fcs = _summary(tmp_path, "plant_summary.json"), _summary(tmp_path, "fcs_summary.json")
     fs = plant["failsafe"]
@@ -89,7 +89,7 @@ def test_sigkilled_fcs_resumes_from_its_checkpoint_without_an_elevator_kick(tmp_
     300 ms of its start (measured on a quiet machine: README); gated at 1 s, a 3.3x margin for a busy 2-core
     machine. The figure and where the time went are printed."""
     p = subprocess.Popen([sys.executable, "-m", "sim_bridge.tools.cli.main", "run", "--scenario", "fig2", "--mode",
-                          "realtime", "--duration", "30", "--out", str(tmp_path)],
+                          "realtime", "--duration", "30", "--out", str(tmp_path), *RT_SCHED],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     resumed = None
     try:
@@ -153,7 +153,7 @@ def test_sigkilled_fcs_resumes_from_its_checkpoint_without_an_elevator_kick(tmp_
 def test_realtime_fig2_through_a_lossy_link(tmp_path, spec, settle_s, seconds):
     # 48 s: a settling time above the 45 s limit would still show; the degraded case needs no settling
     hsv("run", "--scenario", "fig2", "--mode", "realtime", "--duration", str(seconds), "--out", str(tmp_path),
-        "--faults", spec, timeout=200)
+        "--faults", spec, *RT_SCHED, timeout=200)
     m, _ = load(tmp_path)
     print(spec, {k: m.get(k) for k in ("altitude_settling_time_s", "altitude_final_error_ft", "late_commands",
                                        "missing_at_deadline", "elevator_max_abs_deg")})

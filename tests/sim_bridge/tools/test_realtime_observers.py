@@ -11,12 +11,12 @@ import json
 
 import pytest
 
-from hsv_harness import hsv, load
+from hsv_harness import RT_SCHED, hsv, load
 
 
 def _fly(tmp_path, scenario: str, seconds: float, faults: str | None) -> tuple[dict, dict]:
     args = ["run", "--scenario", scenario, "--mode", "realtime", "--duration", str(seconds),
-            "--out", str(tmp_path), "--no-plots"]
+            "--out", str(tmp_path), "--no-plots", *RT_SCHED]
     if faults:
         args += ["--faults", faults]
     hsv(*args, timeout=seconds * 4 + 120)

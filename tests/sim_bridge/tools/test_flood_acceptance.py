@@ -6,10 +6,11 @@ separately, at the flight computer's port: 1,000,000 junk datagrams at 100,000/s
 flight computer has flown 1.5 s (its checkpoint says so).
 
 Two tiers (docs/tests.md):
-- `make test` (whatever the machine's load): the 100,000/s floods at both ports, 14 s flights: every
-  datagram of the flood either read and counted (by source) or counted as a kernel drop of that socket,
-  the sum within 1 % of what left the flood's socket, and the flood event. Counting does not depend on
-  the CPU the processes get, so these hold under `make test-under-load`.
+- `make test` (whatever the machine's load): the 1,000,000-datagram floods at 100,000/s at both ports,
+  18 s flights: every datagram of the flood either read and counted (by source) or counted as a kernel
+  drop of that socket, the sum within 1 % of what left the flood's socket, and the flood event. Counting
+  does not depend on the CPU the processes get, so these hold under `make test-under-load` (the rate the
+  flood process reaches does: 93,000/s with one core busy; printed here, gated in the acceptance tier).
 - `make acceptance` (a machine without other work): the flight itself, judged, never skipped: against
   runs in the same session (module fixtures), for the 100,000/s flood (the issue's acceptance): no
   divergence, altitude within 50 ft of a clean run, and the control task's slips at most twice those
@@ -46,7 +47,7 @@ from sim_bridge.tools.cli.tlog_reader import columns
 
 pytestmark = [pytest.mark.process, pytest.mark.slow, pytest.mark.realtime]
 DURATION_S = 20.0          # the judged flights (acceptance)
-COUNTED_S = 14.0           # the counted ones: the 100,000/s flood (10 s from t = 1.5 s) ends inside the flight
+COUNTED_S = 18.0           # the counted ones: the flood (10 s from t = 1.5 s; at most 15 s if its sender is slow) ends inside
 FLOODS = {"100k/s": (100_000, 1_000_000), "2M burst": (0, 2_000_000)}  # (rate [1/s], 0: as fast as it can; count)
 FLOOD_FROM_STEP = 1500
 SLIP_MARGIN = 200  # clean 20 s runs gave 66-199 slips within one hour on this shared VM (other work)
@@ -121,8 +122,9 @@ def _flooded(tmp_path, target: str, kind: str, duration: float = DURATION_S):
     return m, hist, *_summaries(run), flood, p.returncode == 0 and still_running
 
 
-def _counted(flooded, side: str, kind: str) -> None:
-    """The load-independent checks: the flood the issue asks for, every datagram counted, the flood told."""
+def _counted(flooded, side: str, kind: str, full_rate: bool = False) -> None:
+    """The load-independent checks: the flood's datagrams all sent, every one counted, the flood told; with
+    full_rate, also at the issue's rate (the flood process's own CPU: it sent 93,000/s with one core busy)."""
     m, hist, plant, fcs, flood, completed = flooded  # completed: exit 0, and the whole flood hit the flight
     sock = (plant if side == "plant" else fcs)["socket"]
     read = sock["sources"].get(flood["source"], 0)
@@ -134,7 +136,9 @@ def _counted(flooded, side: str, kind: str) -> None:
           f"{fcs['watchdog']['longest_stall_ms']} ms; safe-mode entries {fcs['safe_mode_entries']}; plant failsafe "
           f"{plant['failsafe']['hold_entries']} holds; flood episodes plant {plant['flood']} fcs {fcs['flood']}")
     rate_hz, count = FLOODS[kind]
-    assert flood["sent"] >= 0.99 * count and rate >= 0.95 * rate_hz  # the flood the issue asks for
+    assert flood["sent"] >= 0.99 * count
+    if full_rate:
+        assert rate >= 0.95 * rate_hz  # the flood the issue asks for
     assert completed, "the run ended before the flood did, or failed"
     assert abs(counted - flood["sent"]) <= 0.01 * flood["sent"]
     assert (plant if side == "plant" else fcs)["flood"]["episodes"] >= 1  # the flood was seen and told
@@ -142,7 +146,7 @@ def _counted(flooded, side: str, kind: str) -> None:
 
 def _judged(clean, baseline, flooded, side: str, kind: str) -> None:
     """The flight under the flood, against the clean run and the attacker-cost baseline (module docstring)."""
-    _counted(flooded, side, kind)
+    _counted(flooded, side, kind, full_rate=True)
     cm, ch, cplant, cfcs = clean
     base_slips, base_dh = baseline
     m, hist, plant, fcs, flood, completed = flooded

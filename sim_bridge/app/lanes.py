@@ -215,7 +215,12 @@ class LaneArbiter:
         if len(self.switches) < 100:
             self.switches.append({"n": self.n_switches, "step": step, "from": LANE_NAMES[old],
                                   "to": LANE_NAMES[other], "silence_ms": wall / 1e6, "awake_silence_ms": silence / 1e6,
-                                  "t_mono_ns": now_ns, "takeover_gap_ms": None, "first_command_step": None})
+                                  "t_mono_ns": now_ns, "takeover_gap_ms": None, "first_command_step": None,
+                                  # what the deposed lane last said of itself (a dead lane: long ago; a lane
+                                  # that lost its samples: recently, and in safe mode)
+                                  "from_last_step": self.last_applied_step[old],
+                                  "from_status_age_ms": (now_ns - self.status_ns[old]) / 1e6 if self.status_ns[old] else None,
+                                  "from_safe_mode": self.safe[old], "to_status_step": self.status_step[other]})
         return True
 
     def summary(self) -> dict:

@@ -14,10 +14,8 @@ pytestmark = pytest.mark.process
 
 @pytest.mark.realtime
 def test_five_seconds_real_time_at_1_khz_every_cycle_accounted_for(tmp_path):
-    # the loops under SCHED_FIFO, sleeping to 50 us before each tick (with SCHED_OTHER and a spinning fcs,
-    # another process on the two cores held the fcs to 973 Hz)
     r = hsv("timing", "--duration", "5", "--floor-seconds", "1", "--telemetry", "off", "--out", str(tmp_path),
-            "--rt-priority", "--spin-margin-us", "50", "--plant-arg=--spin-margin-us=50", timeout=180)
+            timeout=180)
     print(r.stdout)
     t = json.loads((tmp_path / "timing.json").read_text())
     plant = json.loads((tmp_path / "plant_summary.json").read_text())

@@ -11,7 +11,7 @@ import pytest
 
 from fcs.app.checkpoint import read_checkpoint
 from fcs.runtime.telemetry.readback import read_rrd
-from hsv_harness import hsv, hsv_running, load, wait_for_file, wait_for_step
+from hsv_harness import RT_SCHED, hsv, hsv_running, load, wait_for_file, wait_for_step
 from sim_bridge.tools.metrics import compute_metrics
 from sim_bridge.tools.closed_loop import run_inprocess
 from sim_bridge.tools.scenario import load_scenario
@@ -23,30 +23,44 @@ def _summary(run, name):
     return json.loads((run / name).read_text())
 
 
-def test_realtime_fig2_60_s_tracks_and_reports_rates_and_late_commands(tmp_path):
-    # the whole 60 s: the final-error figure (<= 15 ft) is the paper's at 60 s (at 45 s it is 15.8 ft)
-    hsv("run", "--scenario", "fig2", "--mode", "realtime", "--out", str(tmp_path), timeout=200)
-    m, _ = load(tmp_path)
-    assert not m["diverged"]
-    assert m["altitude_settling_time_s"] is not None and m["altitude_settling_time_s"] <= 40.0
-    assert m["altitude_overshoot_ft"] <= 40.0 and abs(m["altitude_final_error_ft"]) <= 15.0
-    assert m["speed_max_deviation_fps"] <= 1.0 and m["elevator_max_abs_deg"] <= 12.0
-    # The plant steps the wall clock (it integrates every interval, catching up after a late wake-up):
-    # 1000 Hz within 2 %. The fcs's achieved rate depends on the CPU it gets (700-850 Hz with another
-    # process keeping a core busy): printed, not gated; what must hold is that every tick of its grid
-    # is either run or counted as skipped, and that the grid itself keeps 1 kHz.
-    ex = _summary(tmp_path, "fcs_summary.json")["executive"]
+def _rates_accounted(run) -> dict:
+    """The plant steps the wall clock (it integrates every interval, catching up after a late wake-up):
+    1000 Hz within 2 %. The fcs's achieved rate depends on the CPU it gets (700-850 Hz with another
+    process keeping a core busy): printed, not gated; what must hold is that every tick of its grid is
+    either run or counted as skipped, and that the grid itself keeps 1 kHz."""
+    m, _ = load(run)
+    ex = _summary(run, "fcs_summary.json")["executive"]
     assert abs(m["plant_achieved_rate_hz"] - 1000) < 20
     assert ex["cycles"] == ex["cycles_run"] + ex["ticks_skipped"]
     assert abs((ex["cycles"] - 1) / ex["span_s"] - 1000) < 20
     assert m["late_commands"] is not None
     print("rates plant/fcs", m["plant_achieved_rate_hz"], m["fcs_achieved_rate_hz"], "late commands",
           m["late_commands"], "missing at deadline", m["missing_at_deadline"], "fcs ticks skipped", ex["ticks_skipped"])
+    return m
+
+
+def test_realtime_fig2_smoke_keeps_the_rate_and_accounts_for_every_tick(tmp_path):
+    """The real-time mode's smoke test in `make test`: 10 s, the rates and the accounting of the 60 s run."""
+    hsv("run", "--scenario", "fig2", "--mode", "realtime", "--duration", "10", "--no-plots", "--out", str(tmp_path),
+        *RT_SCHED, timeout=200)
+    m = _rates_accounted(tmp_path)
+    assert not m["diverged"] and m["elevator_max_abs_deg"] <= 12.0
+
+
+@pytest.mark.acceptance
+def test_realtime_fig2_60_s_tracks_and_reports_rates_and_late_commands(tmp_path):
+    # the whole 60 s: the final-error figure (<= 15 ft) is the paper's at 60 s (at 45 s it is 15.8 ft)
+    hsv("run", "--scenario", "fig2", "--mode", "realtime", "--out", str(tmp_path), *RT_SCHED, timeout=200)
+    m = _rates_accounted(tmp_path)
+    assert not m["diverged"]
+    assert m["altitude_settling_time_s"] is not None and m["altitude_settling_time_s"] <= 40.0
+    assert m["altitude_overshoot_ft"] <= 40.0 and abs(m["altitude_final_error_ft"]) <= 15.0
+    assert m["speed_max_deviation_fps"] <= 1.0 and m["elevator_max_abs_deg"] <= 12.0
 
 
 def test_outage_of_half_a_second_trips_both_failsafes_and_control_resumes(tmp_path):
     hsv("run", "--scenario", "fig2", "--mode", "realtime", "--duration", "30", "--out", str(tmp_path),
-        "--faults", "outage=20:0.5,seed=1", timeout=200)
+        "--faults", "outage=20:0.5,seed=1", *RT_SCHED, timeout=200)
     m, hist = load(tmp_path)
     plant, fcs = _summary(tmp_path, "plant_summary.json"), _summary(tmp_path, "fcs_summary.json")
     fs = plant["failsafe"]
@@ -75,7 +89,7 @@ def test_sigkilled_fcs_resumes_from_its_checkpoint_without_an_elevator_kick(tmp_
     300 ms of its start (measured on a quiet machine: README); gated at 1 s, a 3.3x margin for a busy 2-core
     machine. The figure and where the time went are printed."""
     p = subprocess.Popen([sys.executable, "-m", "sim_bridge.tools.cli.main", "run", "--scenario", "fig2", "--mode",
-                          "realtime", "--duration", "30", "--out", str(tmp_path)],
+                          "realtime", "--duration", "30", "--out", str(tmp_path), *RT_SCHED],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     resumed = None
     try:
@@ -133,12 +147,13 @@ def test_sigkilled_fcs_resumes_from_its_checkpoint_without_an_elevator_kick(tmp_
     json.loads((tmp_path / "metrics.json").read_text())
 
 
+@pytest.mark.acceptance   # minutes of real time; make test's lossy real-time run: test_realtime_observers (fig7)
 @pytest.mark.parametrize("spec, settle_s, seconds", [("loss=0.05,dup=0.02,reorder=0.01,seed=2", 45.0, 48),
                                                      ("loss=0.20,seed=3", None, 30)])
 def test_realtime_fig2_through_a_lossy_link(tmp_path, spec, settle_s, seconds):
     # 48 s: a settling time above the 45 s limit would still show; the degraded case needs no settling
     hsv("run", "--scenario", "fig2", "--mode", "realtime", "--duration", str(seconds), "--out", str(tmp_path),
-        "--faults", spec, timeout=200)
+        "--faults", spec, *RT_SCHED, timeout=200)
     m, _ = load(tmp_path)
     print(spec, {k: m.get(k) for k in ("altitude_settling_time_s", "altitude_final_error_ft", "late_commands",
                                        "missing_at_deadline", "elevator_max_abs_deg")})

@@ -11,12 +11,12 @@ import json
 
 import pytest
 
-from hsv_harness import hsv, load
+from hsv_harness import RT_SCHED, hsv, load
 
 
 def _fly(tmp_path, scenario: str, seconds: float, faults: str | None) -> tuple[dict, dict]:
     args = ["run", "--scenario", scenario, "--mode", "realtime", "--duration", str(seconds),
-            "--out", str(tmp_path), "--no-plots"]
+            "--out", str(tmp_path), "--no-plots", *RT_SCHED]
     if faults:
         args += ["--faults", faults]
     hsv(*args, timeout=seconds * 4 + 120)
@@ -31,6 +31,7 @@ def _fly(tmp_path, scenario: str, seconds: float, faults: str | None) -> tuple[d
 
 @pytest.mark.process
 @pytest.mark.slow
+@pytest.mark.acceptance   # 50 s of real time; fig7 below is make test's real-time observer run
 def test_fig6_in_real_time_through_a_lossy_link_meets_its_in_process_figures(tmp_path):
     m, fcs = _fly(tmp_path, "fig6", 50.0, "loss=0.05,seed=4")
     assert not m["diverged"]

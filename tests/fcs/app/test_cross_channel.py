@@ -57,7 +57,7 @@ def ccdl_pair():
     d = load_dialect()
     clock = SigningClock()
     b = CrossChannelLink(KEY, 1, clock, d)
-    a = CrossChannelLink(KEY, 0, clock, d, peer_port=b.port)
+    a = CrossChannelLink(KEY, 0, clock, d, peer=("127.0.0.1", b.port))
     yield a, b, d
     a.close()
     b.close()
@@ -83,7 +83,7 @@ def test_a_snapshot_crosses_in_signed_chunks_and_forged_or_replayed_frames_are_r
     assert _poll_until(b, frames) == (1234, 0xABCD, data)
     assert b.snapshots_received == 1 and b.ep.peer is not None   # it learned lane A's address
     # a forged snapshot (another key) and the replay of a genuine one: refused and counted, never assembled
-    forger = CrossChannelLink(bytes(32), 0, a.frame.clock, d, peer_port=b.port)
+    forger = CrossChannelLink(bytes(32), 0, a.frame.clock, d, peer=("127.0.0.1", b.port))
     try:
         assert _poll_until(b, forger.send_state(1235, 0xABCD, data)) is None
     finally:
@@ -135,10 +135,11 @@ class Pair:
         self.rxs = (rx_a, CommandReceiver(KEY, STANDBY_SYSTEM_ID, FCS_COMPONENT_ID, clock=rx_a.clock))
         self.realtime = realtime
         mission = load_mission(scenario_path("fig6"), duration_s=seconds)
-        self.links = [PlantLink(KEY, 0, self.plant.port, lockstep=not realtime, lane=i) for i in (0, 1)]
+        self.links = [PlantLink(KEY, ("127.0.0.1", 0), ("127.0.0.1", self.plant.port), lockstep=not realtime, lane=i)
+                      for i in (0, 1)]
         d = self.links[0].d
         ccdl_b = CrossChannelLink(KEY, 1, self.links[1].enc.clock, d)
-        ccdl_a = CrossChannelLink(KEY, 0, self.links[0].enc.clock, d, peer_port=ccdl_b.port)
+        ccdl_a = CrossChannelLink(KEY, 0, self.links[0].enc.clock, d, peer=("127.0.0.1", ccdl_b.port))
         self.lanes = [Lane(0, ccdl_a, realtime=realtime), Lane(1, ccdl_b, realtime=realtime)]
         self.clocks = [FakeClock(), FakeClock()]
         self.nodes = [FcsNode(mission, self.links[i], self.clocks[i], features=("link",), realtime=realtime,
@@ -160,7 +161,7 @@ class Pair:
         if deliver:
             self.sample(lane, k)
         sent = self.lanes[lane].ccdl.snapshots_sent
-        if not self.realtime and deliver:   # lockstep: the fcs process's loop hands each sample to the link
+        if deliver:   # the fcs process's loop (lockstep) or its pacer (real time) hands each sample to the link
             link = self.links[lane]
             link.handle(link.ep.recv_nowait())
         self.clocks[lane].set(k * 1_000_000)

@@ -18,7 +18,8 @@ Its clock is the process's time base (fcs.runtime.executive.clock.monotonic_ns: 
 unless a test shifts it), as the endpoint's arrival stamps are; ppoll's deadlines are carried over to the
 kernel's clock by the two clocks' difference (`wait_own_until_ns`: the kernel's own wait when unshifted). `wait_next()` is the ticker the executive runs on: it returns the tick of the cycle to run (the
 newest sample's step if that is ahead: after a stall the law runs on its own sample's time, and the
-ticks in between are one slip) and sets `deadline_ns` to that tick's grid time (the executive's
+ticks in between are one slip; if even the newest sample read is older than the clock's tick, whose
+deadline has passed, the clock's tick, stale) and sets `deadline_ns` to that tick's grid time (the executive's
 period error is the start's lateness after it). It reads one datagram at a time and stops as soon as
 the sample is in, unless the next one is already due (then a backlog is read, and the newest sample
 wins): no read that finds the socket empty on the usual cycle. Reads are bounded: WAIT_READS per wait
@@ -139,7 +140,12 @@ class SamplePacer:
                         break
             s = link.sample
             if link.have_new and s.step >= k:
-                tick, fresh = s.step, True
+                # after a stall longer than the socket's backlog reaches (it keeps the oldest samples and
+                # drops the newest), the newest sample read may be older than the clock's tick: the cycle
+                # then runs at the clock's tick, stale, so the stall is counted whole and no command goes
+                # out for a time already past
+                behind = (self._now() - self.grid_ns - self.deadline_offset_ns) // period
+                tick, fresh = (behind, False) if behind > s.step else (s.step, True)
                 break
             deadline = self.grid_ns + k * period + self.deadline_offset_ns
             now = self._now()

@@ -35,7 +35,7 @@ from sim_bridge.plant.trim import trim
 
 PLANT_TASKS = (      # the vehicle first on every tick: sample k leaves as soon as it is computed
     TaskRow("vehicle", LOOP_RATE, 0, 300.0),
-    TaskRow("telemetry", "telemetry_rate_hz", 1, 100.0, needs="telemetry"),
+    TaskRow("telemetry", "telemetry_rate_hz", 9, 100.0, needs="telemetry"),   # the fcs's offset: rows at the same instants
     TaskRow("gcs", "gcs_rate_hz", 2, 200.0, needs="link"),
     TaskRow("ground", LOOP_RATE, 0, 150.0, needs="ground"),
     TaskRow("housekeeping", 1, 3, 300.0, needs="link"),

@@ -151,6 +151,19 @@ def test_after_a_stall_the_cycle_runs_on_the_newest_sample_and_the_gap_is_one_sl
     assert wire.sent[wire.sent.index(100) + 1] == 105
 
 
+def test_after_a_stall_longer_than_the_sockets_backlog_the_cycle_runs_at_the_clocks_tick():
+    # a 50 ms stop: the socket kept samples 101-120 and dropped 121-150 (full); the newest read (120) is
+    # 30 ms old when the process runs again, so the cycle runs at the clock's tick, stale, and the stall
+    # is one gap of the whole stop: no command for a tick already past goes out
+    lost = {k: None for k in range(121, 151)}
+    node, pacer, wire, ticks = flight(on_time(range(300), extra=lost), 120, stall_at=(100, 50 * MS + 300 * US))
+    i = ticks.index(100)
+    assert ticks[i + 1] == 149 and ticks[i + 2] == 150 and ticks[i + 3] == 151
+    assert node.watchdog.stalls == 1 and node.watchdog.longest_stall_ticks == 49
+    assert not [k for k in wire.sent if 100 < k < 149]
+    assert pacer.stale_ticks == 2          # 149 (on sample 120) and 150 (lost)
+
+
 def test_the_grid_follows_a_plant_clock_that_runs_slow_against_ours():
     # the plant's clock loses 20 us per 100 steps against the fcs's (200 ppm): arrivals drift later
     n = 4 * BLOCK

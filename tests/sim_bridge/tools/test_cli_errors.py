@@ -33,6 +33,8 @@ CASES = {
     "scenarios": ([], "no --out"),
     "keygen": (["KEY"], "no --out"),
     "dialect": (["path"], "no --out"),
+    "kernels": ([], "no --out"),
+    "collect": (["RUN"], "no --out"),
 }
 
 

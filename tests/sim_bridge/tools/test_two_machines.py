@@ -261,8 +261,8 @@ def test_the_offset_estimate_is_within_1_ms_of_an_offset_injected_into_the_board
     m = load_json(run / "metrics.json")
     early, late = -(offset_ns + ppm * 1e-6 * seconds * 1e9) / 1e3, -(offset_ns + ppm * 1e-6 * wall_s * 1e9) / 1e3
     print("injected -3.7 s - 20 ppm: estimate", sync["offset_us"], "+-", sync["offset_uncertainty_us"], "us (true "
-          f"{late:.0f} .. {early:.0f} us), drift", sync["drift_ppm"], "ppm, offset re-locks",
-          load_json(run / "fcs_summary.json")["offset_relocks"], "diverged", m["diverged"])
+          f"{late:.0f} .. {early:.0f} us), drift", sync["drift_ppm"], "ppm, grid moves later",
+          load_json(run / "fcs_summary.json")["grid_moves_later"], "diverged", m["diverged"])
     assert late - 1000.0 <= sync["offset_us"] <= early + 1000.0
     assert abs(sync["drift_ppm"] + ppm) <= 3.0 and sync["offset_jumps"] == 0
     assert not m["diverged"] and done["fcs_rc"] == 0

@@ -5,7 +5,7 @@ MCRF4XX is the bit-reflected form of CRC-16 with polynomial 0x1021 and initial v
 reflected_crc(data) == reverse16(crc_hqx(reverse_bits_of_each_byte(data), reverse16(init))),
 and reverse16(0xFFFF) == 0xFFFF, so one `bytes.translate` and one `crc_hqx` give the MAVLink
 checksum without a per-byte Python loop (about 0.5 us for a 60-byte frame instead of ~10 us).
-Checked against pymavlink's own x25crc in tests/test_link_crc_signing.py.
+Checked against pymavlink's own x25crc in tests/fcs/icd/test_crc_signing.py.
 """
 from __future__ import annotations
 

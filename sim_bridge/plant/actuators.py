@@ -13,7 +13,7 @@ Unsaturated this is exactly dE'' = wn^2 (u - dE) - 2 zeta wn dE' (a second-order
 first-order tracker of r_c, so |dE_dot| <= R holds exactly (the rate limit is a state bound, not an
 algebraic clip of the output). The position limit L clamps the servo's command; the deflection can
 pass it only by the servo's own overshoot (with the realistic figures 0.12 deg when it runs into the
-limit at the full rate; tests/test_actuators.py).
+limit at the full rate; tests/sim_bridge/plant/test_actuators.py).
 Without a servo, a position limit alone clamps the held command (exact under zero-order hold); a rate
 limit needs a servo (refused otherwise). Throttle limits clamp beta_c before the engine (11).
 

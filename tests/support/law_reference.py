@@ -1,4 +1,4 @@
-"""Independent references for the law unit tests (test_law_dsc.py, test_law_smo.py).
+"""Independent references for the law unit tests (tests/fcs/law/test_dsc.py, test_smo.py).
 
 Written from the paper's printed equations, not from fcs: the Gaussian basis of eq (27) computed
 directly, the even grid of centres, the sigma-modified update law by explicit Euler, and the paper's

@@ -1,8 +1,8 @@
 <?xml version="1.0"?>
 <!-- Hypersonic-vehicle HIL testbed dialect: flight computer (fcs) <-> plant simulator (sim_bridge).
-     Message ids 51900-51902 collide with nothing in pymavlink's all.xml (tests/test_link_dialect.py).
+     Message ids 51900-51904 collide with nothing in pymavlink's all.xml (tests/fcs/icd/test_dialect.py).
      Every float is float32 (altitude float64) in SI units (m, m/s, rad, rad/s); the flight computer converts to the
-     paper's units in fcs/link/wire_units.py. Never hand-edit generated code: edit this file. -->
+     paper's units in fcs/icd/wire_units.py. Never hand-edit generated code: edit this file. -->
 <mavlink>
   <include>common.xml</include>
   <messages>
@@ -12,14 +12,14 @@
       <field type="uint64_t" name="stamp_ns" units="ns">Plant monotonic clock when the sample was sent, ns (echoed back in HSV_ACTUATOR for latency).</field>
       <field type="uint32_t" name="step">Plant sample counter (strictly increasing within a run), dimensionless.</field>
       <field type="float" name="airspeed" units="m/s">True airspeed V, m/s.</field>
-      <field type="double" name="altitude" units="m">Altitude h (float64: a float32 step at 33.5 km is 3.9 mm, too coarse for the observer; see fcs/link/wire_units.py), m.</field>
+      <field type="double" name="altitude" units="m">Altitude h (float64: a float32 step at 33.5 km is 3.9 mm, too coarse for the observer; see fcs/icd/wire_units.py), m.</field>
       <field type="float" name="pitch_rate" units="rad/s">Pitch rate q, rad/s.</field>
       <field type="float" name="flight_path_angle" units="rad">Flight-path angle gamma, rad.</field>
       <field type="float" name="angle_of_attack" units="rad">Angle of attack alpha, rad.</field>
       <field type="float" name="pitch" units="rad">Pitch angle theta, rad.</field>
       <field type="float" name="elevator_applied" units="rad">Elevator deflection the actuator holds (position feedback, after any failsafe), rad.</field>
       <field type="float" name="throttle_applied">Throttle command the engine is given (after any failsafe), fraction, dimensionless.</field>
-      <field type="uint16_t" name="valid" display="bitmask">Bitmask of measured channels (fcs/io_types.py VALID_*): bit0 V, bit1 h, bit2 gamma, bit3 alpha, bit4 q, bit5 theta; dimensionless.</field>
+      <field type="uint16_t" name="valid" display="bitmask">Bitmask of measured channels (fcs/law/records.py VALID_*): bit0 V, bit1 h, bit2 gamma, bit3 alpha, bit4 q, bit5 theta; dimensionless.</field>
       <field type="uint8_t" name="plant_flags" display="bitmask">Plant status flags (sim_bridge-defined), dimensionless.</field>
     </message>
     <message id="51901" name="HSV_ACTUATOR">
@@ -29,7 +29,7 @@
       <field type="uint32_t" name="step">Echo of HSV_SENSOR.step of the answered sample, dimensionless.</field>
       <field type="float" name="elevator" units="rad">Elevator deflection command deltaE, rad.</field>
       <field type="float" name="throttle">Throttle setting command beta_c, fraction (trim 0.1762), dimensionless.</field>
-      <field type="uint8_t" name="mode">Flight computer mode (fcs/io_types.py MODE_*): 0 normal, 1 safe; dimensionless.</field>
+      <field type="uint8_t" name="mode">Flight computer mode (fcs/law/records.py MODE_*): 0 normal, 1 safe; dimensionless.</field>
       <field type="uint8_t" name="flags" display="bitmask">Flight computer flags (fcs-defined), dimensionless.</field>
     </message>
     <message id="51902" name="HSV_LINK_STATUS">
@@ -39,7 +39,7 @@
       <field type="uint32_t" name="datagrams_out">UDP datagrams sent, dimensionless count.</field>
       <field type="uint32_t" name="steps_skipped">Sample steps never received (gaps in the step counter), dimensionless count.</field>
       <field type="uint32_t" name="tlog_dropped">Frames dropped by the telemetry-log ring because it was full, dimensionless count.</field>
-      <field type="uint32_t[24]" name="decode_counts">Datagrams by decode outcome; index = reason code of fcs/link/reasons.py (0 accepted, 1 other, 2.. rejections), dimensionless counts.</field>
+      <field type="uint32_t[24]" name="decode_counts">Datagrams by decode outcome; index = reason code of fcs/icd/reasons.py (0 accepted, 1 other, 2.. rejections), dimensionless counts.</field>
     </message>
     <message id="51903" name="HSV_LANE_STATUS">
       <description>Flight computer lane to plant, 50 Hz (every 20 steps in lockstep): the lane's role as the plant's last sample gave it, and how far its law has run; the plant's liveness check of a standby and (lockstep) its flow control.</description>

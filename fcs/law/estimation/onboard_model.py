@@ -21,12 +21,12 @@ HALF_RHO_S = 0.5 * RHO0_SLUGFT3 * S0_FT2
 
 
 def lift_lbf(qbar_S_lbf: float, alpha: float) -> float:
-    """L = qbar S C_L, eqs (6), (12); qbar_S_lbf = rho V^2 S / 2 [lbf]."""
+    """L = qbar S C_L, eqs (7), (12); qbar_S_lbf = rho V^2 S / 2 [lbf]."""
     return qbar_S_lbf * 0.6203 * alpha
 
 
 def drag_lbf(qbar_S_lbf: float, alpha: float) -> float:
-    """D = qbar S C_D, eqs (7), (13)."""
+    """D = qbar S C_D, eqs (6), (13)."""
     return qbar_S_lbf * (0.6450 * alpha * alpha + 0.0043378 * alpha + 0.003772)
 
 

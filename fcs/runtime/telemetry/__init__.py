@@ -1,16 +1,17 @@
 """Telemetry to rerun without touching the control loop.
 
-The hot path writes rows of floats and small event codes into preallocated lock-free rings
-(`ring.py`, `events.py`, their shared index protocol `spsc.py`) that live in shared memory
-(`shm_segment.py`, `ring_storage.py`); `TelemetryRecorder` (`recorder.py`) starts a separate
-drain PROCESS (`drain_process.py`, its steps `drain_loop.py`, `drain_supervisor.py`,
-`drain_protocol.py`) that sends them to rerun (`drainer.py`) in blocks with `send_columns` on
-the `sim_time` and `wall_time` timelines, so rerun never runs in, or takes the GIL of, the
-control process. Sinks (`sink.py`, opened by the drain process): .rrd file, --connect to a
-viewer, --serve a gRPC server, --viewer, or off.
-`blueprint.py` builds the dashboard, `readback.py` reads an .rrd back, `merge.py` merges the
-per-process files of a run, `screenshot.py` renders a dashboard PNG with the bundled viewer in
-headless mode (the hot-path benchmark is `sim_bridge.tools.bench.telemetry`).
+The schema (`schema.py`: the channels, their entity paths and styles) fixes each row's layout. The
+hot path writes rows of floats and small event codes into preallocated lock-free rings (`ring.py`,
+`events.py`, their shared index protocol `spsc.py`) that live in shared memory (`shm_segment.py`,
+`ring_storage.py`); `TelemetryRecorder` (`recorder.py`) starts a separate drain PROCESS
+(`drain_process.py`, its steps `drain_loop.py`, `drain_supervisor.py`, `drain_protocol.py`) that sends
+them to rerun (`drainer.py`) in blocks with `send_columns` on the `sim_time` and `wall_time` timelines
+(cheap Arrow columns: `columns.py`), so rerun never runs in, or takes the GIL of, the control process.
+Sinks (`sink.py`, opened by the drain process): .rrd file, --connect to a viewer, --serve a gRPC
+server, --viewer, or off.
+`blueprint.py` builds the dashboard (its panels chosen by `panels.py`), `readback.py` reads an .rrd
+back, `merge.py` merges the per-process files of a run, `screenshot.py` renders a dashboard PNG with
+the bundled viewer in headless mode (the hot-path benchmark is `sim_bridge.tools.bench.telemetry`).
 """
 from importlib import import_module
 

@@ -43,7 +43,7 @@ def test_time_step_above_the_observer_stability_limit_is_refused():
 
 
 def test_builtin_scenarios_are_the_six_figures():
-    # the six figures, plus the real-airframe set of the airframe issue (tests/test_actuators_scenarios.py)
+    # the six figures, plus the real-airframe set of the airframe issue (tests/sim_bridge/tools/test_real_airframe_modes.py)
     assert [n for n in builtin_names() if n.startswith("fig")] == ["fig2", "fig3", "fig4", "fig5", "fig6", "fig7"]
     fig6 = load_scenario("fig6")
     assert fig6.plant_preset == "paper-corner" and fig6.fcs.estimator == "smo-nn"

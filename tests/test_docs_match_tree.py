@@ -297,7 +297,7 @@ def _problems_in(path: Path, lines) -> list[str]:
                 if not ((path.parent / name).exists() or (path.parent / f"{stem}.py").exists()
                         or (path.parent / stem / "__init__.py").exists()):
                     refs.append((name, f"not in {path.parent.relative_to(ROOT)}/"))
-        found += [f"{rel}:{lineno}: {ref}: {why}" for ref, why in refs if why and not _allowed(ref)]
+        found += dict.fromkeys(f"{rel}:{lineno}: {ref}: {why}" for ref, why in refs if why and not _allowed(ref))
     if is_markdown:
         found += [f"{rel}:{lineno}: {ref}: {why} (folder tree)" for lineno, ref in _tree_refs(lines)
                   if (why := path_problem(ref)) and not _allowed(ref)]
@@ -318,6 +318,11 @@ def test_every_path_and_module_named_in_the_documentation_exists():
     ("tests/fcs/icd/{test_codec,test_nothing}.py", ["tests/fcs/icd/{test_codec,test_nothing}.py"]),
     ("fcs/link/* moved", ["fcs/link/*"]),
     ("the run folder's fcs.rrd, run/fcs/x and /fcs/status are not paths of the tree", []),
+    ("scenario keys: fcs.guidance.law, fcs.datasheet.h_ft, [fcs.dsc]", []),
+    ("not a scenario key: fcs.guidance.nope", ["fcs.guidance.nope"]),
+    ("test_codec.py is a test file, test_nothing_here.py is not", ["test_nothing_here.py"]),
+    ("[a page](docs/timing.md#timing), [no page](docs/nowhere.md), [web](https://example.org/x.md)",
+     ["docs/nowhere.md"]),
 ])
 def test_the_scan_flags_exactly_the_references_that_name_nothing(text, expected):
     flagged = [p.split(": ")[1] for p in _problems_in(ROOT / "README.md", [(1, text)])]

@@ -138,5 +138,10 @@ class LoopGc:
 
 
 def collect_since_freeze(tick: int, now_ns: int) -> None:
-    """Task callback for a low-rate task: collect the objects made since gc.freeze()."""
+    """Task callback for a low-rate task: collect the objects made since the last freeze, then freeze the
+    survivors too, so each run examines one period's new objects only (a full collection of everything
+    made since the loop began cost 430-630 us a second in fig6: over its 200 us budget every time). The
+    price: a survivor that later becomes part of a garbage cycle is not collected before the loop ends
+    (acyclic garbage is freed by reference counting as ever); the loop allocates nothing on its hot path."""
     gc.collect()
+    gc.freeze()

@@ -223,7 +223,7 @@ def test_a_producer_thread_pushing_through_close_never_fails(tmp_path):
     rrd = tmp_path / "c.rrd"
     rec = TelemetryRecorder(APP, "rid-close-race", SCHEMA, SinkConfig(rrd_path=rrd)).start()
     source = rec.new_event_source()
-    errors, pushed, stop = [], [0], threading.Event()
+    errors, pushed, tries, stop = [], [0], [0], threading.Event()
 
     def link_thread():
         i = 0
@@ -231,6 +231,7 @@ def test_a_producer_thread_pushing_through_close_never_fails(tmp_path):
             while not stop.is_set():
                 pushed[0] += source.push(EV_MODE_CHANGE, float(i), i * 1_000_000, 0)
                 i += 1
+                tries[0] = i
                 if i % 50 == 0:
                     time.sleep(0.001)
         except Exception as exc:  # the hot path must never raise
@@ -238,9 +239,16 @@ def test_a_producer_thread_pushing_through_close_never_fails(tmp_path):
 
     th = threading.Thread(target=link_thread)
     th.start()
-    time.sleep(0.3)
+
+    def wait_tries(n: int) -> None:      # on the pushing thread's own count, whatever the machine's speed
+        deadline = time.monotonic() + 30.0
+        while tries[0] < n and th.is_alive() and time.monotonic() < deadline:
+            time.sleep(0.005)
+        assert tries[0] >= n, f"the pushing thread made {tries[0]} pushes, {n} awaited"
+
+    wait_tries(500)                      # events are flowing into the ring when it closes
     summary = rec.close()
-    time.sleep(0.1)  # it goes on pushing into the (now process-local) ring after close
+    wait_tries(tries[0] + 500)           # it goes on pushing into the (now process-local) ring after close
     stop.set()
     th.join(10)
     assert errors == [] and not th.is_alive()

@@ -154,7 +154,9 @@ def test_serve_lets_a_viewer_attach_late_without_losing_data(tmp_path):
         assert rec.serve_uri == f"rerun+http://127.0.0.1:{port}/proxy"
         assert tcp_reachable("127.0.0.1", port) is None
         paced_pushes(rec, 600, period_s=0)
-        time.sleep(0.3)  # all 600 rows are out of the ring before any viewer exists
+        deadline = time.monotonic() + 30.0   # all 600 rows are out of the ring before any viewer exists
+        while rec.summary()["rows_sent"] < 600 and time.monotonic() < deadline:
+            time.sleep(0.01)
         assert rec.summary()["rows_sent"] == 600
         try:
             with headless_viewer() as viewer:  # the late viewer

@@ -144,7 +144,8 @@ class SamplePacer:
                 # drops the newest), the newest sample read may be older than the clock's tick: the cycle
                 # then runs at the clock's tick, stale, so the stall is counted whole and no command goes
                 # out for a time already past
-                behind = (self._now() - self.grid_ns - self.deadline_offset_ns) // period
+                now = self._now()
+                behind = (now - self.grid_ns - self.deadline_offset_ns) // period
                 tick, fresh = (behind, False) if behind > s.step else (s.step, True)
                 break
             deadline = self.grid_ns + k * period + self.deadline_offset_ns
@@ -162,7 +163,7 @@ class SamplePacer:
                 while self._now() < deadline and not ep.pending():
                     pass
                 woke = self._now()
-        decoded = self._now()
+        decoded = now                  # both ways out of the loop read the clock just before leaving it
         if ring is not None:
             if fresh:
                 arrived = min(max(self._arrival_ns, row[j + P.M_WAIT_START]), decoded)

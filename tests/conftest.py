@@ -30,7 +30,7 @@ def _paper_run(name: str, estimator: str | None = None, kernels: str | None = No
 @functools.lru_cache(maxsize=None)
 def _paper_run_cached(name: str, estimator: str | None, kernels: str):
     from kernel_modes import with_kernels
-    from sim_bridge.tools.closed_loop import run_inprocess
+    from sim_bridge.tools.inprocess_loop import run_inprocess
     sc = with_kernels(name, kernels, fcs={"estimator": estimator} if estimator else None)
     return sc, run_inprocess(sc)
 

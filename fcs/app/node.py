@@ -1,7 +1,7 @@
 """The flight computer's node: the control cycle on its executive, behind any link.
 
 One node runs the fcs process (over UDP, fcs.app.plant_link) and the in-process closed loop (over an
-in-memory link, sim_bridge.tools.closed_loop): the same task table, the same control task, the same
+in-memory link, sim_bridge.tools.inprocess_loop): the same task table, the same control task, the same
 recorder, so lockstep and in-process histories are equal by construction. The task table (checked at
 start-up by fcs.runtime.executive.schedule; a task whose feature is off is not in the table):
 

@@ -10,7 +10,7 @@ other source are dropped before they are queued, and counted as kernel drops). `
 1 Hz; the flood watch and the replay state, fcs.icd.flood and fcs.icd.replay_state), `announce_mode`
 (a HEARTBEAT at once when safe mode starts or ends) and `rates` (updated at 10 Hz) are the node's
 outputs; `send_parameters` sends every parameter once the link is up (fcs.app.parameters). The in-process
-closed loop has an in-memory link with the same attributes (sim_bridge.tools.closed_loop).
+closed loop has an in-memory link with the same attributes (sim_bridge.tools.inprocess_loop).
 
 Lanes (fcs.app.standby): `lane` 0 is the primary (system 1), 1 the standby (system 3). Every accepted
 sample updates `role` from its PLANT_LANE_B_ACTIVE bit; `send_command` sends only while the plant's

@@ -9,7 +9,7 @@ HEARTBEAT (its mode) and PARAM_VALUEs (its gains) are kept for the ground-statio
 RX_PER_CYCLE datagrams per cycle (fcs.icd.endpoint); `restrict_to_peer(on)` lets the kernel admit the
 flight computer's address only (the node does so while valid commands flow, fcs.icd.socket_filter);
 `housekeeping()` (1 Hz) runs the flood watch (fcs.icd.flood) and hands the replay state to its writer.
-The in-process closed loop has an in-memory link with the same attributes (sim_bridge.tools.closed_loop).
+The in-process closed loop has an in-memory link with the same attributes (sim_bridge.tools.inprocess_loop).
 """
 from __future__ import annotations
 
@@ -23,7 +23,7 @@ from fcs.icd.tlog_writer import TlogWriter
 from fcs.law.records import ActuatorCommand
 from fcs.runtime.executive.clock import monotonic_ns
 from fcs.runtime.executive.histogram import LatencyHistogram
-from sim_bridge.app.gcs_params import ParamTable
+from sim_bridge.app.gcs.params import ParamTable
 
 
 class FcsLink:

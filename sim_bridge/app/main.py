@@ -7,7 +7,7 @@ keeps its replay state beside the key file (KEY.replay-2-1.json, fcs.icd.replay_
 Every input is checked before anything is created.
 With --gcs-port it is also a vehicle for a ground station (MAVProxy, QGroundControl) on its own
 socket: unsigned by default (--gcs-signing), read-only parameters (the flight computer's, as it sends
-them), every command refused, all traffic of that port in gcs.tlog (sim_bridge/app/gcs_port.py).
+them), every command refused, all traffic of that port in gcs.tlog (sim_bridge/app/gcs/port.py).
 Exit codes: 0 done or stopped by SIGINT/SIGTERM, 1 link failure, 2 bad input, 3 vehicle diverged.
 """
 from __future__ import annotations
@@ -29,7 +29,7 @@ from fcs.runtime.process.lifecycle import EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_FA
 from fcs.runtime.process.options import apply_realtime_settings, check_task_rates, telemetry_sinks
 from sim_bridge.app.failsafe import CommandFailsafe
 from sim_bridge.app.fcs_link import FcsLink
-from sim_bridge.app.gcs_options import gcs_key, port_from_options
+from sim_bridge.app.gcs.options import gcs_key, port_from_options
 from sim_bridge.app.history import save_history
 from sim_bridge.app.lane_links import LaneLinks
 from sim_bridge.app.loops import LinkGaveUp, run_lockstep, run_realtime

@@ -1,7 +1,7 @@
 """The plant's node: the simulated vehicle's cycle on its executive, behind any link.
 
 One node runs the sim-bridge process (over UDP, sim_bridge.app.fcs_link) and the in-process closed
-loop (over an in-memory link, sim_bridge.tools.closed_loop). Cycle k (tick k) of the `vehicle` task:
+loop (over an in-memory link, sim_bridge.tools.inprocess_loop). Cycle k (tick k) of the `vehicle` task:
 integrate the intervals up to t_k with the held command (one, normally; more after a slip in real
 time; RK4, zero-order hold), record them, and publish sensor sample k. Commands arrive through the
 link's `on_command`: in real time the newest valid one is held (late ones counted) and the command
@@ -12,7 +12,7 @@ command for the last sample. The task table (checked at start-up):
   vehicle       loop (1 kHz)      integrate, record, publish the sample
   telemetry     --telemetry-rate  one row of the vehicle's status into the shared-memory ring
   gcs           --gcs-rate-hz     ATTITUDE / VFR_HUD / GLOBAL_POSITION_INT on the HIL link
-  ground        loop (1 kHz)      the ground-station port (sim_bridge.app.gcs_port): its reads within their
+  ground        loop (1 kHz)      the ground-station port (sim_bridge.app.gcs.port): its reads within their
                                   budget, its streams and answers, from the vehicle's status record
   housekeeping  1 Hz              HEARTBEAT, link rates, flood watch,
                                   replay state, reject events
@@ -26,8 +26,8 @@ from fcs.runtime.executive.executive import Executive
 from fcs.runtime.executive.schedule import LOOP_RATE, TaskRow, task_table
 from sim_bridge.app.command_history import CommandHistory
 from sim_bridge.app.failsafe import TRIM
-from sim_bridge.app.gcs_messages import GcsMessages
-from sim_bridge.app.gcs_status import VehicleStatus
+from sim_bridge.app.gcs.messages import GcsMessages
+from sim_bridge.app.gcs.status import VehicleStatus
 from sim_bridge.app.history import History
 from sim_bridge.plant.params import PlantParams
 from sim_bridge.plant.plant_sim import make_plant

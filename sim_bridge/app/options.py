@@ -11,7 +11,7 @@ from dataclasses import dataclass, replace
 
 from fcs.icd.address import AddressError, UdpAddress, address_option, parse_address, signing_refusal
 from fcs.runtime.process.options import CommonOptions, StartupError, add_common_arguments, parse_typed
-from sim_bridge.app.gcs_options import GCS_RANGES, add_gcs_arguments
+from sim_bridge.app.gcs.options import GCS_RANGES, add_gcs_arguments
 
 
 @dataclass(frozen=True)

@@ -76,7 +76,7 @@ def elevator_figures(t: np.ndarray, dE_rad: np.ndarray, dt_s: float, after_s: fl
 def fly(spec: dict, guidance: str = "paper", duration_s: float = 60.0) -> dict:
     """One run's figures (module docstring)."""
     from sim_bridge.tools.metrics import compute_metrics
-    from sim_bridge.tools.closed_loop import run_inprocess
+    from sim_bridge.tools.inprocess_loop import run_inprocess
     sc = build(spec, guidance, duration_s)
     t0 = time.perf_counter()
     r = run_inprocess(sc)

@@ -66,7 +66,7 @@ def take() -> dict:
     """Fly fig2-fig7 with both kernel modes and record their fingerprints under this signature."""
     sys.path.insert(0, str(Path(__file__).resolve().parent))
     from kernel_modes import with_kernels
-    from sim_bridge.tools.closed_loop import run_inprocess
+    from sim_bridge.tools.inprocess_loop import run_inprocess
     ref, sig = load(), signature()
     for kernels in ("reference", "compiled"):
         got = {}

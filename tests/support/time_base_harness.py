@@ -5,7 +5,7 @@ on time (before the cycle of tick k), one tick late (after that cycle, before th
 At each tick the flight computer runs with the newest sample that has arrived: its own, or - when
 that one is late or lost - the previous one again (stale, s.step < tick); a late sample is used at
 the next tick only if its successor is late too (then with lag 1). The command of tick k is applied
-over [t_k, t_k+1], through the same float32 wire as the in-process runner (sim_bridge.tools.closed_loop); the
+over [t_k, t_k+1], through the same float32 wire as the in-process runner (sim_bridge.tools.inprocess_loop); the
 UKF's slow task runs on the executive's ticks. With every sample on time this is exactly the
 in-process loop.
 """

@@ -9,9 +9,9 @@ them to rerun (`drainer.py`) in blocks with `send_columns` on the `sim_time` and
 (cheap Arrow columns: `columns.py`), so rerun never runs in, or takes the GIL of, the control process.
 Sinks (`sink.py`, opened by the drain process): .rrd file, --connect to a viewer, --serve a gRPC
 server, --viewer, or off.
-`blueprint.py` builds the dashboard (its panels chosen by `panels.py`), `readback.py` reads an .rrd
-back, `merge.py` merges the per-process files of a run, `screenshot.py` renders a dashboard PNG with
-the bundled viewer in headless mode (the hot-path benchmark is `sim_bridge.tools.bench.telemetry`).
+`blueprint.py` builds the dashboard the drain process sends with every recording (its panels chosen
+by `panels.py`). Reading an .rrd back, merging a run's files and the headless screenshot are post-run
+tools: `sim_bridge.tools.telemetry` (the hot-path benchmark is `sim_bridge.tools.bench.telemetry`).
 """
 from importlib import import_module
 
@@ -23,8 +23,6 @@ _WHERE = {
     "events": ("EV_FAILSAFE", "EV_INFO", "EV_LINK_DOWN", "EV_LINK_UP", "EV_MODE_CHANGE",
                "EV_OVERRUN", "EV_REJECT", "EV_SCENARIO_STEP", "EV_SENSOR_LOSS", "EventRing",
                "EventTable", "default_event_table"),
-    "merge": ("MergeError", "merge_rrd"),
-    "readback": ("EntityData", "RrdContents", "read_rrd"),
     "recorder": ("TelemetryRecorder",),
     "ring": ("Decimator", "TelemetryRing"),
     "schema": ("DROPPED_EVENTS_PATH", "DROPPED_ROWS_PATH", "EVENTS_PATH", "Channel",
@@ -55,6 +53,5 @@ __all__ = [
     "EV_SCENARIO_STEP", "EV_SENSOR_LOSS", "EV_LINK_UP", "EV_LINK_DOWN", "EV_INFO",
     "TelemetryRecorder", "SinkConfig", "TelemetrySinkError", "add_sink_arguments",
     "sink_config_from_args", "parse_telemetry_spec", "display_available", "build_blueprint", "dashboard_panels",
-    "PanelSpec", "DEFAULT_PANELS", "read_rrd", "RrdContents", "EntityData", "merge_rrd",
-    "MergeError",
+    "PanelSpec", "DEFAULT_PANELS",
 ]

@@ -27,7 +27,7 @@ the block itself. If the drain process cannot start or dies, pushes go on unchan
 rings fill, then drop and count) and the problem is reported once.
 
 Both processes of a run log into ONE recording: give them the same application_id and
-recording_id; each writes its own .rrd (merge with `fcs.runtime.telemetry.merge.merge_rrd`).
+recording_id; each writes its own .rrd (merge with `sim_bridge.tools.telemetry.merge.merge_rrd`).
 """
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """What the ground-station port tells about the bench: changes of the vehicle's status -> STATUSTEXT events.
 
-`track(s)` compares the plant's VehicleStatus (gcs_status.py) with what it saw last and queues one
+`track(s)` compares the plant's VehicleStatus (status.py) with what it saw last and queues one
 STATUSTEXT per change (flight computer online / safe mode on and off / restarted, plant failsafe hold /
 trim / cleared, divergence), at most 32 waiting (more are counted as dropped); the vehicle's custom mode
 it derives is `mode`, and `heartbeat_due` says a mode change wants a HEARTBEAT at once. The first
@@ -10,9 +10,9 @@ from __future__ import annotations
 
 from collections import deque
 
-from sim_bridge.app.gcs_status import (FAILSAFE_HOLD, FAILSAFE_NORMAL, FAILSAFE_TRIM, FCS_MODE_SAFE,
+from sim_bridge.app.gcs.status import (FAILSAFE_HOLD, FAILSAFE_NORMAL, FAILSAFE_TRIM, FCS_MODE_SAFE,
                                        FCS_MODE_UNKNOWN, VehicleStatus, vehicle_mode)
-from sim_bridge.app.gcs_vehicle_messages import VehicleMessages
+from sim_bridge.app.gcs.vehicle_messages import VehicleMessages
 
 MAX_EVENTS_KEPT = 200
 MAX_TEXTS_QUEUED = 32

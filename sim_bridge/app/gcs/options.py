@@ -5,8 +5,8 @@ from pathlib import Path
 
 from fcs.icd.key_file import KeyFileError, load_key_file
 from fcs.runtime.process.options import StartupError
-from sim_bridge.app.gcs_frames import SIGNING_POLICIES
-from sim_bridge.app.gcs_port import GcsPort
+from sim_bridge.app.gcs.frames import SIGNING_POLICIES
+from sim_bridge.app.gcs.port import GcsPort
 
 
 def add_gcs_arguments(p) -> None:

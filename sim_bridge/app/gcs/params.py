@@ -5,7 +5,7 @@ PARAM_VALUE on the signed HIL link (fcs.app.parameters); the plant's link stores
 (`set_value`), and the ground-station port answers PARAM_REQUEST_LIST / _READ from it: the values are
 what the running flight computer flies with, whatever file each process was started with. A
 parameter not received yet reads NaN. Nothing here can change a gain: PARAM_SET is refused
-(gcs_requests.py). Every value goes out as MAV_PARAM_TYPE_REAL32; names are at most 16 characters.
+(requests.py). Every value goes out as MAV_PARAM_TYPE_REAL32; names are at most 16 characters.
 """
 from __future__ import annotations
 

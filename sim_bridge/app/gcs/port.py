@@ -3,19 +3,19 @@
 One UDP socket on 127.0.0.1 (its own, any free port by default) sending to 127.0.0.1:--gcs-port,
 where a ground station listens (`mavproxy.py --master=udpin:127.0.0.1:14550`, QGroundControl's
 default). The plant calls `service(status)` once per step with a VehicleStatus it filled
-(gcs_status.py) and `finish()` at the end of the run; nothing else of the plant is touched, and the
+(status.py) and `finish()` at the end of the run; nothing else of the plant is touched, and the
 port holds no reference to anything that flies the vehicle.
 
-Sent (gcs_vehicle_messages.py): HEARTBEAT of system 2 component 1 (the bench as one vehicle, mode
-table in gcs_status.py; 1 Hz and at once on a mode change), each followed by the flight computer's
+Sent (vehicle_messages.py): HEARTBEAT of system 2 component 1 (the bench as one vehicle, mode
+table in status.py; 1 Hz and at once on a mode change), each followed by the flight computer's
 last HEARTBEAT (custom_mode 0 normal, 1 safe) as component 191 while the plant has received one
 within 3 s, SYS_STATUS at 1 Hz, ATTITUDE, VFR_HUD,
 LOCAL_POSITION_NED, ALTITUDE, GLOBAL_POSITION_INT at --gcs-rate-hz, STATUSTEXT for events (flight
 computer online / safe mode on and off / restarted, plant failsafe hold / trim / cleared, divergence,
-end of run). Each component is its own stream with its own sequence numbers (gcs_frames.py).
+end of run). Each component is its own stream with its own sequence numbers (frames.py).
 
 Read and answered (read-only): PARAM_REQUEST_LIST / PARAM_REQUEST_READ -> PARAM_VALUE of the flight
-computer's gains (gcs_params.py); PARAM_SET -> refused: PARAM_ERROR (MAV_PARAM_ERROR_READ_ONLY, or
+computer's gains (params.py); PARAM_SET -> refused: PARAM_ERROR (MAV_PARAM_ERROR_READ_ONLY, or
 DOES_NOT_EXIST) and the unchanged PARAM_VALUE; COMMAND_LONG / COMMAND_INT -> COMMAND_ACK: ACCEPTED
 only for MAV_CMD_REQUEST_MESSAGE of HEARTBEAT or AUTOPILOT_VERSION and for
 MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES (answered with the message), UNSUPPORTED for other requests
@@ -25,13 +25,13 @@ fetches parameters with PARAM_REQUEST_LIST at once); TIMESYNC requests -> answer
 is counted by message type and ignored. Answers go to the datagram's source address.
 
 Bounded: at most --gcs-rx-per-step datagrams per call and --gcs-rx-per-s per second (token bucket);
-the rest waits in the kernel (64 KiB receive buffer), whose drops are counted (gcs_receiver.py); at most
-3 frames sent per call (gcs_transmitter.py) and 64 answers queued (gcs_requests.py; more are counted as
+the rest waits in the kernel (64 KiB receive buffer), whose drops are counted (receiver.py); at most
+3 frames sent per call (transmitter.py) and 64 answers queued (requests.py; more are counted as
 dropped). At finish() what is still queued in the kernel is read and counted (not answered). So every
 datagram that reached the socket is in the summary: by kind (reject reason or message type) or as a
-kernel drop. The port is three parts joined here: receiving (gcs_receiver.py, on the project's one
-socket class fcs.icd.endpoint.UdpEndpoint), sending (gcs_transmitter.py) and the events it tells
-(gcs_events.py).
+kernel drop. The port is three parts joined here: receiving (receiver.py, on the project's one
+socket class fcs.icd.endpoint.UdpEndpoint), sending (transmitter.py) and the events it tells
+(events.py).
 """
 
 from __future__ import annotations
@@ -42,13 +42,13 @@ from fcs.icd.signing import SigningClock
 from fcs.icd.tlog_writer import TlogWriter
 from fcs.runtime.executive.clock import monotonic_ns
 from fcs.runtime.executive.histogram import LatencyHistogram
-from sim_bridge.app.gcs_events import GcsEvents
-from sim_bridge.app.gcs_params import ParamTable
-from sim_bridge.app.gcs_receiver import GcsReceiver
-from sim_bridge.app.gcs_requests import GcsRequests
-from sim_bridge.app.gcs_status import MODE_ENDED, MODE_NAMES, VehicleStatus
-from sim_bridge.app.gcs_transmitter import GcsTransmitter
-from sim_bridge.app.gcs_vehicle_messages import VehicleMessages
+from sim_bridge.app.gcs.events import GcsEvents
+from sim_bridge.app.gcs.params import ParamTable
+from sim_bridge.app.gcs.receiver import GcsReceiver
+from sim_bridge.app.gcs.requests import GcsRequests
+from sim_bridge.app.gcs.status import MODE_ENDED, MODE_NAMES, VehicleStatus
+from sim_bridge.app.gcs.transmitter import GcsTransmitter
+from sim_bridge.app.gcs.vehicle_messages import VehicleMessages
 
 
 class GcsPort:

@@ -11,7 +11,7 @@ port's .tlog and, if they are to be answered, to `on_frame(reader, buf, src)`.
 from __future__ import annotations
 
 from fcs.icd.endpoint import UdpEndpoint
-from sim_bridge.app.gcs_frames import OK, REJECT_NAMES, GcsFrameReader
+from sim_bridge.app.gcs.frames import OK, REJECT_NAMES, GcsFrameReader
 
 RCVBUF_BYTES = 64 * 1024
 

@@ -1,7 +1,7 @@
 """What a ground station asks the ground-station port, and the (read-only) answers.
 
-`handle()` is given each checked frame (gcs_frames.GcsFrameReader) and queues answers; the port sends
-them within its per-step budget through `next_answer()`. The rules (also in gcs_port.py and the
+`handle()` is given each checked frame (frames.GcsFrameReader) and queues answers; the port sends
+them within its per-step budget through `next_answer()`. The rules (also in port.py and the
 README): parameters are read-only (PARAM_SET -> PARAM_ERROR READ_ONLY + the unchanged PARAM_VALUE),
 every command that would act is DENIED, other read requests and unknown commands are UNSUPPORTED,
 MAV_CMD_REQUEST_MESSAGE of HEARTBEAT / AUTOPILOT_VERSION and MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES
@@ -13,9 +13,9 @@ from __future__ import annotations
 import time
 from collections import deque
 
-from sim_bridge.app.gcs_params import ParamTable
-from sim_bridge.app.gcs_status import FCS_COMPONENT_ID, GCS_SYSTEM_ID, VEHICLE_COMPONENT_ID
-from sim_bridge.app.gcs_vehicle_messages import VehicleMessages
+from sim_bridge.app.gcs.params import ParamTable
+from sim_bridge.app.gcs.status import FCS_COMPONENT_ID, GCS_SYSTEM_ID, VEHICLE_COMPONENT_ID
+from sim_bridge.app.gcs.vehicle_messages import VehicleMessages
 
 MAX_ANSWERS_QUEUED = 64
 FTP_NO_FILE_OPS = frozenset({3, 4, 6, 11, 14, 15})  # list, open RO, create, open WO, CRC32, create dir

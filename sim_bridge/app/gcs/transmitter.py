@@ -2,18 +2,18 @@
 per plant step.
 
 Per call, in this order until the budget is spent: the HEARTBEATs after a mode change, queued
-STATUSTEXTs (gcs_events.py), queued answers (gcs_requests.py), then the next due stream: HEARTBEAT of
+STATUSTEXTs (events.py), queued answers (requests.py), then the next due stream: HEARTBEAT of
 the vehicle and (if the plant heard one within 3 s) the flight computer's, SYS_STATUS at 1 Hz, ATTITUDE,
 VFR_HUD, LOCAL_POSITION_NED, ALTITUDE, GLOBAL_POSITION_INT at the stream rate. Each component is its
-own stream with its own sequence numbers (gcs_frames.GcsStream). Every frame sent goes to the .tlog.
+own stream with its own sequence numbers (frames.GcsStream). Every frame sent goes to the .tlog.
 """
 from __future__ import annotations
 
 import os
 
-from sim_bridge.app.gcs_frames import GcsStream
-from sim_bridge.app.gcs_status import GCS_SYSTEM_ID, FCS_COMPONENT_ID, VEHICLE_COMPONENT_ID, VehicleStatus
-from sim_bridge.app.gcs_vehicle_messages import VehicleMessages
+from sim_bridge.app.gcs.frames import GcsStream
+from sim_bridge.app.gcs.status import GCS_SYSTEM_ID, FCS_COMPONENT_ID, VEHICLE_COMPONENT_ID, VehicleStatus
+from sim_bridge.app.gcs.vehicle_messages import VehicleMessages
 
 TX_PER_CALL = 3
 HEARTBEATS, SYS_STATUS = "heartbeats", "sys_status"   # the two streams that are not one message maker

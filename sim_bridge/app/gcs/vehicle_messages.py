@@ -1,6 +1,6 @@
 """The messages of the ground-station port, built from a VehicleStatus (paper units in, SI out).
 
-Streams (rates in gcs_port.py): HEARTBEAT and SYS_STATUS at 1 Hz; ATTITUDE, VFR_HUD,
+Streams (rates in port.py): HEARTBEAT and SYS_STATUS at 1 Hz; ATTITUDE, VFR_HUD,
 LOCAL_POSITION_NED, ALTITUDE and GLOBAL_POSITION_INT at --gcs-rate-hz. The vehicle flies due
 east from a fixed origin; its downrange distance is integrated from V cos(gamma) over simulated time.
 Mach 15 (about 4,590 m/s) travels in float fields: VFR_HUD airspeed/groundspeed/climb, LOCAL_POSITION_NED
@@ -24,7 +24,7 @@ import math
 
 from fcs.law.records import VALID_ALPHA, VALID_GAMMA, VALID_H, VALID_Q, VALID_THETA, VALID_V
 from fcs.icd.wire_units import FT_TO_M
-from sim_bridge.app.gcs_status import (MAV_TYPE_VEHICLE, MODE_ENDED, MODE_HOLD, MODE_NORMAL, MODE_SAFE,
+from sim_bridge.app.gcs.status import (MAV_TYPE_VEHICLE, MODE_ENDED, MODE_HOLD, MODE_NORMAL, MODE_SAFE,
                                            MODE_TRIM, VehicleStatus)
 
 ORIGIN_LAT_DEG = 28.5    # an arbitrary origin over the ocean, east of Cape Canaveral

@@ -1,6 +1,6 @@
 """The in-process step split into kernels and framework, for `hsv bench` (figures, not tests).
 
-One in-process step (sim_bridge.tools.closed_loop) is the plant node's cycle and the flight computer
+One in-process step (sim_bridge.tools.inprocess_loop) is the plant node's cycle and the flight computer
 node's cycle: the kernels (the law's step, the plant's sensor sample, integration and envelope check)
 and the framework around them. The split is measured by ablation in the same process, in interleaved
 rounds (the host's speed drifts): the same scenario flown
@@ -26,7 +26,7 @@ import time
 import numpy as np
 
 from fcs.law.records import SensorSample
-from sim_bridge.tools import closed_loop
+from sim_bridge.tools import inprocess_loop
 from sim_bridge.tools.scenario import load_scenario
 
 
@@ -46,7 +46,7 @@ def _flown(sc, variant: str) -> float:
     """Wall time per step [us] of one in-process flight of `sc` in `variant`."""
     if variant == "kernels":
         return _kernels_only(sc)
-    plant, fcs = closed_loop.build_inprocess(sc)
+    plant, fcs = inprocess_loop.build_inprocess(sc)
     if variant == "no recording":
         fcs.rec.record = _noop
         plant.hist.record_truth = plant.hist.record_command = _noop
@@ -59,18 +59,18 @@ def _flown(sc, variant: str) -> float:
         def fcs_cycle(k, f=control):
             f(k, 0)
         plant.cycle, fcs.cycle = plant_cycle, fcs_cycle
-    saved = closed_loop.quantise_sensor, closed_loop.quantise_command
+    saved = inprocess_loop.quantise_sensor, inprocess_loop.quantise_command
     if variant == "no wire":
-        closed_loop.quantise_sensor, closed_loop.quantise_command = _copy_sensor, _copy_command
+        inprocess_loop.quantise_sensor, inprocess_loop.quantise_command = _copy_sensor, _copy_command
     try:
-        wall = closed_loop.fly_inprocess(plant, fcs)
+        wall = inprocess_loop.fly_inprocess(plant, fcs)
     finally:
-        closed_loop.quantise_sensor, closed_loop.quantise_command = saved
+        inprocess_loop.quantise_sensor, inprocess_loop.quantise_command = saved
     return wall / max(1, plant.k) * 1e6
 
 
 def _kernels_only(sc) -> float:
-    plant, fcs = closed_loop.build_inprocess(sc)
+    plant, fcs = inprocess_loop.build_inprocess(sc)
     sim, fc = plant.sim, fcs.fc
     s = SensorSample()
     n = plant.n
@@ -87,7 +87,7 @@ def _kernels_only(sc) -> float:
 
 def _framework_alone(sc) -> float:
     """Wall time per step [us] of the in-process loop with do-nothing kernels."""
-    plant, fcs = closed_loop.build_inprocess(sc)
+    plant, fcs = inprocess_loop.build_inprocess(sc)
     fc, sim = fcs.fc, plant.sim
     cmd = fc.cmd
 
@@ -103,7 +103,7 @@ def _framework_alone(sc) -> float:
 
     fc.step, sim.sample, sim.advance = step, sample, advance
     sim.diverged = lambda: ""
-    wall = closed_loop.fly_inprocess(plant, fcs)
+    wall = inprocess_loop.fly_inprocess(plant, fcs)
     return wall / max(1, plant.k) * 1e6
 
 

@@ -12,7 +12,7 @@ both see the same machine (`steps` cycles each, the first 1000 left out):
     Python or compiled fx / hx), on real-step;
   - plant step: PlantSim.advance (RK4, servo), real-step.
 Whole runs, x real time: fig6 in process (both modes), its ratio to the scipy baseline
-(closed_loop.scipy_baseline), and real-step in process (UKF, realistic sensors and actuators): the
+(suite.scipy_baseline), and real-step in process (UKF, realistic sensors and actuators): the
 three interleaved three times and the best of each kept, so that a slow phase of the host (up to 2x
 within minutes) does not fall on one of them alone.
 `profile`: where an in-process fig6 step goes with the compiled kernels: the law's cycle, the plant's
@@ -28,8 +28,8 @@ from fcs.icd.wire_units import quantise_command, quantise_sensor
 from fcs.law.flight_computer import make_flight_computer
 from fcs.law.records import ActuatorCommand, SensorSample
 from sim_bridge.plant.plant_sim import make_plant
-from sim_bridge.tools.bench.closed_loop import scipy_baseline
-from sim_bridge.tools.closed_loop import run_inprocess
+from sim_bridge.tools.bench.suite import scipy_baseline
+from sim_bridge.tools.inprocess_loop import run_inprocess
 from sim_bridge.tools.scenario import load_scenario_with
 
 MODES = ("reference", "compiled")

@@ -26,7 +26,7 @@ from scipy.integrate import solve_ivp
 from fcs.law.flight_computer import FlightComputer
 from fcs.law.records import SensorSample
 from sim_bridge.plant.model import coeffs, rhs
-from sim_bridge.tools.closed_loop import run_inprocess
+from sim_bridge.tools.inprocess_loop import run_inprocess
 from sim_bridge.tools.scenario import load_scenario
 
 

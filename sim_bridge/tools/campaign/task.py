@@ -15,7 +15,7 @@ import time
 import traceback
 
 from sim_bridge.tools.campaign.run_metrics import decimate_history, run_metrics
-from sim_bridge.tools.closed_loop import run_inprocess
+from sim_bridge.tools.inprocess_loop import run_inprocess
 from sim_bridge.tools.scenario import scenario_from_dict
 
 

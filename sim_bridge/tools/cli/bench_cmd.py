@@ -16,7 +16,7 @@ def add_arguments(p) -> None:
 
 def main(args) -> int:
     run_dir = new_run_dir("bench", args.out)      # first: a bad --out is said before seconds of imports
-    from sim_bridge.tools.bench.closed_loop import format_bench, run_bench  # scipy, rerun: only for `hsv bench`
+    from sim_bridge.tools.bench.suite import format_bench, run_bench  # scipy, rerun: only for `hsv bench`
     results = run_bench(args.steps, args.loop_seconds, link=not args.no_link)
     write_json(run_dir / "bench.json", results)
     print(format_bench(results))

@@ -11,7 +11,7 @@ dialect hash (fcs.icd.dialect_loader.dialect_hash: the XML, its includes and the
 version), so a second install does nothing and a changed hsv.xml or pymavlink is regenerated.
 
 Mode names: pymavlink reads `~/.pymavlink/custom_mode_map.json` ({MAV_TYPE: {custom_mode: name}})
-when it is imported; `install()` merges the entry of sim_bridge/app/gcs_status.py (MAV_TYPE_GENERIC)
+when it is imported; `install()` merges the entry of sim_bridge/app/gcs/status.py (MAV_TYPE_GENERIC)
 into that file, keeping every other entry, and refuses to replace a different entry for that type
 unless forced.
 """
@@ -25,7 +25,7 @@ import tempfile
 from pathlib import Path
 
 from fcs.icd.dialect_loader import DIALECT_NAME, DIALECT_XML, dialect_hash
-from sim_bridge.app.gcs_status import mode_map_entry
+from sim_bridge.app.gcs.status import mode_map_entry
 
 STAMP_PREFIX = "# hsv-hil dialect "
 VERSIONS = (("v20", "2.0"), ("v10", "1.0"))

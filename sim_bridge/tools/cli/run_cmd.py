@@ -19,7 +19,7 @@ from sim_bridge.tools.cli.run_results import finish
 from sim_bridge.tools.cli.rundir import RunDirError, check_out_dir, new_run_dir
 from sim_bridge.tools.cli.telemetry_args import add_telemetry_arguments, serve_address
 from sim_bridge.tools.cli.two_process import check_process_options, run_two_process
-from sim_bridge.tools.closed_loop import run_inprocess
+from sim_bridge.tools.inprocess_loop import run_inprocess
 from sim_bridge.tools.faults.spec import FaultSpecError, parse_fault_spec
 from sim_bridge.tools.scenario import ScenarioError, load_scenario, write_resolved_scenario
 

@@ -13,7 +13,7 @@ from sim_bridge.tools.cli.rundir import write_json
 from sim_bridge.tools.cli.standby_pair import combine_lanes, lane_line, lane_metrics
 from sim_bridge.tools.cli.summary import format_summary
 from sim_bridge.tools.cli.telemetry_args import merge_run_recording
-from sim_bridge.tools.closed_loop import RunResult
+from sim_bridge.tools.inprocess_loop import RunResult
 from sim_bridge.tools.metrics import compute_metrics
 
 

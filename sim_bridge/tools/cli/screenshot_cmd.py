@@ -34,7 +34,7 @@ def main(args) -> int:
     if not png.parent.is_dir():
         print(f"hsv screenshot: error: --out {png}: no folder {png.parent}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    from fcs.runtime.telemetry.screenshot import ScreenshotUnavailable, render_screenshot  # rerun: only here
+    from sim_bridge.tools.telemetry.screenshot import ScreenshotUnavailable, render_screenshot  # rerun: only here
     try:
         render_screenshot(rrd, png, timeout_s=args.timeout)
     except ScreenshotUnavailable as exc:

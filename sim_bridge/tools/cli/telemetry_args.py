@@ -9,7 +9,7 @@ import numpy as np
 
 from fcs.icd.address import AddressError, parse_address
 from fcs.icd.telemetry import observer_error_schema
-from fcs.runtime.telemetry.merge import merge_rrd
+from sim_bridge.tools.telemetry.merge import merge_rrd
 from fcs.runtime.telemetry.sink import display_available
 
 DEFAULT_SERVE_PORT = 9877

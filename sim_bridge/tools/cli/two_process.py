@@ -25,7 +25,7 @@ from fcs.icd.key_file import generate_key_file
 from fcs.runtime.executive.rt_policy import plan_cpus
 from fcs.runtime.process.lifecycle import EXIT_FAILED
 from fcs.runtime.process.options import StartupError, telemetry_sinks
-from sim_bridge.app.gcs_options import gcs_key
+from sim_bridge.app.gcs.options import gcs_key
 from sim_bridge.app.main import check_options_against_scenario
 from sim_bridge.app.options import parse_options as parse_plant_options
 from sim_bridge.tools.cli import remote_fcs

@@ -1,6 +1,6 @@
 """One closed-loop run of `hsv compare-observers`, with the estimator's own calls timed.
 
-The loop is the in-process runner's (sim_bridge.tools.closed_loop.run_inprocess), with the flight computer's
+The loop is the in-process runner's (sim_bridge.tools.inprocess_loop.run_inprocess), with the flight computer's
 estimator wrapped in `TimedEstimator`, which times each `output` + `advance` pair (the loop-rate
 part; with the compiled kernels, whose estimator runs inside the cycle's one compiled call, the whole
 cycle) and, for the UKF, the `correct` slow task (run by the runner right after the control step, as
@@ -17,7 +17,7 @@ import numpy as np
 from filterpy.stats import NEES
 
 from sim_bridge.tools.metrics import ESTIMATE_FROM_S, compute_metrics
-from sim_bridge.tools.closed_loop import run_inprocess
+from sim_bridge.tools.inprocess_loop import run_inprocess
 from sim_bridge.tools.scenario import Scenario, scenario_data, scenario_from_dict
 from sim_bridge.tools.toml_write import dumps
 

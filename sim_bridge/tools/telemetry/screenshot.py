@@ -27,8 +27,8 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from fcs.runtime.telemetry.columns import SIM_TIMELINE
-from fcs.runtime.telemetry.merge import merge_rrd
 from fcs.runtime.telemetry.sink import bundled_rerun_executable
+from sim_bridge.tools.telemetry.merge import merge_rrd
 
 _ICD_DIRS = ("/usr/share/vulkan/icd.d", "/etc/vulkan/icd.d", "/usr/local/share/vulkan/icd.d")
 _INSTALL_HINT = "apt-get install -y mesa-vulkan-drivers  (lavapipe: Vulkan on the CPU)"

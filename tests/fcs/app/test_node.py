@@ -9,7 +9,7 @@ from fcs.icd.codec import plant_codec
 from fcs.icd.endpoint import UdpEndpoint
 from fcs.law.config import load_config
 from fcs.law.mission import Mission, load_mission
-from fcs.runtime.telemetry.readback import read_rrd
+from sim_bridge.tools.telemetry.readback import read_rrd
 from fcs.runtime.telemetry.sink import SinkConfig
 from hostile import trim_sample
 from sim_bridge.plant.scenario import scenario_path

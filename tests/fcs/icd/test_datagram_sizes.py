@@ -14,7 +14,7 @@ from fcs.icd.dialect_loader import load_dialect
 from fcs.icd.mavlink_frame import MAX_FRAME_LEN, FrameEncoder
 from fcs.icd.signing import SigningClock
 from fcs.law.records import ActuatorCommand, SensorSample
-from sim_bridge.app.gcs_frames import GcsStream
+from sim_bridge.app.gcs.frames import GcsStream
 
 UDP_PAYLOAD_LIMIT = 1200
 KEY = bytes(range(32))

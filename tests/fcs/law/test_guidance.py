@@ -8,7 +8,7 @@ import pytest
 
 from fcs.law.control.flight_path import flight_path_demand, flight_path_demand_feedforward
 from sim_bridge.tools.metrics import compute_metrics
-from sim_bridge.tools.closed_loop import run_inprocess
+from sim_bridge.tools.inprocess_loop import run_inprocess
 from sim_bridge.tools.scenario import load_scenario
 
 

@@ -19,7 +19,7 @@ from fcs.law.kernels.jit import CompileWatch, KernelSet, source_digest
 from fcs.law.kernels.kset import LAW
 from kernel_modes import with_kernels
 from sim_bridge.plant.kernels.kset import PLANT
-from sim_bridge.tools.closed_loop import run_inprocess
+from sim_bridge.tools.inprocess_loop import run_inprocess
 
 CONFIGURATIONS = [("real-step", {}), ("real-descend", {"sensors": {"suite": "air-data+ins"}}), ("fig6", {}),
                   ("fig6", {"fcs": {"estimator": "smo-model"}}), ("fig2", {"fcs": {"guidance": {"law": "feedforward"}}}),

@@ -12,7 +12,7 @@ from fcs.law.control.dsc_limited import LimitAwareDSC
 from fcs.law.control.limited_filter import ElevatorLimiter, LimitedFilter
 from fcs.law.control.pi_speed import PISpeedController
 from fcs.law.flight_computer import G1_NOMINAL, G3_NOMINAL
-from sim_bridge.tools.closed_loop import run_inprocess
+from sim_bridge.tools.inprocess_loop import run_inprocess
 from sim_bridge.tools.scenario import load_scenario
 
 DEG = math.pi / 180.0

@@ -12,7 +12,7 @@ from fcs.law.flight_computer import FlightComputer
 from fcs.law.records import VALID_SMO
 from hostile import trim_sample
 from sim_bridge.tools.metrics import compute_metrics
-from sim_bridge.tools.closed_loop import run_inprocess
+from sim_bridge.tools.inprocess_loop import run_inprocess
 from sim_bridge.tools.scenario import load_scenario
 from time_base_harness import LATE, LOST, arrival_pattern, fly_every_tick
 

@@ -17,7 +17,7 @@ from fcs.law.flight_computer import FlightComputer
 from fcs.law.records import VALID_H, VALID_SMO, SensorSample
 from sim_bridge.tools.metrics import compute_metrics
 from sim_bridge.plant.plant_sim import PlantSim
-from sim_bridge.tools.closed_loop import run_inprocess
+from sim_bridge.tools.inprocess_loop import run_inprocess
 from sim_bridge.tools.scenario import load_scenario, scenario_from_dict
 from sim_bridge.plant.params import PlantParams
 from sim_bridge.plant.trim import trim

@@ -15,11 +15,11 @@ from fcs.icd.signing import SigningClock, key_hash, signature  # noqa: E402
 from fcs.runtime.process.options import StartupError  # noqa: E402
 from fcs.app.parameters import parameter_values  # noqa: E402
 from fcs.icd.parameters import PARAMS  # noqa: E402
-from sim_bridge.app.gcs_params import ParamTable  # noqa: E402
-from sim_bridge.app.gcs_options import gcs_key  # noqa: E402
+from sim_bridge.app.gcs.params import ParamTable  # noqa: E402
+from sim_bridge.app.gcs.options import gcs_key  # noqa: E402
 from sim_bridge.app.options import parse_options as plant_options  # noqa: E402
-from sim_bridge.app.gcs_port import GcsPort  # noqa: E402
-from sim_bridge.app.gcs_status import MODE_NAMES, VehicleStatus  # noqa: E402
+from sim_bridge.app.gcs.port import GcsPort  # noqa: E402
+from sim_bridge.app.gcs.status import MODE_NAMES, VehicleStatus  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[3]
 D = load_dialect()

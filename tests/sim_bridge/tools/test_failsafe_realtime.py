@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from fcs.app.checkpoint import read_checkpoint
-from fcs.runtime.telemetry.readback import read_rrd
+from sim_bridge.tools.telemetry.readback import read_rrd
 from hsv_harness import RT_SCHED, hsv, hsv_running, load, wait_for_file, wait_for_step
 from sim_bridge.tools.metrics import compute_metrics
-from sim_bridge.tools.closed_loop import run_inprocess
+from sim_bridge.tools.inprocess_loop import run_inprocess
 from sim_bridge.tools.scenario import load_scenario
 
 pytestmark = [pytest.mark.realtime, pytest.mark.process]

@@ -41,7 +41,7 @@ import numpy as np
 import pytest
 
 from flooder import Flooder
-from fcs.runtime.telemetry.readback import read_rrd
+from sim_bridge.tools.telemetry.readback import read_rrd
 from hsv_harness import RT_SCHED, hsv, hsv_running, load, wait_for_flight_step
 from sim_bridge.tools.cli.tlog_reader import columns
 

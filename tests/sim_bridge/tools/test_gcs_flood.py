@@ -12,7 +12,7 @@ import pytest
 from fcs.icd.dialect_loader import load_dialect
 from gcs_harness import GroundStation, finish, free_udp_port, realtime_run
 from fcs.app.parameters import parameter_values
-from sim_bridge.app.gcs_params import ParamTable
+from sim_bridge.app.gcs.params import ParamTable
 from sim_bridge.tools.scenario import load_scenario
 
 pytestmark = [pytest.mark.slow, pytest.mark.realtime, pytest.mark.process]

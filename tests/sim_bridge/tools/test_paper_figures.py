@@ -83,7 +83,7 @@ def test_model_form_observer_in_the_loop_diverges_on_the_uncertain_plant(paper_r
 def test_model_form_with_q_hat_in_eq_81_does_not_diverge_but_converges_slowly():
     """The printed (81) uses q^; then the alpha~ poles are -1.37 and -0.23 (not E14's -0.80 +- 0.52j):
     the loop holds on the uncertain plant for 60 s, and on the nominal plant alpha^ converges 3x slower."""
-    from sim_bridge.tools.closed_loop import run_inprocess
+    from sim_bridge.tools.inprocess_loop import run_inprocess
     from sim_bridge.tools.scenario import load_scenario
     over = {"estimator": "smo-model", "smo": {"alpha_rate_source": "q_hat"}}
     r = run_inprocess(load_scenario("fig6", fcs=over))
@@ -95,7 +95,7 @@ def test_model_form_with_q_hat_in_eq_81_does_not_diverge_but_converges_slowly():
 
 def test_model_form_observer_converges_on_the_nominal_plant():
     """ERRATA E16: on the nominal plant alpha^ converges (1.5 deg -> a few thousandths in 10 s)."""
-    from sim_bridge.tools.closed_loop import run_inprocess
+    from sim_bridge.tools.inprocess_loop import run_inprocess
     from sim_bridge.tools.scenario import load_scenario
     sc = load_scenario("fig6", duration_s=12.0, plant={"preset": "nominal"}, fcs={"estimator": "smo-model"})
     h = run_inprocess(sc).history
@@ -105,7 +105,7 @@ def test_model_form_observer_converges_on_the_nominal_plant():
 
 
 def test_closed_loop_is_deterministic_bit_for_bit():
-    from sim_bridge.tools.closed_loop import run_inprocess
+    from sim_bridge.tools.inprocess_loop import run_inprocess
     from sim_bridge.tools.scenario import load_scenario
     a = run_inprocess(load_scenario("fig6", duration_s=5.0)).history
     b = run_inprocess(load_scenario("fig6", duration_s=5.0)).history
@@ -115,7 +115,7 @@ def test_closed_loop_is_deterministic_bit_for_bit():
 
 def test_zero_initial_weights_kick_the_elevator_about_11_deg():
     """ERRATA E10, kept as an option (dsc.weight_init = "zero"); the default warm start avoids it."""
-    from sim_bridge.tools.closed_loop import run_inprocess
+    from sim_bridge.tools.inprocess_loop import run_inprocess
     from sim_bridge.tools.scenario import load_scenario
     h = run_inprocess(load_scenario("fig2", duration_s=2.0, fcs={"dsc": {"weight_init": "zero"}})).history
     kick = np.degrees(np.max(np.abs(h["elevator_rad"])))

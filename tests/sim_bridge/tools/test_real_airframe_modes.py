@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from hsv_harness import assert_same_history, hsv, load
-from sim_bridge.tools.closed_loop import run_inprocess
+from sim_bridge.tools.inprocess_loop import run_inprocess
 from sim_bridge.tools.scenario import load_scenario
 
 

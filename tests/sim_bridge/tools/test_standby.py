@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from hsv_harness import assert_same_history, hsv, hsv_running, load, wait_for_step
-from sim_bridge.tools.closed_loop import run_inprocess
+from sim_bridge.tools.inprocess_loop import run_inprocess
 from sim_bridge.tools.scenario import load_scenario
 from standby_checks import DURATION_S, check_takeover, fault_run, fly_link_outage, summary
 

@@ -19,7 +19,7 @@ import pytest
 
 from busy_core import busy_core
 from hsv_harness import RT_SCHED, hsv
-from sim_bridge.tools.closed_loop import run_inprocess
+from sim_bridge.tools.inprocess_loop import run_inprocess
 from sim_bridge.tools.scenario import load_scenario
 from standby_checks import DURATION_S, check_takeover, fault_run, fly_link_outage, summary
 

@@ -1,7 +1,7 @@
 """A starved flight computer (issue 14's watchdog under CPU load): many short stalls, each one a safe-mode
 episode, must not take the controller's authority away.
 
-In process and deterministic (sim_bridge.tools.closed_loop.run_inprocess with cycles left out): from
+In process and deterministic (sim_bridge.tools.inprocess_loop.run_inprocess with cycles left out): from
 t = 1 s, every 60 ms the flight computer misses 25 control cycles (what the stall watchdog turns into
 safe mode on a loaded machine: the commands are held), then resumes. With the fade-in restarting from
 zero at each exit (the first version of the watchdog's recovery) fig2 diverged within 5 s (|q| > 2
@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sim_bridge.tools.closed_loop import run_inprocess
+from sim_bridge.tools.inprocess_loop import run_inprocess
 
 pytestmark = pytest.mark.slow
 PERIOD, GAP = 60, 25  # steps

@@ -8,7 +8,7 @@ import time
 import numpy as np
 
 from fcs.icd.telemetry import fcs_schema, plant_schema
-from fcs.runtime.telemetry.readback import read_rrd
+from sim_bridge.tools.telemetry.readback import read_rrd
 from hsv_harness import RT_SCHED, hsv, hsv_running, wait_for_step
 
 pytestmark = pytest.mark.process

@@ -18,7 +18,7 @@ import pytest
 from hsv_harness import assert_same_history
 from netns import BOARD_ADDR, INTRUDER_ADDR, WORKSTATION_ADDR, Netns, unavailable_reason
 from sim_bridge.app.history import load_history
-from sim_bridge.tools.closed_loop import run_inprocess
+from sim_bridge.tools.inprocess_loop import run_inprocess
 from sim_bridge.tools.scenario import load_scenario
 from two_machines import ROOT, Bench, docs_blocks, fly, load_json, wait_for
 
@@ -126,7 +126,7 @@ def test_lockstep_fig6_across_the_machines_is_bit_identical_to_in_process_and_st
     assert (bench.board / "logs/hil-fig6/link.key.replay-1-1.json").exists()
     assert (done["run"] / "link.key.replay-2-1.json").exists()
     assert not (bench.board / "logs/hil-fig6/link.key.replay-2-1.json").exists()
-    from fcs.runtime.telemetry.readback import read_rrd
+    from sim_bridge.tools.telemetry.readback import read_rrd
     seen, local = read_rrd(got), read_rrd(done["run"] / "fcs.rrd")
     fcs_paths = [p for p in local.entities if p.startswith("/fcs/")]
     assert fcs_paths and all(p in seen.entities for p in fcs_paths)     # the board's telemetry reached the viewer

@@ -3,7 +3,7 @@ import pytest
 import rerun.blueprint as rrb
 
 from fcs.runtime.telemetry.blueprint import PanelSpec, build_blueprint, dashboard_panels
-from fcs.runtime.telemetry.readback import read_rrd
+from sim_bridge.tools.telemetry.readback import read_rrd
 from fcs.runtime.telemetry.recorder import TelemetryRecorder
 from fcs.runtime.telemetry.schema import DROPPED_EVENTS_PATH, DROPPED_ROWS_PATH, TelemetrySchema
 from fcs.runtime.telemetry.sink import SinkConfig

@@ -10,7 +10,7 @@ import pytest
 from fcs.runtime.telemetry import drain_supervisor
 from sim_bridge.tools.bench.telemetry import _other_threads_cpu_s, bench_schema, run_telemetry_benchmark
 from fcs.runtime.telemetry.events import EV_MODE_CHANGE
-from fcs.runtime.telemetry.readback import read_rrd
+from sim_bridge.tools.telemetry.readback import read_rrd
 from fcs.runtime.telemetry.recorder import TelemetryRecorder
 from fcs.runtime.telemetry.schema import TelemetrySchema
 from fcs.runtime.telemetry.shm_segment import segment_prefix

@@ -9,8 +9,8 @@ import time
 
 import pytest
 
-from fcs.runtime.telemetry.merge import MergeError, merge_rrd
-from fcs.runtime.telemetry.readback import read_rrd
+from sim_bridge.tools.telemetry.merge import MergeError, merge_rrd
+from sim_bridge.tools.telemetry.readback import read_rrd
 from fcs.runtime.telemetry.shm_segment import segment_prefix
 import synthetic_telemetry
 from synthetic_telemetry import example_fcs_schema, example_plant_schema

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from fcs.runtime.telemetry.events import EV_FAILSAFE, EV_MODE_CHANGE, EV_OVERRUN
-from fcs.runtime.telemetry.readback import read_rrd
+from sim_bridge.tools.telemetry.readback import read_rrd
 from fcs.runtime.telemetry.recorder import TelemetryRecorder
 from fcs.runtime.telemetry.schema import (DROPPED_EVENTS_PATH, DROPPED_ROWS_PATH, EVENTS_PATH,
                                   TelemetrySchema)

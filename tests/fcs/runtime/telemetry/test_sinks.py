@@ -8,10 +8,10 @@ import time
 import numpy as np
 import pytest
 
-from fcs.runtime.telemetry.readback import read_rrd
+from sim_bridge.tools.telemetry.readback import read_rrd
 from fcs.runtime.telemetry.recorder import TelemetryRecorder
 from fcs.runtime.telemetry.schema import TelemetrySchema
-from fcs.runtime.telemetry.screenshot import ScreenshotUnavailable, headless_viewer, wait_for_recording
+from sim_bridge.tools.telemetry.screenshot import ScreenshotUnavailable, headless_viewer, wait_for_recording
 from fcs.runtime.telemetry.sink import (SinkConfig, add_sink_arguments, bundled_rerun_executable,
                                 sink_config_from_args, tcp_reachable)
 
@@ -168,7 +168,7 @@ def test_serve_lets_a_viewer_attach_late_without_losing_data(tmp_path):
                     timeline = wait_for_recording(viewer, timeout_s=5)
                 views = {v.name for v in viewer.get_state().views}
         except ScreenshotUnavailable as exc:
-            from fcs.runtime.telemetry.screenshot import vulkan_drivers
+            from sim_bridge.tools.telemetry.screenshot import vulkan_drivers
             if vulkan_drivers():  # a driver is there: a viewer that does not come up is a defect
                 raise
             pytest.skip(f"no Vulkan driver for the headless viewer (apt-get install mesa-vulkan-drivers): {exc}")
@@ -196,7 +196,7 @@ def test_viewer_spawns_on_a_display_and_receives_the_run(tmp_path, monkeypatch):
     import shutil
     import signal
 
-    from fcs.runtime.telemetry.screenshot import vulkan_drivers
+    from sim_bridge.tools.telemetry.screenshot import vulkan_drivers
 
     if not shutil.which("Xvfb") or not vulkan_drivers():
         pytest.skip("needs Xvfb and a Vulkan driver (apt-get install xvfb mesa-vulkan-drivers)")

@@ -1,6 +1,6 @@
 """The in-process split of `hsv bench` (sim_bridge.tools.bench.framework): every variant flies the whole
 run and the parts add up to the framework. Figures only: nothing here judges a speed."""
-from sim_bridge.tools import closed_loop
+from sim_bridge.tools import inprocess_loop
 from sim_bridge.tools.bench.framework import VARIANTS, _flown, format_split, inprocess_split
 from sim_bridge.tools.scenario import load_scenario
 
@@ -17,7 +17,7 @@ def test_the_split_adds_up_and_names_every_part():
 
 def test_each_ablation_still_flies_every_step_and_restores_the_wire():
     sc = load_scenario("fig2", duration_s=0.1)
-    saved = closed_loop.quantise_sensor, closed_loop.quantise_command
+    saved = inprocess_loop.quantise_sensor, inprocess_loop.quantise_command
     for v in VARIANTS:
         assert _flown(sc, v) > 0.0
-    assert (closed_loop.quantise_sensor, closed_loop.quantise_command) == saved
+    assert (inprocess_loop.quantise_sensor, inprocess_loop.quantise_command) == saved

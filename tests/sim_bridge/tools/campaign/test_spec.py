@@ -103,7 +103,7 @@ def test_criteria_judge_and_rank_runs():
 
 
 def test_known_metrics_cover_what_compute_metrics_returns():
-    from sim_bridge.tools.closed_loop import run_inprocess
+    from sim_bridge.tools.inprocess_loop import run_inprocess
     from sim_bridge.tools.scenario import load_scenario
     seen = set()
     for name in ("fig2", "fig6"):

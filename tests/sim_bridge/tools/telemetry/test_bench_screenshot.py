@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from sim_bridge.tools.bench.telemetry import run_telemetry_benchmark
-from fcs.runtime.telemetry.readback import read_rrd
-from fcs.runtime.telemetry.screenshot import ScreenshotUnavailable, render_screenshot, vulkan_drivers
+from sim_bridge.tools.telemetry.readback import read_rrd
+from sim_bridge.tools.telemetry.screenshot import ScreenshotUnavailable, render_screenshot, vulkan_drivers
 from synthetic_telemetry import run_synthetic
 
 KEYS = ("push_median_ns", "push_p99_ns", "push_hot_median_ns", "noop_call_median_ns",

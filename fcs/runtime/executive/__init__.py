@@ -3,7 +3,7 @@
 Nothing here imports sim_bridge. See executive.py for how a cycle runs.
 """
 from fcs.runtime.executive.clock import FakeClock, MonotonicClock, monotonic_ns
-from fcs.runtime.executive.events import Event, EventRing, WarnThrottle
+from fcs.runtime.executive.events import Event, WarningRing, WarnThrottle
 from fcs.runtime.executive.executive import Executive
 from fcs.runtime.executive.histogram import LatencyHistogram
 from fcs.runtime.executive.perf import PerfCounters
@@ -11,6 +11,6 @@ from fcs.runtime.executive.schedule import ScheduleError, ScheduleInfo, TaskSpec
 from fcs.runtime.executive.ticker import Ticker
 
 __all__ = [
-    "Event", "EventRing", "Executive", "FakeClock", "LatencyHistogram", "MonotonicClock", "PerfCounters", "ScheduleError", "ScheduleInfo", "TaskSpec", "Ticker",
+    "Event", "WarningRing", "Executive", "FakeClock", "LatencyHistogram", "MonotonicClock", "PerfCounters", "ScheduleError", "ScheduleInfo", "TaskSpec", "Ticker",
     "WarnThrottle", "monotonic_ns", "validate_schedule",
 ]

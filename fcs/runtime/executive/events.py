@@ -1,7 +1,7 @@
 """Warning events from the hot path: integer codes in a preallocated ring, plus a throttle.
 
 The 1 kHz loop never logs. When something goes wrong it pushes one fixed-size record of
-ints (code, tick, task_id, value_us, limit_us, suppressed) into `EventRing`; a low-rate task
+ints (code, tick, task_id, value_us, limit_us, suppressed) into `WarningRing`; a low-rate task
 or another thread calls `drain()` and turns the records into log lines or telemetry.
 Single producer (the loop) / single consumer (the drainer): the producer fills a slot and
 then publishes it by bumping `_head`; under the GIL each int store is atomic.
@@ -51,14 +51,15 @@ class Event(NamedTuple):
         return EVENT_NAMES.get(self.code, f"code{self.code}")
 
 
-class EventRing:
-    """Fixed-capacity ring of int64 event records; full ring drops the new event and counts it."""
+class WarningRing:
+    """The executive's warnings (overruns, slips, task faults, rejected ticks): fixed-capacity ring of
+    int64 records (code, tick, task_id, value, limit, suppressed); a full ring drops the new one and counts it."""
 
     __slots__ = ("capacity", "buf", "_m", "_head", "_tail", "dropped", "pushed")
 
     def __init__(self, capacity: int = 256) -> None:
         if int(capacity) < 1:
-            raise ValueError(f"EventRing capacity must be >= 1, got {capacity}")
+            raise ValueError(f"WarningRing capacity must be >= 1, got {capacity}")
         self.capacity = int(capacity)
         self.buf = np.zeros(self.capacity * _FIELDS, dtype=np.int64)
         self._m = memoryview(self.buf)

@@ -14,7 +14,7 @@ tick (once, however many of its ticks the gap held), in table order with the tas
 own grid again after that.
 
 Hot path: no logging, no printing, no new containers. Problems go to `events` (an
-`EventRing`) through per-kind `WarnThrottle`s; `events.drain()` plus `format_event()` turn
+`WarningRing`) through per-kind `WarnThrottle`s; `events.drain()` plus `format_event()` turn
 them into log lines off the hot path. A task that raises is counted as a fault and the
 cycle goes on (`reraise=True` re-raises instead, for development); the last exception of
 each task is kept in `last_fault`.
@@ -26,7 +26,7 @@ from operator import index as _as_int
 from typing import Callable
 
 from fcs.runtime.executive import events as ev
-from fcs.runtime.executive.events import Event, EventRing, WarnThrottle
+from fcs.runtime.executive.events import Event, WarningRing, WarnThrottle
 from fcs.runtime.executive.perf import C_CYCLE_OVERRUNS, C_CYCLES_RUN, C_LAST_START_NS, C_LAST_TICK, PerfCounters
 from fcs.runtime.executive.schedule import ScheduleError, TaskSpec, validate_schedule
 
@@ -70,7 +70,7 @@ class Executive:
         self.ticker = ticker
         self.reraise = bool(reraise)
         self.perf = PerfCounters(tasks, self.schedule, max_seconds)
-        self.events = EventRing(event_capacity)
+        self.events = WarningRing(event_capacity)
         silence = self.base_rate_hz  # a persistent problem: one event per second
         # One throttle per kind of problem, each its own attribute for the hot path.
         self._throttles = tuple(WarnThrottle(warn_penalty, 100 * warn_penalty, silence)

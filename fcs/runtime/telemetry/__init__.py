@@ -21,7 +21,7 @@ from importlib import import_module
 _WHERE = {
     "blueprint": ("DEFAULT_PANELS", "PanelSpec", "build_blueprint", "dashboard_panels"),
     "events": ("EV_FAILSAFE", "EV_INFO", "EV_LINK_DOWN", "EV_LINK_UP", "EV_MODE_CHANGE",
-               "EV_OVERRUN", "EV_REJECT", "EV_SCENARIO_STEP", "EV_SENSOR_LOSS", "EventRing",
+               "EV_OVERRUN", "EV_REJECT", "EV_SCENARIO_STEP", "EV_SENSOR_LOSS", "EventLogRing",
                "EventTable", "default_event_table"),
     "recorder": ("TelemetryRecorder",),
     "ring": ("Decimator", "TelemetryRing"),
@@ -48,7 +48,7 @@ def __dir__() -> list[str]:
 
 __all__ = [
     "Channel", "TelemetrySchema", "SchemaError", "DROPPED_ROWS_PATH", "DROPPED_EVENTS_PATH",
-    "EVENTS_PATH", "TelemetryRing", "Decimator", "EventRing", "EventTable",
+    "EVENTS_PATH", "TelemetryRing", "Decimator", "EventLogRing", "EventTable",
     "default_event_table", "EV_MODE_CHANGE", "EV_OVERRUN", "EV_REJECT", "EV_FAILSAFE",
     "EV_SCENARIO_STEP", "EV_SENSOR_LOSS", "EV_LINK_UP", "EV_LINK_DOWN", "EV_INFO",
     "TelemetryRecorder", "SinkConfig", "TelemetrySinkError", "add_sink_arguments",

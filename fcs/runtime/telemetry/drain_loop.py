@@ -26,7 +26,7 @@ from fcs.runtime.telemetry import shm_segment as S
 from fcs.runtime.telemetry.blueprint import build_blueprint
 from fcs.runtime.telemetry.drain_protocol import STDIN_FD, DrainConfig, StatusWriter
 from fcs.runtime.telemetry.drainer import RerunDrainer
-from fcs.runtime.telemetry.events import EventRing
+from fcs.runtime.telemetry.events import EventLogRing
 from fcs.runtime.telemetry.ring import TelemetryRing
 from fcs.runtime.telemetry.sink import OpenedSinks, TelemetrySinkError, open_sinks
 
@@ -86,7 +86,7 @@ def run(cfg: DrainConfig, status: StatusWriter, term: dict, scheduling: str) -> 
         return EXIT_BAD_INPUT
     lay = cfg.layout
     rows = TelemetryRing(lay.n_channels, lay.row_capacity, storage=seg.rows)
-    events = [EventRing(lay.event_capacity, storage) for storage in seg.events]
+    events = [EventLogRing(lay.event_capacity, storage) for storage in seg.events]
     rec = None
     try:
         try:
@@ -175,7 +175,7 @@ def _send_rest(header, drainer: RerunDrainer) -> bool:
     return requested
 
 
-def _detach(seg: S.TelemetrySegment, rows: TelemetryRing, events: list[EventRing]) -> None:
+def _detach(seg: S.TelemetrySegment, rows: TelemetryRing, events: list[EventLogRing]) -> None:
     """Move the rings onto private storage, then unmap the block."""
     rows.detach(copy=False)
     for ring in events:

@@ -16,7 +16,7 @@ import numpy as np
 import rerun as rr
 
 from fcs.runtime.telemetry.columns import ScalarBlockBuilder
-from fcs.runtime.telemetry.events import EventRing, EventTable
+from fcs.runtime.telemetry.events import EventLogRing, EventTable
 from fcs.runtime.telemetry.ring import TelemetryRing
 from fcs.runtime.telemetry.schema import (DROPPED_EVENTS_PATH, DROPPED_ROWS_PATH, EVENTS_PATH,
                                   TelemetrySchema)
@@ -50,7 +50,7 @@ class _EventBlock:
         self.t_sim_ns = np.zeros(capacity, dtype=np.int64)
         self.t_wall_ns = np.zeros(capacity, dtype=np.int64)
 
-    def fill(self, ring: EventRing) -> int:
+    def fill(self, ring: EventLogRing) -> int:
         return ring.drain(self.code, self.value, self.t_sim_ns, self.t_wall_ns)
 
 
@@ -58,7 +58,7 @@ class RerunDrainer:
     """Consumer side of one recorder's rings, sending to `rec` (see module docstring)."""
 
     def __init__(self, rec: rr.RecordingStream, schema: TelemetrySchema, event_table: EventTable,
-                 rows: TelemetryRing, events: list[EventRing],
+                 rows: TelemetryRing, events: list[EventLogRing],
                  report: Callable[[str], None]) -> None:
         self._rec = rec
         self.schema = schema

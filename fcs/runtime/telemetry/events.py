@@ -1,7 +1,7 @@
 """Event log: the hot path pushes (code, value) pairs; the drain process turns them into text.
 
 Events become rerun `TextLog` rows at `/events` with a level. The hot path never formats a
-string: `EventRing.push(code, value, t_sim_ns, t_wall_ns)` stores four numbers into
+string: `EventLogRing.push(code, value, t_sim_ns, t_wall_ns)` stores four numbers into
 preallocated arrays, process-local or in shared memory (same single-producer/single-consumer
 ordering argument and per-entry stamp as `fcs.runtime.telemetry.ring`; full ring -> dropped and
 counted). Throttling (e.g. of overruns) is the caller's job.
@@ -105,8 +105,9 @@ def default_event_table() -> EventTable:
     })
 
 
-class EventRing(SpscRing):
-    """SPSC ring of (code, value, t_sim_ns, t_wall_ns); push never blocks or allocates.
+class EventLogRing(SpscRing):
+    """The event log's entries on their way to /events: SPSC ring of (code, value, t_sim_ns, t_wall_ns);
+    push never blocks or allocates.
 
     Same storage rules as `fcs.runtime.telemetry.ring.TelemetryRing` (control words, per-event stamp,
     process-local or shared-memory storage, `bind` to move it; the index state is `SpscRing`'s).

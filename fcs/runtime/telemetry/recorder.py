@@ -40,7 +40,7 @@ import time
 from fcs.runtime.telemetry import shm_segment as S
 from fcs.runtime.telemetry.drain_protocol import DrainConfig, encode_config
 from fcs.runtime.telemetry.drain_supervisor import DrainSupervisor, ReadyInfo
-from fcs.runtime.telemetry.events import EventRing, EventTable, default_event_table
+from fcs.runtime.telemetry.events import EventLogRing, EventTable, default_event_table
 from fcs.runtime.telemetry.ring import Decimator, TelemetryRing
 from fcs.runtime.telemetry.schema import TelemetrySchema
 from fcs.runtime.telemetry.sink import SinkConfig, check_rrd_target
@@ -99,8 +99,8 @@ class TelemetryRecorder:
 
         self._decimator = Decimator(telemetry_rate_hz)
         self._ring = TelemetryRing(len(schema), ring_capacity)   # process-local until start()
-        self._events = EventRing(event_capacity)
-        self._event_rings: tuple[EventRing, ...] = (self._events,)  # one per producer thread
+        self._events = EventLogRing(event_capacity)
+        self._event_rings: tuple[EventLogRing, ...] = (self._events,)  # one per producer thread
 
         self._enabled = False          # read by the hot path
         self._started = False
@@ -275,7 +275,7 @@ class TelemetryRecorder:
             return False
         return self._events.push(code, value, t_sim_ns, t_wall_ns)
 
-    def new_event_source(self) -> EventRing:
+    def new_event_source(self) -> EventLogRing:
         """An extra event ring for ANOTHER producer thread (each ring has one producer).
 
         The control thread uses `push_event`; e.g. a link receive thread takes its own source
@@ -286,7 +286,7 @@ class TelemetryRecorder:
         if k >= self.max_event_sources:
             raise RuntimeError(f"at most {self.max_event_sources} event sources per recorder "
                                "(TelemetryRecorder.max_event_sources)")
-        ring = EventRing(self._events.capacity)
+        ring = EventLogRing(self._events.capacity)
         if self._segment is not None:
             ring.bind(self._segment.events[k])
         self._event_rings = self._event_rings + (ring,)

@@ -1,6 +1,6 @@
 """Where a ring's slots and index words live: private arrays, or views into shared memory.
 
-A ring (`TelemetryRing`, `EventRing`) does not own its memory; it is bound to a storage
+A ring (`TelemetryRing`, `EventLogRing`) does not own its memory; it is bound to a storage
 object holding numpy arrays for the slots and a small block of int64 control words:
 
   ctl[C_HEAD]     rows published by the producer (monotonic, never wraps in practice: 2**63)

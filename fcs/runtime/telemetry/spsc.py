@@ -1,6 +1,6 @@
 """What both telemetry rings share: the index words, the producer's shadows, the stamp guard.
 
-`TelemetryRing` (rows) and `EventRing` (events) differ only in their slots. The rest is this
+`TelemetryRing` (rows) and `EventLogRing` (events) differ only in their slots. The rest is this
 base: the control words of their storage (`ring_storage`: HEAD, DROPPED, REJECTED written by
 the producer, TAIL by the consumer), the producer's Python-int shadows of HEAD and of the
 last TAIL it saw, and the consumer's per-slot stamp check. The memory-ordering argument is in

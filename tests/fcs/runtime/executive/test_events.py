@@ -1,9 +1,9 @@
 """Event ring (bounded, counted drops, FIFO) and the warning throttle."""
-from fcs.runtime.executive.events import EV_SLIP, EV_TASK_OVERRUN, EventRing, WarnThrottle
+from fcs.runtime.executive.events import EV_SLIP, EV_TASK_OVERRUN, WarningRing, WarnThrottle
 
 
 def test_ring_fifo_drain_and_drop_count():
-    r = EventRing(capacity=3)
+    r = WarningRing(capacity=3)
     for k in range(5):
         r.push(EV_TASK_OVERRUN, k, 0, 100 + k, 50, 0)
     assert r.dropped == 2 and r.pushed == 3 and len(r) == 3

@@ -228,11 +228,11 @@ def test_a_row_with_a_wrong_stamp_waits_one_drain_then_is_skipped_and_counted():
 
 
 def test_event_stamp_guard_and_shared_event_ring():
-    from fcs.runtime.telemetry.events import EventRing
+    from fcs.runtime.telemetry.events import EventLogRing
 
     made, attached = _segments(ecap=4)
-    producer = EventRing(4, made.events[0])
-    consumer = EventRing(4, attached.events[0])
+    producer = EventLogRing(4, made.events[0])
+    consumer = EventLogRing(4, attached.events[0])
     out = [np.zeros(4, np.int32), np.zeros(4), np.zeros(4, np.int64), np.zeros(4, np.int64)]
     for i in range(3):
         assert producer.push(7 + i, 0.5 * i, i, i)

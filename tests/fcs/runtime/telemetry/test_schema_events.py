@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from fcs.runtime.telemetry.events import (EV_MODE_CHANGE, EV_OVERRUN, EventRing, EventTable,
+from fcs.runtime.telemetry.events import (EV_MODE_CHANGE, EV_OVERRUN, EventLogRing, EventTable,
                                   default_event_table)
 from fcs.runtime.telemetry.schema import (DROPPED_ROWS_PATH, Channel, SchemaError, TelemetrySchema)
 
@@ -81,7 +81,7 @@ def test_register_extends_and_guards_the_table():
 
 
 def test_event_ring_fifo_drop_and_reject():
-    ring = EventRing(capacity=4)
+    ring = EventLogRing(capacity=4)
     for i in range(6):
         ring.push(i + 1, i * 0.5, i * 1000, i)
     assert ring.dropped == 2 and ring.pending() == 4

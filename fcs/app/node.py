@@ -30,11 +30,12 @@ from __future__ import annotations
 
 from fcs.app.recorder import FcsRecorder
 from fcs.app.watchdog import CycleWatchdog
-from fcs.icd.flood import FLOOD_END, FLOOD_ONGOING, FLOOD_START
+from fcs.icd.link_events import tell_flood
 from fcs.law.flight_computer import make_flight_computer
 from fcs.law.input_check import REASONS
 from fcs.law.mission import Mission
 from fcs.law.signals import SignalView
+from fcs.runtime.event_ids import FCS_LINK, FCS_NODE
 from fcs.runtime.executive import events as exec_events
 from fcs.runtime.executive.executive import Executive
 from fcs.runtime.executive.perf import C_LATE_SAMPLES
@@ -58,16 +59,15 @@ FCS_TASKS = (
 )
 LINK_TASK_RATE_HZ = 10.0
 
-# Events of the node (rendered by fcs.app.telemetry's table); value in the comment.
-EV_SAFE_MODE_ON = 10      # sensor silence when entered [ms]
-EV_SAFE_MODE_OFF = 11     # step at which samples came back
-EV_TASK_OVERRUN = 12      # compute [us] (already throttled by the executive)
-EV_SLIP = 13              # ticks skipped
-EV_ESTIMATOR_RESET = 16   # resets so far (the UKF's covariance went bad; re-initialised)
-EV_STALL = 17             # this process did not run for [ms] (a cycle started that late)
-EV_STALE_SAMPLE = 18      # age of a sample too old to act on [ms]
-EV_FLOOD = 19             # unwanted datagrams per second at the fcs's port (fcs.icd.flood)
-EV_FLOOD_END = 20
+# Events of the node, in its block (rendered by fcs.app.telemetry's table); value in the comment. The
+# executive's overruns and slips go on to telemetry with its own codes (already throttled by it), the
+# link's flood watch with the link's (fcs.icd.link_events).
+EV_SAFE_MODE_ON = FCS_NODE.code(0)      # sensor silence when entered [ms]
+EV_SAFE_MODE_OFF = FCS_NODE.code(1)     # step at which samples came back
+EV_ESTIMATOR_RESET = FCS_NODE.code(2)   # resets so far (the UKF's covariance went bad; re-initialised)
+EV_STALL = FCS_NODE.code(3)             # this process did not run for [ms] (a cycle started that late)
+EV_STALE_SAMPLE = FCS_NODE.code(4)      # age of a sample too old to act on [ms]
+TO_TELEMETRY = (exec_events.EV_TASK_OVERRUN, exec_events.EV_SLIP)   # executive events passed on
 
 
 class FcsStatus:
@@ -274,24 +274,13 @@ class FcsNode:
         self.link.report(now_ns)
 
     def _link_watch(self, tick: int, now_ns: int) -> None:
-        self._flood_verdict(self.link.watch())
+        tell_flood(self.link.watch(), self.link.flood, FCS_LINK, self._events.event, self.log, "the fcs's port")
 
     def _exec_events(self, tick: int, now_ns: int) -> None:
         for e in self.exec.events.drain():
             self.log(self.exec.format_event(e))
-            if e.code == exec_events.EV_TASK_OVERRUN:
-                self._events.event(EV_TASK_OVERRUN, e.value)
-            elif e.code == exec_events.EV_SLIP:
-                self._events.event(EV_SLIP, e.value)
-
-    def _flood_verdict(self, verdict) -> None:
-        """The flood watch's verdict (fcs.icd.flood) -> event and log line (1 Hz, throttled there)."""
-        if verdict == FLOOD_START or verdict == FLOOD_ONGOING:
-            self._events.event(EV_FLOOD, self.link.flood.unwanted_hz)
-            self.log(f"flood at the fcs's port: {self.link.flood.describe()}")
-        elif verdict == FLOOD_END:
-            self._events.event(EV_FLOOD_END, self.link.flood.peak_hz)
-            self.log(f"flood at the fcs's port over (peak {self.link.flood.peak_hz:.0f}/s)")
+            if e.code in TO_TELEMETRY:
+                self._events.event(e.code, e.value)
 
     def _checkpoint(self, tick: int, now_ns: int) -> None:
         """Adaptive state to the writer thread (1 Hz; allocates a few kB, off the 1 kHz path)."""

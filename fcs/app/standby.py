@@ -31,15 +31,16 @@ from fcs.app.recorder import FCS_KEYS
 from fcs.icd.codec import LANE_STATUS_NO_SYNC
 from fcs.icd.mavlink_frame import PAYLOAD_OFFSET
 from fcs.law.records import PLANT_LANE_B_ACTIVE, SensorSample
+from fcs.runtime.event_ids import FCS_LANE
 
 NO_SYNC = LANE_STATUS_NO_SYNC
 RING_STEPS = 64              # samples kept for the replay after a sync (a snapshot arrives 1-3 steps late)
 STATUS_RATE_HZ = 50
 XCH_RATE_HZ = 10
 
-# Events of a lane (rendered by fcs.app.telemetry's table); value: the step.
-EV_LANE_ACTIVE = 21
-EV_LANE_STANDBY = 22
+# Events of a lane, in its block (rendered by fcs.app.telemetry's table); value: the step.
+EV_LANE_ACTIVE = FCS_LANE.code(0)
+EV_LANE_STANDBY = FCS_LANE.code(1)
 _DEG = 57.29577951308232
 
 

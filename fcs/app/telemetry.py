@@ -15,36 +15,38 @@ import numpy as np
 from fcs.app import node as N
 from fcs.app import standby as SB
 from fcs.icd import telemetry as T
+from fcs.icd.link_events import RejectReporter, process_event_table
 from fcs.law.signals import FcsSignals
-from fcs.runtime.telemetry.events import EventTable, default_event_table
+from fcs.runtime.event_ids import FCS_LINK, FCS_SCENARIO
+from fcs.runtime.executive.events import EV_SLIP, EV_TASK_OVERRUN
+from fcs.runtime.telemetry.events import EventTable
 from fcs.runtime.telemetry.recorder import TelemetryRecorder
 
-EV_ALT_STEP = 14          # value: altitude command step [ft]
-EV_SPEED_STEP = 15        # value: speed command step [ft/s]
-EV_FCS_REJECT_BASE = 40   # + reason code; value: new rejects of that reason since the last report
+EV_ALT_STEP = FCS_SCENARIO.code(0)     # value: altitude command step [ft]
+EV_SPEED_STEP = FCS_SCENARIO.code(1)   # value: speed command step [ft/s]
+
+# What each code of the fcs means: (code, level, format); the link's are fcs.icd.link_events'.
+FCS_EVENTS = (
+    (N.EV_SAFE_MODE_ON, "ERROR", "fcs: safe mode ON: no valid sensor sample for {value:.1f} ms "
+                                 "(commands held, adaptation and integrators frozen)"),
+    (N.EV_SAFE_MODE_OFF, "INFO", "fcs: safe mode off at step {ivalue}: observer re-seeded"),
+    (EV_TASK_OVERRUN, "WARN", "fcs: control task overran its budget: {value:.0f} us"),
+    (EV_SLIP, "WARN", "fcs: cycle slip, {ivalue} ticks skipped"),
+    (N.EV_STALL, "ERROR", "fcs: stalled for {value:.0f} ms (a cycle started that late): safe mode, "
+                          "nothing computed from the old state is sent"),
+    (N.EV_STALE_SAMPLE, "ERROR", "fcs: sensor sample {value:.0f} ms old for its tick: not used, safe mode"),
+    (EV_ALT_STEP, "INFO", "scenario: altitude command step {value:+.0f} ft"),
+    (EV_SPEED_STEP, "INFO", "scenario: speed command step {value:+.0f} ft/s"),
+    (N.EV_ESTIMATOR_RESET, "ERROR", "fcs: estimator covariance non-finite or not positive definite: "
+                                    "re-initialised from the measurements (reset {ivalue})"),
+    (SB.EV_LANE_ACTIVE, "WARN", "fcs: this lane is now the active one (plant's sample {ivalue})"),
+    (SB.EV_LANE_STANDBY, "WARN", "fcs: this lane is now the standby, its commands withheld (sample {ivalue})"),
+)
 
 
 def fcs_event_table() -> EventTable:
-    t = default_event_table()
-    t.register(N.EV_SAFE_MODE_ON, "ERROR", "fcs: safe mode ON: no valid sensor sample for {value:.1f} ms "
-                                           "(commands held, adaptation and integrators frozen)")
-    t.register(N.EV_SAFE_MODE_OFF, "INFO", "fcs: safe mode off at step {ivalue}: observer re-seeded")
-    t.register(N.EV_TASK_OVERRUN, "WARN", "fcs: control task overran its budget: {value:.0f} us")
-    t.register(N.EV_SLIP, "WARN", "fcs: cycle slip, {ivalue} ticks skipped")
-    t.register(N.EV_STALL, "ERROR", "fcs: stalled for {value:.0f} ms (a cycle started that late): safe mode, "
-                                    "nothing computed from the old state is sent")
-    t.register(N.EV_STALE_SAMPLE, "ERROR", "fcs: sensor sample {value:.0f} ms old for its tick: not used, safe mode")
-    t.register(N.EV_FLOOD, "WARN", "fcs: flood at its port, {value:.0f} unwanted datagrams/s (dropped by the kernel "
-                                   "or read within the budget)")
-    t.register(N.EV_FLOOD_END, "INFO", "fcs: flood at its port over (peak {value:.0f}/s)")
-    t.register(EV_ALT_STEP, "INFO", "scenario: altitude command step {value:+.0f} ft")
-    t.register(EV_SPEED_STEP, "INFO", "scenario: speed command step {value:+.0f} ft/s")
-    t.register(N.EV_ESTIMATOR_RESET, "ERROR", "fcs: estimator covariance non-finite or not positive definite: "
-                                              "re-initialised from the measurements (reset {ivalue})")
-    t.register(SB.EV_LANE_ACTIVE, "WARN", "fcs: this lane is now the active one (plant's sample {ivalue})")
-    t.register(SB.EV_LANE_STANDBY, "WARN", "fcs: this lane is now the standby, its commands withheld (sample {ivalue})")
-    T.register_reject_events(t, EV_FCS_REJECT_BASE, "fcs")
-    return t
+    """The fcs process's table: the defaults, the node's, its lane's, the scenario's and its link's events."""
+    return process_event_table(FCS_EVENTS, FCS_LINK, "fcs")
 
 
 def network_names(fc) -> tuple[str, ...]:
@@ -78,7 +80,7 @@ class FcsTelemetry:
         self._v_st = self.row[n_sig + n_net:n_sig + n_net + n_st]
         self._v_rej = self.row[n_sig + n_net + n_st:]
         self._i_net = n_sig
-        self._rejects = T.RejectReporter(node.link.counts, EV_FCS_REJECT_BASE, self.event)
+        self._rejects = RejectReporter(node.link.counts, FCS_LINK, self.event)
         steps = [(t, EV_ALT_STEP, dh) for t, dh in node.m.schedule.altitude_steps]
         steps += [(t, EV_SPEED_STEP, dV) for t, dV in node.m.schedule.speed_steps]
         self._steps = sorted(steps)

@@ -15,6 +15,7 @@
   endpoint          UdpEndpoint (non-blocking UDP, one preallocated receive buffer)
   socket_filter     attach_peer_only() (kernel BPF filter: only the peer's datagrams are queued)
   flood             FloodMonitor (per-source rates of unwanted datagrams, throttled warning)
+  link_events       a link end's events: register_link_events(), tell_flood(), RejectReporter
   clock_sync        ClockSync (the peer's clock offset and drift from the link's own traffic)
   standard          heartbeat(), timesync_request(), timesync_reply() (standard MAVLink messages)
   parameters        PARAMS (the flight computer's read-only parameters, sent as PARAM_VALUE)

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 from fcs.icd import reasons as R
 from fcs.runtime.telemetry.panels import PanelSpec
-from fcs.runtime.telemetry.events import EventTable
 from fcs.runtime.telemetry.schema import DROPPED_EVENTS_PATH, DROPPED_ROWS_PATH, TelemetrySchema
 
 DEG = 57.29577951308232
@@ -98,29 +97,6 @@ def observer_error_schema() -> TelemetrySchema:
         ("/observer_error/gamma_deg", "gamma truth - estimate", _PURPLE, "deg"),
         ("/observer_error/alpha_deg", "alpha truth - estimate", _ORANGE, "deg"),
     ])
-
-
-def register_reject_events(table: EventTable, base: int, side: str) -> None:
-    """One WARN event code per reject reason (base + reason code): '<side> link: N datagrams rejected (reason)'."""
-    for code, name in enumerate(R.REASON_NAMES):
-        if code >= R.FIRST_REJECT:
-            table.register(base + code, "WARN", f"{side} link: {{ivalue}} datagrams rejected ({name})")
-
-
-class RejectReporter:
-    """Turns growing reject counters (by reason) into events, at the caller's rate (off the 1 kHz path)."""
-
-    def __init__(self, counts, base: int, event) -> None:
-        self.counts, self.base, self.event = counts, base, event
-        self.seen = [0] * R.N_REASONS
-
-    def report(self) -> None:
-        counts, seen = self.counts, self.seen
-        for code in range(R.FIRST_REJECT, R.N_REASONS):
-            n = int(counts[code])
-            if n != seen[code]:
-                self.event(self.base + code, n - seen[code])
-                seen[code] = n
 
 
 # The run's dashboard: which panels exist and which entities each one shows (exact paths or prefixes).

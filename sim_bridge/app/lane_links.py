@@ -29,14 +29,15 @@ from fcs.icd.codec import FCS_COMPONENT_ID, STANDBY_SYSTEM_ID, CommandReceiver
 from fcs.icd.mavlink_frame import MAGIC_V2, PAYLOAD_OFFSET
 from fcs.icd.standard import CUSTOM_MODE_SAFE, timesync_reply
 from fcs.law.records import PLANT_LANE_B_ACTIVE, ActuatorCommand
+from fcs.runtime.event_ids import PLANT_LANES
 from fcs.runtime.executive.clock import monotonic_ns
 from sim_bridge.app.fcs_link import FcsLink
 from sim_bridge.app.lanes import LANE_NAMES, LaneArbiter
 
-# Events (rendered by sim_bridge.app.telemetry's table); value in the comment.
-EV_LANE_TO_A = 67          # silence of lane B when deposed [ms]
-EV_LANE_TO_B = 68          # silence of lane A when deposed [ms]
-EV_LANE_REFUSED = 69       # lane (0 A, 1 B) whose command was refused: it is not the active lane
+# Events, in the plant lanes' block (rendered by sim_bridge.app.telemetry's table); value in the comment.
+EV_LANE_TO_A = PLANT_LANES.code(0)      # silence of lane B when deposed [ms]
+EV_LANE_TO_B = PLANT_LANES.code(1)      # silence of lane A when deposed [ms]
+EV_LANE_REFUSED = PLANT_LANES.code(2)   # lane (0 A, 1 B) whose command was refused: it is not the active lane
 _STATUS = struct.Struct("<IIIIBB")
 
 

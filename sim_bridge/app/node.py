@@ -19,9 +19,10 @@ command for the last sample. The task table (checked at start-up):
 """
 from __future__ import annotations
 
-from fcs.icd.flood import FLOOD_END, FLOOD_ONGOING, FLOOD_START
+from fcs.icd.link_events import tell_flood
 from fcs.icd.standard import heartbeat
 from fcs.law.records import SensorSample
+from fcs.runtime.event_ids import PLANT_LINK, PLANT_NODE
 from fcs.runtime.executive.executive import Executive
 from fcs.runtime.executive.schedule import LOOP_RATE, TaskRow, task_table
 from sim_bridge.app.command_history import CommandHistory
@@ -41,14 +42,13 @@ PLANT_TASKS = (      # the vehicle first on every tick: sample k leaves as soon 
     TaskRow("housekeeping", 1, 3, 300.0, needs="link"),
 )
 
-# Events of the node (rendered by sim_bridge.app.telemetry's table); value in the comment.
-EV_FAILSAFE_HOLD = 60     # command silence [ms]
-EV_FAILSAFE_TRIM = 61
-EV_FAILSAFE_CLEAR = 62
-EV_FCS_CONNECTED = 63
-EV_DIVERGED = 64          # time [s]
-EV_FLOOD = 65             # unwanted datagrams per second at the plant's port (fcs.icd.flood)
-EV_FLOOD_END = 66
+# Events of the node, in its block (rendered by sim_bridge.app.telemetry's table); value in the comment.
+# The link's flood watch tells with the link's codes (fcs.icd.link_events).
+EV_FAILSAFE_HOLD = PLANT_NODE.code(0)    # command silence [ms]
+EV_FAILSAFE_TRIM = PLANT_NODE.code(1)
+EV_FAILSAFE_CLEAR = PLANT_NODE.code(2)
+EV_FCS_CONNECTED = PLANT_NODE.code(3)
+EV_DIVERGED = PLANT_NODE.code(4)         # time [s]
 DEG = 57.29577951308232
 
 
@@ -244,17 +244,9 @@ class PlantNode:
     def _housekeeping(self, tick: int, now_ns: int) -> None:
         critical = self.failsafe is not None and self.failsafe.state != 0
         self.link.send_message(heartbeat(self.link.d, critical=critical))
-        self._flood_verdict(self.link.housekeeping())
+        tell_flood(self.link.housekeeping(), self.link.flood, PLANT_LINK, self._events.event, self.log,
+                   "the plant's port")
         self._events.report_rejects()
-
-    def _flood_verdict(self, verdict: int) -> None:
-        """The flood watch's verdict (fcs.icd.flood) -> event and log line (1 Hz, throttled there)."""
-        if verdict == FLOOD_START or verdict == FLOOD_ONGOING:
-            self._events.event(EV_FLOOD, self.link.flood.unwanted_hz)
-            self.log(f"flood at the plant's port: {self.link.flood.describe()}")
-        elif verdict == FLOOD_END:
-            self._events.event(EV_FLOOD_END, self.link.flood.peak_hz)
-            self.log(f"flood at the plant's port over (peak {self.link.flood.peak_hz:.0f}/s)")
 
     def finish(self, flags: int) -> None:
         """Tell the flight computer the run is over (a few times: it may be lost)."""

@@ -13,29 +13,29 @@ import time
 import numpy as np
 
 from fcs.icd import telemetry as T
-from fcs.runtime.telemetry.events import default_event_table
+from fcs.icd.link_events import RejectReporter, process_event_table
+from fcs.runtime.event_ids import PLANT_LINK
+from fcs.runtime.telemetry.events import EventTable
 from fcs.runtime.telemetry.recorder import TelemetryRecorder
 from sim_bridge.app import lane_links as L
 from sim_bridge.app import node as N
 
-EV_PLANT_REJECT_BASE = 70  # + reason code; value: new rejects
+# What each code of the plant means: (code, level, format); the link's are fcs.icd.link_events'.
+PLANT_EVENTS = (
+    (N.EV_FAILSAFE_HOLD, "ERROR", "plant failsafe: no valid command for {value:.1f} ms, holding the last one"),
+    (N.EV_FAILSAFE_TRIM, "ERROR", "plant failsafe: commanding trim throttle and trim elevator"),
+    (N.EV_FAILSAFE_CLEAR, "INFO", "plant failsafe cleared: valid commands again"),
+    (N.EV_FCS_CONNECTED, "INFO", "plant: flight computer connected"),
+    (N.EV_DIVERGED, "ERROR", "plant: vehicle left the envelope at t = {value:.3f} s"),
+    (L.EV_LANE_TO_A, "ERROR", "plant: lane switch-over to lane A: lane B silent for {value:.1f} ms"),
+    (L.EV_LANE_TO_B, "ERROR", "plant: lane switch-over to lane B (standby): lane A silent for {value:.1f} ms"),
+    (L.EV_LANE_REFUSED, "WARN", "plant: a command of lane {ivalue} (0 A, 1 B) refused: not the active lane"),
+)
 
 
-def plant_event_table():
-    t = default_event_table()
-    t.register(N.EV_FAILSAFE_HOLD, "ERROR", "plant failsafe: no valid command for {value:.1f} ms, holding the last one")
-    t.register(N.EV_FAILSAFE_TRIM, "ERROR", "plant failsafe: commanding trim throttle and trim elevator")
-    t.register(N.EV_FAILSAFE_CLEAR, "INFO", "plant failsafe cleared: valid commands again")
-    t.register(N.EV_FCS_CONNECTED, "INFO", "plant: flight computer connected")
-    t.register(N.EV_DIVERGED, "ERROR", "plant: vehicle left the envelope at t = {value:.3f} s")
-    t.register(L.EV_LANE_TO_A, "ERROR", "plant: lane switch-over to lane A: lane B silent for {value:.1f} ms")
-    t.register(L.EV_LANE_TO_B, "ERROR", "plant: lane switch-over to lane B (standby): lane A silent for {value:.1f} ms")
-    t.register(L.EV_LANE_REFUSED, "WARN", "plant: a command of lane {ivalue} (0 A, 1 B) refused: not the active lane")
-    t.register(N.EV_FLOOD, "WARN", "plant: flood at its port, {value:.0f} unwanted datagrams/s (dropped by the "
-                                   "kernel or read within the budget)")
-    t.register(N.EV_FLOOD_END, "INFO", "plant: flood at its port over (peak {value:.0f}/s)")
-    T.register_reject_events(t, EV_PLANT_REJECT_BASE, "plant")
-    return t
+def plant_event_table() -> EventTable:
+    """The plant process's table: the defaults, the node's, its lanes' and its link's events."""
+    return process_event_table(PLANT_EVENTS, PLANT_LINK, "plant")
 
 
 class PlantTelemetry:
@@ -50,7 +50,7 @@ class PlantTelemetry:
         self._status = operator.attrgetter(*(c[4] for c in T.PLANT_STATUS_CHANNELS))
         n_st = len(T.PLANT_STATUS_CHANNELS)
         self._v_st, self._v_rej = self.row[:n_st], self.row[n_st:]
-        self._rejects = T.RejectReporter(node.link.counts, EV_PLANT_REJECT_BASE, self.event)
+        self._rejects = RejectReporter(node.link.counts, PLANT_LINK, self.event)
 
     def start(self) -> None:
         self._status(self.node.status)   # a missing status field fails here, at start-up, not in the loop

@@ -2,7 +2,9 @@
 <!-- Hypersonic-vehicle HIL testbed dialect: flight computer (fcs) <-> plant simulator (sim_bridge).
      Message ids 51900-51904 collide with nothing in pymavlink's all.xml (tests/fcs/icd/test_dialect.py).
      Every float is float32 (altitude float64) in SI units (m, m/s, rad, rad/s); the flight computer converts to the
-     paper's units in fcs/icd/wire_units.py. Never hand-edit generated code: edit this file. -->
+     paper's units in fcs/icd/wire_units.py. Never hand-edit generated code: edit this file.
+     No message here carries an event code: events leave a process as text (STATUSTEXT of the ground-station
+     port, TextLog rows of the .rrd). The codes, one block per component, are in fcs/runtime/event_ids.py. -->
 <mavlink>
   <include>common.xml</include>
   <messages>

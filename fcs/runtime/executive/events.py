@@ -18,12 +18,14 @@ from typing import NamedTuple
 
 import numpy as np
 
-# Event codes (stable integers: they go into telemetry).
-EV_TASK_OVERRUN = 1    # task_id ran value_us > its budget limit_us
-EV_CYCLE_OVERRUN = 2   # whole cycle took value_us > base period limit_us
-EV_SLIP = 3            # value = ticks skipped before this tick (limit unused)
-EV_TASK_FAULT = 4      # task_id raised; value = faults so far for that task
-EV_TICK_REJECTED = 5   # tick <= last tick run (value = last tick run)
+from fcs.runtime.event_ids import EXECUTIVE
+
+# Event codes, in the executive's block (fcs.runtime.event_ids); a node may pass them on to telemetry.
+EV_TASK_OVERRUN = EXECUTIVE.code(0)    # task_id ran value_us > its budget limit_us
+EV_CYCLE_OVERRUN = EXECUTIVE.code(1)   # whole cycle took value_us > base period limit_us
+EV_SLIP = EXECUTIVE.code(2)            # value = ticks skipped before this tick (limit unused)
+EV_TASK_FAULT = EXECUTIVE.code(3)      # task_id raised; value = faults so far for that task
+EV_TICK_REJECTED = EXECUTIVE.code(4)   # tick <= last tick run (value = last tick run)
 
 EVENT_NAMES = {
     EV_TASK_OVERRUN: "task_overrun",

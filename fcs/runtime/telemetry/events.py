@@ -10,7 +10,8 @@ The table is sent to the drain process when the recorder starts (pickled): forma
 str templates or module-level functions (not lambdas, not functions of `__main__`), and codes
 registered after start() are not seen by the drain.
 
-`EventTable` maps a code to (level, format). The format is a `str.format` template that may use
+`EventTable` maps a code to (level, format); each component's codes lie in its own block
+(fcs.runtime.event_ids). The format is a `str.format` template that may use
 `{value}` (the float) and `{ivalue}` (the value rounded to int), or a callable value -> str.
 The lead extends the default table with `table.register(code, level, fmt)`.
 """
@@ -21,23 +22,23 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fcs.runtime.event_ids import TELEMETRY
 from fcs.runtime.telemetry.ring_storage import C_HEAD, C_TAIL, EventStorage, private_event_storage
 from fcs.runtime.telemetry.spsc import SpscRing
 
 # Levels understood by the rerun viewer's TextLog view.
 LEVELS = ("TRACE", "DEBUG", "INFO", "WARN", "ERROR", "CRITICAL")
 
-# Default event codes. They start at 100 so that codes 1..99 stay free for the caller, e.g.
-# to register the executive's own EV_* codes (fcs.runtime.executive.events, 1..5) unchanged.
-EV_MODE_CHANGE = 100    # value: new mode number
-EV_OVERRUN = 101        # value: compute time of the overrunning step [us]
-EV_REJECT = 102         # value: reject reason code
-EV_FAILSAFE = 103       # value: failsafe cause code
-EV_SCENARIO_STEP = 104  # value: scenario step index
-EV_SENSOR_LOSS = 105    # value: missing-sample count
-EV_LINK_UP = 106        # value: unused
-EV_LINK_DOWN = 107      # value: silence duration [ms]
-EV_INFO = 108           # value: free number, generic note
+# Default event codes, in the telemetry block (fcs.runtime.event_ids: every component has its own).
+EV_MODE_CHANGE = TELEMETRY.code(0)    # value: new mode number
+EV_OVERRUN = TELEMETRY.code(1)        # value: compute time of the overrunning step [us]
+EV_REJECT = TELEMETRY.code(2)         # value: reject reason code
+EV_FAILSAFE = TELEMETRY.code(3)       # value: failsafe cause code
+EV_SCENARIO_STEP = TELEMETRY.code(4)  # value: scenario step index
+EV_SENSOR_LOSS = TELEMETRY.code(5)    # value: missing-sample count
+EV_LINK_UP = TELEMETRY.code(6)        # value: unused
+EV_LINK_DOWN = TELEMETRY.code(7)      # value: silence duration [ms]
+EV_INFO = TELEMETRY.code(8)           # value: free number, generic note
 
 
 @dataclass(frozen=True)
@@ -73,6 +74,10 @@ class EventTable:
 
     def __contains__(self, code: object) -> bool:
         return code in self._specs
+
+    def codes(self) -> tuple[int, ...]:
+        """The registered codes, in ascending order."""
+        return tuple(sorted(self._specs))
 
     def render(self, code: int, value: float) -> tuple[str, str]:
         """Text and level of one event; never raises (bad codes/formats are counted)."""

@@ -163,7 +163,9 @@ def _judged(clean, baseline, flooded, side: str, kind: str) -> None:
         assert stall_ms < STALL_LIMIT_MS
 
 
-@pytest.mark.parametrize("side", ["plant", "fcs"])
+# make test floods the flight computer's port; the plant's port: its lockstep 2M flood (test_lockstep_attacks)
+# in make test, this real-time one in make acceptance (25 s of real time)
+@pytest.mark.parametrize("side", [pytest.param("plant", marks=pytest.mark.acceptance), "fcs"])
 def test_a_100k_per_s_flood_at_either_port_is_counted_datagram_by_datagram(tmp_path, side):
     _counted(_flooded(tmp_path, side, "100k/s", COUNTED_S), side, "100k/s")
 

@@ -85,6 +85,25 @@ def _pair(key, run_dir, before_fcs=lambda port: None, during=lambda port: None):
                 c.stop()
 
 
+def _rx_queue_bytes(port: int) -> int | None:
+    """Bytes waiting in the receive queue of the UDP socket bound to 127.0.0.1:port (/proc/net/udp), or None."""
+    local = f"0100007F:{port:04X}"
+    with open("/proc/net/udp") as fh:
+        for line in fh:
+            f = line.split()
+            if len(f) > 4 and f[1] == local:
+                return int(f[4].split(":")[1], 16)
+    return None
+
+
+def _wait_until_read(port: int, bound_s: float = 2.0) -> None:
+    """Wait (polling, bounded) until the plant has read every datagram queued at its port: an event, not a
+    guess at how fast it reads; after the bound the replay goes on (what the kernel then drops is counted)."""
+    deadline = time.monotonic() + bound_s
+    while _rx_queue_bytes(port) and time.monotonic() < deadline:
+        time.sleep(0.0005)
+
+
 def test_commands_captured_from_a_previous_run_with_the_same_key_are_all_refused(tmp_path):
     (tmp_path / "keys").mkdir(mode=0o700)
     key = generate_key_file(tmp_path / "keys" / "link.key")  # `hsv keygen`: one key for hand-started runs
@@ -100,8 +119,8 @@ def test_commands_captured_from_a_previous_run_with_the_same_key_are_all_refused
             for k, f in enumerate(captured):
                 s.sendto(f, ("127.0.0.1", port))
                 sent["n"] += 1
-                if k % 200 == 199:
-                    time.sleep(0.002)  # stay within the socket's buffer: every one is read and judged
+                if k % 100 == 99:
+                    _wait_until_read(port)  # paced by the plant's own reading: every one is read and judged
 
     # run 2: the replays come before the new flight computer speaks, and again while it flies
     assert _pair(key, tmp_path / "run2", before_fcs=replay, during=replay) == (0, 0)
@@ -111,8 +130,8 @@ def test_commands_captured_from_a_previous_run_with_the_same_key_are_all_refused
           f"kernel drops {plant['socket']['kernel_drops']}")
     assert plant["peer_changes"] == 0                        # never adopted the replaying socket
     assert rejects["accepted"] == 3000                       # its own flight computer's commands, one per step
-    # every replayed frame judged a replay or dropped by the kernel (a full queue when the plant is starved of
-    # CPU: the pacing above is a guess at its speed, so a margin: at least 3/4 of them judged)
+    # every replayed frame judged a replay or dropped by the kernel; the replay is paced by the plant's receive
+    # queue (not by a guess at its speed), so drops are rare: a margin, at least 3/4 of them judged
     drops = plant["socket"]["kernel_drops"]
     assert rejects["replay"] + drops == sent["n"] and drops <= 0.25 * sent["n"]
     assert_same_history(load_history(tmp_path / "run1" / "plant_history.npz"),

@@ -31,6 +31,7 @@ def test_sigkill_of_the_primary_at_20_s_the_standby_takes_over_without_a_transie
     assert summary(tmp_path, new)["exit_reason"] == "done"
 
 
+@pytest.mark.acceptance   # 40 s of real time; make test keeps the SIGKILL takeover and the lockstep kill
 def test_sigstop_of_the_primary_for_2_s_it_comes_back_as_the_standby(tmp_path, reference):
     def pause(pid, _pids):
         os.kill(pid, signal.SIGSTOP)
@@ -53,6 +54,7 @@ def test_sigstop_of_the_primary_for_2_s_it_comes_back_as_the_standby(tmp_path, r
           plant["lanes"]["commands_refused_not_active"])
 
 
+@pytest.mark.acceptance   # 40 s of real time; its 10-in-a-row twin: test_standby_acceptance.py
 def test_link_outage_to_the_primary_only_the_standby_takes_over(tmp_path, reference):
     """The fault proxy on lane A's link only: 1.5 s of outage from t = 20 s (both directions)."""
     fly_link_outage(tmp_path, reference)

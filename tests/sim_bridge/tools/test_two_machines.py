@@ -172,6 +172,7 @@ def test_realtime_fig2_across_the_machines_meets_its_in_process_figures(bench, n
 
 
 @pytest.mark.realtime
+@pytest.mark.acceptance   # 30 s of real time; make test's lossy real-time run: test_realtime_observers (fig7)
 def test_the_fault_proxy_between_the_machines_at_5_percent_loss_still_flies(bench, netns):
     _, m, cmp = _fly_20_s(bench, "lossy-run", "logs/hil-lossy")
     up, down = m["fault_proxy"]["up"], m["fault_proxy"]["down"]

@@ -4,7 +4,7 @@ configuration field each one reads (fcs.law.config.FcsConfig, dotted), unit and 
 The flight computer sends their values to the plant on the HIL link as PARAM_VALUE (REAL32), once when
 the link is up and then one a second in turn (fcs.app.parameters); the plant's ground-station port
 forwards them (sim_bridge.app.gcs_params). FCS_ESTIMATOR is the index in fcs.law.config.ESTIMATORS.
-The README's parameter table lists exactly PARAMS (checked by the tests).
+The parameter table of docs/ground-station.md lists exactly PARAMS (checked by the tests).
 """
 from __future__ import annotations
 

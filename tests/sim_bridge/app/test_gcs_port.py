@@ -299,8 +299,8 @@ def test_ground_station_options_are_checked(tmp_path):
     assert gcs_key(plant_options(base), link) is None
 
 
-def test_the_readme_documents_every_parameter_mode_and_the_signing_of_the_port():
-    text = (ROOT / "README.md").read_text()
+def test_the_docs_document_every_parameter_mode_and_the_signing_of_the_port():
+    text = (ROOT / "docs" / "ground-station.md").read_text()
     for name, _path, _unit, _what in PARAMS:
         assert re.search(rf"\|\s*`{name}`\s*\|", text), name
         assert len(name) <= 16

@@ -8,10 +8,11 @@ cycle's signals as one float64 array (fcs.law.signals.SIGNAL_NAMES order, update
 How. It keeps a reference FlightComputer of the same configuration as its twin (fcs.law.kernels.sync):
 the parameters come from it, and every rare path runs on it with the buffer's state copied in and
 back (checkpoints, the cross-channel state, entering and leaving safe mode, the first cycle and the
-first after a warm restart (RC_SLOW), the UKF's filterpy correction with compiled fx / hx). So state()
-gives the reference's dict (a checkpoint restores in either kernel mode) and those paths are the
-reference's. `step` passes the sample's fields to fcs.law.kernels.cycle.cycle and copies the command
-out: a few hundred ns of Python around the call.
+first after a warm restart (RC_SLOW)). So state() gives the reference's dict (a checkpoint restores in
+either kernel mode) and those paths are the reference's. The UKF's 50 Hz correction is compiled too (fcs.law.kernels.ukf_correct: filterpy's
+predict and update transcribed, on the buffer and the twin's filterpy x and P). `step` passes the
+sample's fields to fcs.law.kernels.cycle.cycle and copies the command out: a few hundred ns of Python
+around the call.
 """
 from __future__ import annotations
 
@@ -92,7 +93,7 @@ class CompiledFlightComputer:
         self._on_twin(lambda r: r.begin_transfer(s))
 
     def estimator_task(self, tick: int, now_ns: int = 0) -> None:
-        """The estimator's slow task (the UKF's filterpy correction, with compiled fx / hx), as the reference's."""
+        """The estimator's slow task (the UKF's correction, compiled), as the reference's."""
         est = self.estimator
         if est.correction_due:
             est.correct(tick)

@@ -12,7 +12,7 @@ import numpy as np
 from fcs.law.kernels.layout import ENTRIES, OFF
 
 _SIZE = {e[0]: e[1] for e in ENTRIES}
-_ESTIMATOR_GROUPS = frozenset({"est", "smo", "ukf"})   # what the estimator's slow task uses of the buffer
+_F64 = np.dtype(np.float64)
 
 
 def counter(key: str, size: int = 1, cast=int) -> property:
@@ -90,6 +90,10 @@ class EstimatorView(BufferFields):
         self._is_ukf = ref_est.name == "ukf"
         self._period = ref_est.period_steps if self._is_ukf else 0
         self._nets = _nets(tuple(ref_est.networks()), ref_est.obs.bank, b, arrays) if arrays is not None else {}
+        self._work = None
+        if self._is_ukf:
+            from fcs.law.kernels.ukf_correct import CorrectionWork, ukf_correct
+            self._work, self._ukf_correct = CorrectionWork(ref_est, ref_est._k_w.copy()), ukf_correct
 
     def networks(self) -> dict:
         return dict(self._nets)
@@ -103,8 +107,22 @@ class EstimatorView(BufferFields):
         return self._is_ukf and self._mv[OFF["estimator._iv.n_prop"]] >= self._period
 
     def correct(self, tick: int) -> bool:
-        """The slow task (UKFEstimator.correct, filterpy with compiled fx / hx) on the reference twin."""
-        return self.owner._on_twin(lambda r: r.estimator.correct(tick), _ESTIMATOR_GROUPS)
+        """The slow task: UKFEstimator.correct compiled (fcs.law.kernels.ukf_correct), on the buffer
+        and on filterpy's x and P of the reference twin's filter (in place; nothing allocated)."""
+        ref, k = self._ref, self._work
+        ukf = ref.ukf
+        x, P = ukf.x, ukf.P
+        if not (x.dtype == _F64 and x.flags.c_contiguous and x.ndim == 1):
+            x = ukf.x = np.ascontiguousarray(x, dtype=np.float64).reshape(-1)
+        if not (P.dtype == _F64 and P.flags.c_contiguous):
+            P = ukf.P = np.ascontiguousarray(P, dtype=np.float64)
+        rc = self._ukf_correct(self._b, x, P, k.P0, k.c, k.wm, k.wc, k.w, k.L, k.sig, k.sf, k.sh, k.S, k.w2)
+        if rc == 0:
+            return False
+        if rc != 2:                   # re-initialised before predicting: not a correction (as the reference)
+            ref.corrections += 1
+            ref.last_correct_tick = tick
+        return True
 
     def take_reset_event(self) -> bool:
         """True once after each covariance reset (UKFEstimator.take_reset_event); clears the flag."""

@@ -21,12 +21,13 @@ Two ways, two tolerances, and why:
     100. A transcription error shows at 1e-6 or more. This is the check of every branch.
   - Free running (the compiled one on its own state over the run, still on the reference's samples):
     within RTOL_RUN = 1e-9 of the range over the run: the law is a stable system driven by the same
-    samples, so the differences stay at rounding level through the update laws and filters (measured at
-    most 7e-11 over 3 s, the UKF's filterpy corrections of a slightly different mean included; 2e-11
-    over 60 s without the UKF). An estimator whose model takes the law's own elevator while the samples
-    answer the reference's (open loop) closes a loop of its own through the DSC: with the UKF the two
-    means drift apart slowly (about 10x per 15 s: 3e-9 of the range after 60 s), so over a whole run
-    RTOL_RUN_UKF = 1e-7; the model-form SMO's loop is unstable (e-folding 0.13 s: 1e16 in 5 s), so it
+    samples, so the differences stay at rounding level through the update laws and filters (2e-11
+    over 60 s without the UKF). With the UKF, RTOL_RUN_UKF = 1e-7: its compiled correction
+    (fcs.law.kernels.ukf_correct) sums the sigma points in its own order where filterpy's BLAS and
+    LAPACK choose theirs, which moves the mean by up to 3e-10 of its 1-sigma per correction (V and h
+    are 1e4-1e5 in magnitude: tens of ulps), and an estimator whose model takes the law's own elevator
+    while the samples answer the reference's (open loop) closes a loop of its own through the DSC, so
+    the two means drift apart slowly (3e-9 of the range after 3 s). The model-form SMO's loop is unstable (e-folding 0.13 s: 1e16 in 5 s), so it
     is checked cycle by cycle only, and in closed loop by the paper's figures
     (tests/sim_bridge/tools/test_paper_readme_numbers.py).
 """
@@ -59,7 +60,7 @@ LONGER = 3.0      # the slow tests' (`make test`, not `make test-fast`)
 
 def check_agreement(sc, faults=None, state_every=500, resync=True, rtol=None):
     """Fly both (law_agreement.fly_both) and check every signal, command, state entry and counter."""
-    rtol = rtol or (RTOL_CYCLE if resync else RTOL_RUN)
+    rtol = rtol or (RTOL_CYCLE if resync else RTOL_RUN_UKF if sc.fcs.estimator == "ukf" else RTOL_RUN)
     r = fly_both(sc, faults, state_every, resync)
     exact = set(EXACT) | ({"throttle"} if sc.fcs.estimator != "ukf" else set())
     ran = ~np.isnan(r.sig_ref[:, 0])

@@ -38,6 +38,7 @@ from fcs.law.estimation import onboard_model as om
 from fcs.law.input_check import check_sample
 from fcs.law.estimation.ukf_blend import OutputBlend
 from fcs.law.estimation.ukf_interval import CorrectionInterval
+from fcs.law.estimation.ukf_records import LastGood, PredictInputs, UKFHealth, UKFNoise
 from fcs.law.estimation.ukf_tuning import ukf_tuning
 from fcs.law.estimation.ukf_model import (IX_ALPHA, IX_BGYRO, IX_BTH, IX_GAMMA, IX_H, IX_Q, IX_V, N_X,
                                       NominalEngine, derivative, measurement, process_noise_diag,
@@ -64,16 +65,9 @@ class UKFEstimator:
         self.auto_correct = auto_correct
         self.frozen = False
         self.initialised = False               # set by the first good sample (reset or advance)
-        self._tau = (u.k_aero_tau_s, u.bias_gamma_tau_s, u.bias_q_tau_s, u.bias_theta_tau_s, u.bias_gyro_tau_s)
-        self._inv_tau = tuple(1.0 / tau for tau in self._tau)
-        self._bias_var = (u.k_aero_sigma ** 2, u.bias_gamma_sigma_radps ** 2, u.bias_q_sigma_radps2 ** 2,
-                          u.bias_theta_sigma_rad ** 2, u.bias_gyro_sigma_radps ** 2)
-        self._proc_var = (u.proc_V_fps_rts ** 2, u.proc_h_ft_rts ** 2, u.proc_gamma_rad_rts ** 2,
-                          u.proc_alpha_rad_rts ** 2, u.proc_q_radps_rts ** 2)
-        self._R_var = (u.sigma_V_fps ** 2, u.sigma_h_ft ** 2, u.sigma_q_radps ** 2, u.sigma_theta_rad ** 2)
-        self._delay_h, self._delay_theta = u.delay_h_s, u.delay_theta_s
+        nz = self.noise = UKFNoise(u)
         self.P0 = np.diag([u.init_sigma_V_fps ** 2, u.init_sigma_h_ft ** 2, u.init_sigma_gamma_rad ** 2,
-                           u.init_sigma_alpha_rad ** 2, u.init_sigma_q_radps ** 2, *self._bias_var])
+                           u.init_sigma_alpha_rad ** 2, u.init_sigma_q_radps ** 2, *nz.bias_var])
         points = MerweScaledSigmaPoints(N_X, alpha=u.ut_alpha, beta=u.ut_beta, kappa=u.ut_kappa)
         self.ukf = UnscentedKalmanFilter(dim_x=N_X, dim_z=3, dt=self.period_steps * self.dt_s,
                                          hx=self._hx, fx=self._fx, points=points)
@@ -83,24 +77,14 @@ class UKFEstimator:
         self.xf[IX_ALPHA] = cfg.trim.alpha_rad
         self._blend = OutputBlend(N_OUT, max(1, self.blend_steps))   # corrections into the output
         self._off = self._blend.off            # output offset still to blend in (V, h, gamma, alpha, q)
-        self._iv = CorrectionInterval(u.delay_h_s, u.delay_theta_s)   # since the last correction
+        self._iv = CorrectionInterval(nz.delay_h, nz.delay_theta)   # since the last correction
         self._last_dE = cfg.trim.elevator_rad
         self._last_thr = cfg.trim.throttle
         self._d = (0.0,) * N_X                 # the mean's derivative at the last step (extrapolation)
         self._next_step: int | None = None
-        self._good = [0.0, 0.0, 0.0, 0.0]      # last accepted V, h, q, theta
-        self._good_theta = False
-        self._have_good = False
-        self._fx_centre: list | None = None    # F(x_post) and the fine mean, used by _fx during predict
-        self._fx_fine: list | None = None
-        self._fx_dE = self._fx_beta = 0.0
-        self.input_rejects = [0, 0, 0]
-        self.covariance_resets = 0
-        self.reset_event = False
-        self.corrections = 0
-        self.skipped_steps = 0                 # missed samples caught up by propagation
-        self.step_discontinuities = 0          # sample steps going backwards or jumping too far
-        self.last_correct_tick = -1
+        self.good = LastGood()
+        self._pred = PredictInputs()           # F(x_post), the fine mean, the mean commands: fx's inputs
+        self.health = UKFHealth()
 
     # -- scheduling ----------------------------------------------------------------------------
     @property
@@ -115,9 +99,15 @@ class UKFEstimator:
 
     def take_reset_event(self) -> bool:
         """True once after each covariance reset (for a telemetry event); clears the flag."""
-        ev = self.reset_event
-        self.reset_event = False
+        h = self.health
+        ev = h.reset_event
+        h.reset_event = False
         return ev
+
+    # the health counters the rest of the code reads (UKFHealth has them all)
+    input_rejects = property(lambda self: self.health.input_rejects)
+    covariance_resets = property(lambda self: self.health.covariance_resets)
+    corrections = property(lambda self: self.health.corrections)
 
     # -- input check ---------------------------------------------------------------------------
     def check(self, s: SensorSample) -> int:
@@ -134,7 +124,7 @@ class UKFEstimator:
         if self.check(s) < 0:
             self._remember(s)
         self._next_step = s.step
-        self.initialised = self._have_good
+        self.initialised = self.good.have
         if self.initialised:
             self._init_state(blend=False)
 
@@ -172,7 +162,7 @@ class UKFEstimator:
         reason = self.check(s)
         if not self.initialised:
             if reason >= 0:
-                self.input_rejects[reason] += 1
+                self.health.input_rejects[reason] += 1
                 self._next_step = s.step + 1
                 return
             self._remember(s)
@@ -182,7 +172,7 @@ class UKFEstimator:
         now = s.step + lag
         self._catch_up(now, dt_s)
         if reason >= 0:
-            self.input_rejects[reason] += 1
+            self.health.input_rejects[reason] += 1
         else:
             self._remember(s)
             self._iv.add_sample(s, self.xf, self._d, lag * dt_s)
@@ -261,33 +251,33 @@ class UKFEstimator:
         if not self._healthy(ukf.x, ukf.P):
             self._covariance_reset()
             return True
-        self._fx_dE = iv.sum_dE / n
-        self._fx_beta = iv.sum_beta / n
-        self._fx_centre = self._coarse(ukf.x.tolist(), T_s)
-        self._fx_fine = list(self.xf)
+        self._pred.dE = iv.sum_dE / n
+        self._pred.beta = iv.sum_beta / n
+        self._pred.centre = self._coarse(ukf.x.tolist(), T_s)
+        self._pred.fine = list(self.xf)
         ukf.Q = self._process_noise(T_s)
         prior = list(self.xf)
         try:
             ukf.predict(dt=T_s)
             if iv.n_res > 0 and not self.frozen:
                 with_theta = iv.n_theta > 0
-                z = measurement(prior, with_theta, self._delay_h, self._delay_theta)
+                z = measurement(prior, with_theta, self.noise.delay_h, self.noise.delay_theta)
                 r = iv.res
                 nr = iv.n_res
-                R = [self._R_var[0] / nr, self._R_var[1] / nr, self._R_var[2] / nr]
+                R = [self.noise.R_var[0] / nr, self.noise.R_var[1] / nr, self.noise.R_var[2] / nr]
                 for i in range(3):
                     z[i] += r[i] / nr
                 if with_theta:
                     z[3] += r[3] / iv.n_theta
-                    R.append(self._R_var[3] / iv.n_theta)
+                    R.append(self.noise.R_var[3] / iv.n_theta)
                 ukf.update(np.array(z), R=np.diag(R), hx=self._hx_theta if with_theta else self._hx)
             ukf.P = 0.5 * (ukf.P + ukf.P.T)
             ok = self._healthy(ukf.x, ukf.P)
         except (np.linalg.LinAlgError, ValueError, FloatingPointError, ZeroDivisionError, OverflowError):
             ok = False
         self._clear_interval()
-        self.corrections += 1
-        self.last_correct_tick = tick
+        self.health.corrections += 1
+        self.health.last_correct_tick = tick
         if not ok:
             self._covariance_reset()
             return True
@@ -302,18 +292,19 @@ class UKFEstimator:
 
     # -- internals -----------------------------------------------------------------------------
     def _remember(self, s: SensorSample) -> None:
-        g = self._good
+        good = self.good
+        g = good.values
         g[0], g[1], g[2] = s.V_fps, s.h_ft, s.q_radps
-        self._good_theta = bool(s.valid & VALID_THETA)
-        g[3] = s.theta_rad if self._good_theta else 0.0
-        self._have_good = True
+        good.theta = bool(s.valid & VALID_THETA)
+        g[3] = s.theta_rad if good.theta else 0.0
+        good.have = True
 
     def _propagate(self, dE: float, throttle: float, dt: float) -> None:
         x = self.xf
         if not x[IX_V] > 1.0:      # the model divides by V; also catches NaN: start again from measurements
             self._covariance_reset()
         beta = self.engine.beta
-        d = self._d = derivative(x, dE, om.thrust_lbf(x[IX_V], beta), self._inv_tau)
+        d = self._d = derivative(x, dE, om.thrust_lbf(x[IX_V], beta), self.noise.inv_tau)
         for i in range(N_X):
             x[i] += dt * d[i]
         self.engine.step(throttle, dt)
@@ -335,27 +326,27 @@ class UKFEstimator:
                     self.correct(self._next_step)
                 self._propagate(self._last_dE, self._last_thr, dt)
                 self._next_step += 1
-            self.skipped_steps += gap
+            self.health.skipped_steps += gap
         else:
-            self.step_discontinuities += 1
+            self.health.step_discontinuities += 1
 
     def _coarse(self, x: list, T_s: float) -> list:
         substeps = max(1, int(math.ceil(T_s / 0.02 - 1e-9)))
-        return propagate_heun(x, self._fx_dE, self._fx_beta, T_s, substeps, self._inv_tau)
+        return propagate_heun(x, self._pred.dE, self._pred.beta, T_s, substeps, self.noise.inv_tau)
 
     def _fx(self, s: np.ndarray, dt: float) -> np.ndarray:
         y = self._coarse(s.tolist(), dt)
-        c, f = self._fx_centre, self._fx_fine
+        c, f = self._pred.centre, self._pred.fine
         return np.array([f[i] + (y[i] - c[i]) for i in range(N_X)])
 
     def _hx(self, x: np.ndarray) -> np.ndarray:
-        return np.array(measurement(x, False, self._delay_h, self._delay_theta))
+        return np.array(measurement(x, False, self.noise.delay_h, self.noise.delay_theta))
 
     def _hx_theta(self, x: np.ndarray) -> np.ndarray:
-        return np.array(measurement(x, True, self._delay_h, self._delay_theta))
+        return np.array(measurement(x, True, self.noise.delay_h, self.noise.delay_theta))
 
     def _process_noise(self, T_s: float) -> np.ndarray:
-        return np.diag(process_noise_diag(T_s, self._proc_var, self._bias_var, self._tau))
+        return np.diag(process_noise_diag(T_s, self.noise.proc_var, self.noise.bias_var, self.noise.tau))
 
     @staticmethod
     def _healthy(x: np.ndarray, P: np.ndarray) -> bool:
@@ -371,13 +362,14 @@ class UKFEstimator:
         self._iv.clear()
 
     def _initial_mean(self) -> list:
-        g = self._good
+        good = self.good
+        g = good.values
         gamma0 = 0.0
-        if self._have_good:
+        if good.have:
             V, h, q = g[0], g[1], g[2]
         else:  # no good sample yet: keep V, h, q of the present mean
             V, h, q = self.xf[IX_V], self.xf[IX_H], self.xf[IX_Q]
-        alpha0 = g[3] - gamma0 if self._good_theta else self.cfg.trim.alpha_rad
+        alpha0 = g[3] - gamma0 if good.theta else self.cfg.trim.alpha_rad
         return [V, h, gamma0, alpha0, q, 0.0, 0.0, 0.0, 0.0, 0.0]
 
     def _init_state(self, blend: bool) -> None:
@@ -398,6 +390,6 @@ class UKFEstimator:
             x[i] = x_new[i]
 
     def _covariance_reset(self) -> None:
-        self.covariance_resets += 1
-        self.reset_event = True
+        self.health.covariance_resets += 1
+        self.health.reset_event = True
         self._init_state(blend=self.blend_steps > 0)

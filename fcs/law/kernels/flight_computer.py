@@ -36,9 +36,6 @@ class CompiledFlightComputer:
         LAW.warm_up(modules_for(cfg))
         from fcs.law.kernels.cycle import cycle
         ref = FlightComputer(cfg, schedule)
-        if cfg.estimator == "ukf":
-            from fcs.law.kernels.ukf_filter import CompiledModelUKF
-            ref.estimator = CompiledModelUKF(cfg, auto_correct=False)
         self._ref = ref
         self.cfg, self.schedule, self.dt_s = cfg, schedule, cfg.dt_s
         b, banks = build_buffer(ref)

@@ -12,7 +12,7 @@ from pathlib import Path
 from fcs.law.kernels.jit import KernelSet
 
 CYCLE = ("fcs.law.kernels.cycle",)          # the control cycle (every configuration)
-UKF = ("fcs.law.kernels.ukf_model", "fcs.law.kernels.ukf_correct")   # the UKF's 50 Hz correction
+UKF = ("fcs.law.kernels.ukf_correct",)      # the UKF's 50 Hz correction (filterpy's predict and update)
 BENCH = ("fcs.law.kernels.parts",)          # single blocks as entry points, for `hsv bench`
 FLIGHT = CYCLE + UKF                        # what any configuration may fly (a campaign's workers)
 # fcs/law/signals.py: its signal order is compiled into the cycle (layout.SIGNALS)

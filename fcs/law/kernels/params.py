@@ -131,9 +131,9 @@ def build_buffer(ref) -> tuple[np.ndarray, dict]:
         put("p.ukf_measured_q", est._use_measured_q)
         put("p.ukf_period", est.period_steps)
         put("p.ukf_blend_steps", est.blend_steps)
-        put("p.ukf_inv_tau", est._inv_tau)
-        put("p.ukf_delay_h", est._delay_h)
-        put("p.ukf_delay_theta", est._delay_theta)
+        put("p.ukf_inv_tau", est.noise.inv_tau)
+        put("p.ukf_delay_h", est.noise.delay_h)
+        put("p.ukf_delay_theta", est.noise.delay_theta)
         put("p.ukf_engine", (est.engine.two_xi_wn, est.engine.wn2))
         put("p.ukf_trim_alpha", cfg.trim.alpha_rad)
         from fcs.law.estimation.ukf import MAX_CATCH_UP_STEPS

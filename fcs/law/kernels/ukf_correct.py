@@ -28,7 +28,9 @@ from numba import float64, int64
 from fcs.law.kernels.kset import LAW
 from fcs.law.kernels.layout import OFF
 from fcs.law.kernels.ukf_mean import N_X, _covariance_reset
-from fcs.law.kernels.ukf_model import W_CENTRE, W_FINE, W_Y, _heun_w
+from fcs.law.estimation.onboard_model import (CBAR0_FT, CE0, CT_SLOPE, HALF_RHO_S, I0_SLUGFT2, M0_SLUG,
+                                              MU_FT3_S2, R_EARTH_FT)
+from fcs.law.kernels.ukf_model import N_WORK, W_CENTRE, W_FINE, W_INV_TAU, W_OM, W_Y, _heun_w
 
 N_SIG = 2 * N_X + 1
 RC_NOTHING, RC_CORRECTED, RC_RESET_BEFORE, RC_RESET_AFTER = 0, 1, 2, 3
@@ -291,19 +293,22 @@ def ukf_correct(b, x, P, P0, c, wm, wc, w, L, sig, sf, sh, S, w2):
 class CorrectionWork:
     """Every array ukf_correct needs, allocated once for one UKFEstimator (`est`, its tuning read)."""
 
-    def __init__(self, est, w: np.ndarray) -> None:
+    def __init__(self, est) -> None:
         pts = est.ukf.points_fn
         n = N_X
         self.c = np.zeros(N_C)
         self.c[C_DT], self.c[C_LAMN] = est.dt_s, pts.alpha ** 2 * (n + pts.kappa)
-        self.c[C_R:C_R + 4] = est._R_var
-        self.c[C_PROC:C_PROC + 5] = est._proc_var
-        self.c[C_BVAR:C_BVAR + 5] = est._bias_var
-        self.c[C_TAU:C_TAU + 5] = est._tau
-        self.c[C_DH], self.c[C_DTH] = est._delay_h, est._delay_theta
+        nz = est.noise
+        self.c[C_R:C_R + 4] = nz.R_var
+        self.c[C_PROC:C_PROC + 5] = nz.proc_var
+        self.c[C_BVAR:C_BVAR + 5] = nz.bias_var
+        self.c[C_TAU:C_TAU + 5] = nz.tau
+        self.c[C_DH], self.c[C_DTH] = nz.delay_h, nz.delay_theta
         self.wm, self.wc = np.ascontiguousarray(pts.Wm, np.float64), np.ascontiguousarray(pts.Wc, np.float64)
         self.P0 = np.ascontiguousarray(est.P0, np.float64)
-        self.w = w
+        w = self.w = np.zeros(N_WORK)                 # fcs.law.kernels.ukf_model's work array
+        w[W_INV_TAU:W_INV_TAU + 5] = nz.inv_tau
+        w[W_OM:W_OM + 8] = (MU_FT3_S2, R_EARTH_FT, M0_SLUG, I0_SLUGFT2, CBAR0_FT, CE0, CT_SLOPE, HALF_RHO_S)
         self.L = np.zeros((n, n))
         self.sig, self.sf, self.sh = np.zeros((N_SIG, n)), np.zeros((N_SIG, n)), np.zeros((N_SIG, 4))
         self.S = np.zeros((4, 4))

@@ -27,9 +27,9 @@ _XF, _OFF, _DEC, _TICKS = (OFF[f"estimator.{n}"] for n in ("xf", "_blend.off", "
 _RES, _NRES, _NTH, _NPROP = (OFF[f"estimator._iv.{n}"] for n in ("res", "n_res", "n_theta", "n_prop"))
 _SUM_DE, _SUM_B = OFF["estimator._iv.sum_dE"], OFF["estimator._iv.sum_beta"]
 _BETA, _BETA_D, _D, _NEXT = (OFF[f"estimator.{n}"] for n in ("engine.beta", "engine.beta_dot", "_d", "_next_step"))
-_GOOD, _GOOD_TH, _HAVE_GOOD = OFF["estimator._good"], OFF["estimator._good_theta"], OFF["estimator._have_good"]
-_LAST_DE, _LAST_THR, _REJ = OFF["estimator._last_dE"], OFF["estimator._last_thr"], OFF["estimator.input_rejects"]
-_RESETS, _EVENT, _SKIPPED, _DISC = (OFF[f"estimator.{n}"] for n in (
+_GOOD, _GOOD_TH, _HAVE_GOOD = (OFF[f"estimator.good.{n}"] for n in ("values", "theta", "have"))
+_LAST_DE, _LAST_THR, _REJ = OFF["estimator._last_dE"], OFF["estimator._last_thr"], OFF["estimator.health.input_rejects"]
+_RESETS, _EVENT, _SKIPPED, _DISC = (OFF[f"estimator.health.{n}"] for n in (
     "covariance_resets", "reset_event", "skipped_steps", "step_discontinuities"))
 _INIT, _MEAN = OFF["estimator.initialised"], OFF["k.ukf_reset_mean"]
 _EG, _EA, _ETH, _EQ, _EH, _EV, _EHH, _EQH = (OFF[f"est.{n}"] for n in (

@@ -93,7 +93,7 @@ class EstimatorView(BufferFields):
         self._work = None
         if self._is_ukf:
             from fcs.law.kernels.ukf_correct import CorrectionWork, ukf_correct
-            self._work, self._ukf_correct = CorrectionWork(ref_est, ref_est._k_w.copy()), ukf_correct
+            self._work, self._ukf_correct = CorrectionWork(ref_est), ukf_correct
 
     def networks(self) -> dict:
         return dict(self._nets)
@@ -120,15 +120,15 @@ class EstimatorView(BufferFields):
         if rc == 0:
             return False
         if rc != 2:                   # re-initialised before predicting: not a correction (as the reference)
-            ref.corrections += 1
-            ref.last_correct_tick = tick
+            ref.health.corrections += 1
+            ref.health.last_correct_tick = tick
         return True
 
     def take_reset_event(self) -> bool:
         """True once after each covariance reset (UKFEstimator.take_reset_event); clears the flag."""
         if not self._is_ukf:
             return False
-        at = OFF["estimator.reset_event"]
+        at = OFF["estimator.health.reset_event"]
         ev = self._mv[at] != 0.0
         self._mv[at] = 0.0
         return ev
@@ -137,12 +137,12 @@ class EstimatorView(BufferFields):
     def ukf(self):
         return self._ref.ukf
 
-    covariance_resets = counter("estimator.covariance_resets")
-    input_rejects = counter("estimator.input_rejects", 3)
+    covariance_resets = counter("estimator.health.covariance_resets")
+    input_rejects = counter("estimator.health.input_rejects", 3)
 
     @property
     def corrections(self) -> int:
-        return self._ref.corrections
+        return self._ref.health.corrections
 
     def reset_filter(self) -> None:
         """After the cycle kernel re-initialised the mean (RC_UKF_RESET): filterpy's x and P as

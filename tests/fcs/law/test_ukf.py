@@ -193,9 +193,9 @@ def test_auto_correction_runs_on_the_right_steps_and_manual_scheduling_matches()
     assert auto.correct_rate_hz == pytest.approx(50.0) and auto.period_steps == 20
     auto.reset(samples[0][0])
     fly(auto, samples[:100], t)
-    assert auto.corrections == 4 and auto.last_correct_tick == 80
+    assert auto.corrections == 4 and auto.health.last_correct_tick == 80
     fly(auto, samples[100:101], t)
-    assert auto.corrections == 5 and auto.last_correct_tick == 100
+    assert auto.corrections == 5 and auto.health.last_correct_tick == 100
     manual = UKFEstimator(load_config({"estimator": "ukf"}), auto_correct=False)
     manual.reset(samples[0][0])
     e = Estimate()
@@ -228,9 +228,9 @@ def test_skipped_samples_are_propagated_and_backward_steps_counted():
     est.reset(samples[0][0])
     fly(est, samples[:40], t)
     fly(est, samples[42:60], t)          # two samples never reached the estimator
-    assert est.skipped_steps == 2 and est.step_discontinuities == 0
+    assert est.health.skipped_steps == 2 and est.health.step_discontinuities == 0
     fly(est, samples[50:51], t)          # step going backwards
-    assert est.step_discontinuities == 1
+    assert est.health.step_discontinuities == 1
 
 
 def _alpha_steps(blend_time_s):
@@ -328,7 +328,7 @@ def test_reseed_takes_v_h_q_from_the_sample_and_keeps_gamma_alpha():
     assert est.xf[IX_V] == s.V_fps and est.xf[IX_H] == s.h_ft
     assert est.sigma(IX_H) == pytest.approx(est.cfg.ukf.init_sigma_h_ft)
     fly(est, samples, t, start=260)
-    assert est.skipped_steps == 0 and est.step_discontinuities == 0 and est.covariance_resets == 0
+    assert est.health.skipped_steps == 0 and est.health.step_discontinuities == 0 and est.covariance_resets == 0
 
 
 def test_checkpoint_state_round_trip_and_bad_state_refused():

@@ -46,6 +46,43 @@ def _flatten(d: dict, prefix: str, out: list) -> None:
             out.append((f"{prefix}{k}", np.asarray(v, dtype=np.float64)))
 
 
+def _tree(d: dict, flat: np.ndarray, off: int):
+    """[(key, sub-tree (a list) or leaf (start, shape, size)) per entry, in the dict's order], the next offset."""
+    out = []
+    for k, v in d.items():
+        if isinstance(v, dict):
+            sub, off = _tree(v, flat, off)
+            out.append((k, sub))
+        else:
+            a = np.asarray(v, dtype=np.float64)
+            out.append((k, (off, a.shape, a.size)))
+            off += a.size
+    return out, off
+
+
+def _fill(tree: list, d: dict, flat: np.ndarray) -> None:
+    """The leaves of d into flat as the tree says; a missing, extra or reshaped leaf raises."""
+    if len(d) != len(tree):
+        raise KeyError(f"{len(d)} entries where the layout has {len(tree)}")
+    for k, spec in tree:
+        v = d[k]
+        if type(spec) is list:                  # a sub-tree
+            if not isinstance(v, dict):
+                raise TypeError(f"{k}: not a table")
+            _fill(spec, v, flat)
+            continue
+        off, shape, size = spec
+        if isinstance(v, dict):
+            raise TypeError(f"{k}: a table where the layout has a value")
+        if size == 1 and not shape:
+            flat[off] = v
+        else:
+            a = np.asarray(v, dtype=np.float64)
+            if a.shape != shape:
+                raise ValueError(f"{k}: shape {a.shape}, the layout has {shape}")
+            flat[off:off + size] = a.reshape(-1)
+
+
 class StateLayout:
     """Names and shapes of a state dict's leaves, in order; pack() -> float64 bytes, unpack() -> dict."""
 
@@ -56,13 +93,16 @@ class StateLayout:
         self.sizes = tuple(int(v.size) for _, v in leaves)
         self.n_bytes = 8 * sum(self.sizes)
         self.crc = zlib.crc32(repr(self.entries).encode())
+        self._flat = np.zeros(self.n_bytes // 8)
+        self._tree = _tree(template, self._flat, 0)[0]    # the dict's shape, each leaf's slot in _flat
 
     def pack(self, state: dict) -> bytes:
-        leaves: list = []
-        _flatten(state, "", leaves)
-        if tuple((n, v.shape) for n, v in leaves) != self.entries:
-            raise LayoutError("the state does not have the layout of this configuration")
-        return b"".join(v.tobytes() for _, v in leaves)
+        """The state's leaves as float64 bytes, in the layout's order (LayoutError if it has another)."""
+        try:
+            _fill(self._tree, state, self._flat)
+        except (KeyError, TypeError, ValueError) as exc:
+            raise LayoutError(f"the state does not have the layout of this configuration ({exc})") from None
+        return self._flat.tobytes()
 
     def unpack(self, data: bytes) -> dict:
         if len(data) != self.n_bytes:

@@ -17,7 +17,8 @@ start-up by fcs.runtime.executive.schedule; a task whose feature is off is not i
   gc            1 Hz             the objects made since gc.freeze() collected                }
   checkpoint    1 Hz             adaptive state to the checkpoint writer thread
   lane          50 Hz            one lane of a redundant pair (fcs.app.standby): HSV_LANE_STATUS to the plant
-  cross_channel 10 Hz            ... and the active lane's state to the standby over the cross-channel link
+  cross_channel 10 Hz            ... and a snapshot of the active lane's state for the standby
+  cross_channel_send 10 Hz       ... sent over the cross-channel link 4 ticks later (one slot could not hold both)
 Every slow task has its own offset (no two share a tick, none shares the control task's code); a slow task
 whose tick is skipped runs on the first tick after (fcs.runtime.executive.executive).
 
@@ -55,6 +56,7 @@ FCS_TASKS = (
     TaskRow("checkpoint", 1, 500, 600.0, needs="checkpoint"),
     TaskRow("lane", 50, 13, 100.0, needs="lane"),
     TaskRow("cross_channel", "xch_rate_hz", 17, 400.0, needs="cross_channel"),
+    TaskRow("cross_channel_send", "xch_rate_hz", 21, 400.0, needs="cross_channel"),
 )
 LINK_TASK_RATE_HZ = 10.0
 

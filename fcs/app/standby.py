@@ -8,13 +8,15 @@ active one (otherwise the command is computed, kept for a lockstep resend, count
 not sent), so a standby never commands, and a lane that comes back after a stop finds itself the
 standby and stays quiet.
 
-`Lane` attaches to a node (fcs.app.node.FcsNode) as two tasks and one hook:
+`Lane` attaches to a node (fcs.app.node.FcsNode) as three tasks and one hook:
   lane           50 Hz   HSV_LANE_STATUS to the plant (the standby's liveness; in lockstep, every
                          20 steps, how far the standby has run: the plant's flow control); a CCDL hello
                          at 1 Hz
-  cross_channel  10 Hz   active lane: its state to the other lane (fcs.app.cross_channel), unless
-                         it is in safe mode (no fresh samples: its state is no better than the
-                         standby's own); standby in lockstep: its own state at the same step, to compare
+  cross_channel  10 Hz   active lane: a snapshot of its state (fcs.app.cross_channel), unless it is
+                         in safe mode (no fresh samples: its state is no better than the standby's
+                         own); standby in lockstep: its own state at the same step, to compare
+  cross_channel_send     10 Hz, 4 ticks later: the active lane's snapshot to the other lane, as signed
+                         chunks (the snapshot and the send together did not fit one slot: docs/standby.md)
   before_step    every sample, before the law: the newest snapshot from the active lane (real time:
                  applied, then the samples since its step replayed; lockstep: compared, never
                  applied: the lanes are equal bit for bit by running on the same inputs)
@@ -22,7 +24,7 @@ standby and stays quiet.
 Why 10 Hz: between two syncs the lanes differ only through samples one of them missed (real time),
 and the standby's elevator drift at each sync (`drift_elevator_deg`, in the summary) stays far below
 the 0.5 deg takeover limit at 10 Hz; 10 frames of 250 bytes a snapshot are 25 kB/s on loopback and
-about 200 us of the active lane's 1 s budget every 100 ms (its own task, budget 400 us).
+a few hundred us of the active lane's time every 100 ms (two tasks of their own, budget 400 us each).
 """
 from __future__ import annotations
 
@@ -107,6 +109,7 @@ class Lane:
         self._ring_tick = [-1] * RING_STEPS
         self._ring_n = 0
         self._pending = None            # (step, layout, data) from the active lane, not yet used
+        self._snapshot = None           # (step, data): this lane's snapshot, taken and not yet sent
         self._own: dict[int, bytes] = {}   # lockstep: own state after a step, to compare
         self._theirs: dict[int, bytes] = {}
         self._was_active = lane == 0
@@ -132,7 +135,7 @@ class Lane:
         self.link.on_resend_withheld = self._send_status
         if self.ccdl is not None:
             self.ccdl.hello()
-        return {"lane": self._status_task, "cross_channel": self._xch_task}
+        return {"lane": self._status_task, "cross_channel": self._xch_task, "cross_channel_send": self._xch_send_task}
 
     # -- every sample, before the law ------------------------------------------------------------------
     def before_step(self, s: SensorSample, tick: int) -> None:
@@ -256,10 +259,16 @@ class Lane:
             if self.fc.safe_mode:
                 self.snapshots_withheld += 1    # no fresh samples (stalled, cut off): nothing to teach the standby
                 return
-            self.ccdl.send_state(step, self.layout.crc, self.layout.pack(self.fc.state()))
+            self._snapshot = (step, self.layout.pack(self.fc.state()))
         elif not self.realtime:
             self._own[step] = self.layout.pack(self.fc.state())
             self._match()
+
+    def _xch_send_task(self, tick: int, now_ns: int) -> None:
+        """The snapshot taken by the cross_channel task, to the other lane (if this lane is still the active one)."""
+        snap, self._snapshot = self._snapshot, None
+        if snap is not None and self.link.role.active:
+            self.ccdl.send_state(snap[0], self.layout.crc, snap[1])
 
     # -- results ----------------------------------------------------------------------------------------
     def summary(self) -> dict:

@@ -29,7 +29,8 @@ from hostile import trim_sample
 from sim_bridge.plant.scenario import scenario_path
 
 KEY = bytes(range(32))
-XCH_OFFSET = 17                       # the cross_channel task's offset in FCS_TASKS
+XCH_OFFSET = 17                       # the cross_channel task's offset in FCS_TASKS (the snapshot)
+XCH_SEND_OFFSET = 21                  # the cross_channel_send task's (the snapshot goes out)
 XCH_EVERY = int(1000 // XCH_RATE_HZ)
 
 
@@ -200,24 +201,27 @@ def pair():
 
 def test_the_standby_takes_the_active_lanes_state_and_replays_its_cycles_since(pair):
     """Lane B missed samples 20-24 (it ran those ticks on its old sample): it has drifted. It runs ahead
-    of lane A to tick 120; A's snapshot after step 117 reaches it at its tick 121: B takes A's state of
-    117 and replays its own cycles 118-120 on the samples it had, then runs 121. Then the two are equal
-    bit for bit, and the standby never commanded."""
+    of lane A to tick 124; A's snapshot after step 117 (sent at A's tick 121) reaches it at its tick
+    125: B takes A's state of 117 and replays its own cycles 118-124 on the samples it had, then runs
+    125. Then the two are equal bit for bit, and the standby never commanded."""
     p = pair
     p.both(range(0, 117), missed_by_b=range(20, 25))
     b = p.lanes[1]
     assert b.syncs_applied == 1 and b.sync_step == XCH_OFFSET          # the snapshot of step 17, before the drift
     assert p.state(0) != p.state(1)
-    for k in range(117, 121):
+    for k in range(117, 125):
         p.cycle(1, k)
-    p.cycle(0, 117)                         # A's cross_channel task: its state after step 117 goes out
-    p.cycle(1, 121)
-    assert b.syncs_applied == 2 and b.sync_step == 117 and b.steps_replayed == 3 and b.snapshots_stale == 0
+    for k in range(117, XCH_SEND_OFFSET + 101):   # A's snapshot of step 117, sent at its tick 121
+        p.cycle(0, k)
+    replayed = b.steps_replayed
+    p.cycle(1, 125)
+    assert b.syncs_applied == 2 and b.sync_step == 117 and b.steps_replayed - replayed == 7
+    assert b.snapshots_stale == 0
     assert b.drift_last_deg is not None     # how far its elevator at 117 was from A's, before the sync
-    for k in range(118, 122):
+    for k in range(122, 126):
         p.cycle(0, k)
     assert p.state(0) == p.state(1)
-    assert p.commands[1] == [] and p.links[1].role.withheld == 122 and len(p.commands[0]) == 122
+    assert p.commands[1] == [] and p.links[1].role.withheld == 126 and len(p.commands[0]) == 126
 
 
 def test_a_snapshot_older_than_the_replay_ring_is_refused_as_stale(pair):
@@ -226,7 +230,7 @@ def test_a_snapshot_older_than_the_replay_ring_is_refused_as_stale(pair):
     p = pair
     for k in range(0, 117 + RING_STEPS + 10):
         p.cycle(1, k)
-    for k in range(0, 118):                 # A's snapshots of 17 and 117 arrive together: the newest counts
+    for k in range(0, 122):                 # A's snapshots of 17 and 117 arrive together: the newest counts
         p.cycle(0, k)
     p.cycle(1, 117 + RING_STEPS + 10)
     b = p.lanes[1]
@@ -235,11 +239,11 @@ def test_a_snapshot_older_than_the_replay_ring_is_refused_as_stale(pair):
 
 def test_a_snapshot_of_another_layout_is_refused(pair):
     p = pair
-    p.both(range(0, 20))
+    p.both(range(0, 22))
     a, b = p.lanes
-    a.ccdl.send_state(19, a.layout.crc ^ 1, a.layout.pack(p.nodes[0].fc.state()))   # another configuration's
+    a.ccdl.send_state(21, a.layout.crc ^ 1, a.layout.pack(p.nodes[0].fc.state()))   # another configuration's
     assert _readable(b.ccdl.ep.fileno())
-    p.cycle(1, 20)
+    p.cycle(1, 22)
     assert b.snapshots_stale == 1 and b.syncs_applied == 1 and b.sync_step == XCH_OFFSET   # only the genuine one
 
 
@@ -247,17 +251,20 @@ def test_a_lane_commands_only_while_the_plant_says_it_is_active_and_the_sync_fol
     p = pair
     p.both(range(0, 20))
     p.flags = PLANT_LANE_B_ACTIVE            # the plant makes lane B the active one from sample 20
-    p.both(range(20, 120))
+    p.both(range(20, 122))
+    p.cycle(0, 122)
     a, b = p.lanes
     assert p.links[1].role.active and not p.links[0].role.active
-    assert p.commands[1] == list(range(20, 120)) and p.commands[0] == list(range(0, 20))
-    assert p.links[0].role.withheld == 100 and p.links[1].role.withheld == 20
+    assert p.commands[1] == list(range(20, 122)) and p.commands[0] == list(range(0, 20))
+    assert p.links[0].role.withheld == 103 and p.links[1].role.withheld == 20
     assert p.links[0].role.summary()["role_changes"] == [{"step": 20, "role": "standby"}]
-    # now B sends its state (at 117) and A, the standby, applies it; a snapshot reaching the active lane is ignored
+    # A's snapshot of 17 was not sent (A was no longer the active lane at 21); B sends its state of 117
+    # at 121 and A, the standby, applies it; a snapshot reaching the active lane is ignored
+    assert a.ccdl.snapshots_sent == 0
     assert a.syncs_applied == 1 and a.sync_step == 117 and b.ccdl.snapshots_sent == 1
     a.ccdl.send_state(119, a.layout.crc, a.layout.pack(p.nodes[0].fc.state()))
     assert _readable(b.ccdl.ep.fileno())
-    p.cycle(1, 120)
+    p.cycle(1, 122)
     assert b.snapshots_ignored == 1
 
 
@@ -280,3 +287,16 @@ def test_lockstep_lanes_compare_their_states_and_never_apply_them():
         assert p.state(0) == p.state(1)
     finally:
         p.close()
+
+
+def test_the_snapshot_is_taken_in_one_slot_and_sent_in_another(pair):
+    """The cross_channel task takes the snapshot (tick 17 of every 100), cross_channel_send sends it 4
+    ticks later: neither slot holds both (docs/standby.md); the state sent is the one of step 17."""
+    p = pair
+    a, b = p.lanes
+    p.both(range(0, XCH_OFFSET + 1))
+    assert a._snapshot is not None and a._snapshot[0] == XCH_OFFSET and a.ccdl.snapshots_sent == 0
+    p.both(range(XCH_OFFSET + 1, XCH_SEND_OFFSET))
+    assert a.ccdl.snapshots_sent == 0
+    p.both([XCH_SEND_OFFSET])
+    assert a._snapshot is None and a.ccdl.snapshots_sent == 1 and b.sync_step == XCH_OFFSET

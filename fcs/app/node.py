@@ -7,7 +7,7 @@ start-up by fcs.runtime.executive.schedule; a task whose feature is off is not i
 
   task          rate             does
   control       loop (1 kHz)     newest sample -> estimator -> guidance (24) -> DSC + PI -> command
-  estimator     the estimator's  the UKF's filterpy correction (only with a slow estimator task)
+  estimator     the estimator's  the UKF's 50 Hz correction (only with a slow estimator task; compiled)
   telemetry     --telemetry-rate one row of signals into the shared-memory ring
   link          10 Hz            datagram rates, new rejects and estimator resets -> events
   heartbeat     1 Hz             HEARTBEAT and a TIMESYNC request                            } housekeeping:
@@ -59,6 +59,9 @@ FCS_TASKS = (
     TaskRow("cross_channel_send", "xch_rate_hz", 21, 400.0, needs="cross_channel"),
 )
 LINK_TASK_RATE_HZ = 10.0
+# the UKF's 50 Hz correction, compiled (fcs.law.kernels.ukf_correct): 30-60 us p50 in a real-time run
+# (docs/timing.md); the reference kernels' filterpy takes 0.5-1.4 ms and needs --estimator-budget-us
+ESTIMATOR_BUDGET_US = 200.0
 
 # Events of the node (rendered by fcs.app.telemetry's table); value in the comment.
 EV_SAFE_MODE_ON = 10      # sensor silence when entered [ms]
@@ -150,7 +153,7 @@ class FcsNode:
         feats.update(lane.features if lane is not None else ())
         values = {"estimator_rate_hz": est_rate, "telemetry_rate_hz": telemetry_rate_hz,
                   "xch_rate_hz": lane.xch_rate_hz if lane is not None else 0.0,
-                  "control_budget_us": 300.0, "estimator_budget_us": 650.0, **(budgets or {})}
+                  "control_budget_us": 300.0, "estimator_budget_us": ESTIMATOR_BUDGET_US, **(budgets or {})}
         self.tasks = task_table(FCS_TASKS, self.rate_hz, values, feats)
         callbacks = {"control": self._control_rt if realtime else self._control, "estimator": self.fc.estimator_task,
                      "link": self._link, "heartbeat": self._heartbeat, "link_status": self._link_status,

@@ -25,7 +25,7 @@ class FcsOptions(CommonOptions):
     bind: str = ""                      # own address ADDR:PORT (resolved)
     port: int = 0
     control_budget_us: float = 300.0
-    estimator_budget_us: float = 650.0
+    estimator_budget_us: float = 200.0
     sensor_timeout_ms: float = 20.0
     idle_timeout_s: float = 10.0
     phase_us: float = 400.0
@@ -103,9 +103,10 @@ def build_parser(description: str = "") -> argparse.ArgumentParser:
     p.add_argument("--port", type=int, default=None, help="own UDP port (default 0: any free port)")
     p.add_argument("--control-budget-us", type=float, default=300.0,
                    help="time budget of the 1 kHz control task; runs over it are counted as overruns (default 300)")
-    p.add_argument("--estimator-budget-us", type=float, default=650.0,
-                   help="time budget of the slow estimator task (the UKF's 50 Hz correction, about 450 us; "
-                        "default 650, with the control task's it must fit one period)")
+    p.add_argument("--estimator-budget-us", type=float, default=200.0,
+                   help="time budget of the slow estimator task (the UKF's 50 Hz correction, compiled: 30-60 us; "
+                        "the reference kernels' filterpy: 0.5-1.4 ms); default 200, with the control task's it "
+                        "must fit one period")
     p.add_argument("--sensor-timeout-ms", type=float, default=20.0,
                    help="realtime: safe mode after this long without a valid sensor sample (default 20)")
     p.add_argument("--idle-timeout-s", type=float, default=10.0,

@@ -28,7 +28,7 @@ def test_the_task_table_follows_the_mission_and_the_features():
     names = [t.name for t in node.tasks]
     assert names == ["control", "estimator", "link", "heartbeat", "link_status", "link_watch", "events", "gc"]
     est = node.tasks[1]
-    assert (est.rate_hz, est.offset, est.budget_us) == (50.0, 5, 650.0)
+    assert (est.rate_hz, est.offset, est.budget_us) == (50.0, 5, 200.0)
     link.close()
     node_nn, link_nn = build_node(load_mission(scenario_path("fig6"), 1.0), opts, key, lambda _m: None, None)
     assert [t.name for t in node_nn.tasks] == ["control", "link", "heartbeat", "link_status", "link_watch",

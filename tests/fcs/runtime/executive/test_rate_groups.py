@@ -12,7 +12,7 @@ from sim_bridge.app.node import PLANT_TASKS
 
 ALL_FCS_FEATURES = {"estimator", "telemetry", "link", "checkpoint", "lane", "cross_channel"}
 FCS_VALUES = {"estimator_rate_hz": 50.0, "telemetry_rate_hz": 100, "xch_rate_hz": 10.0,
-              "control_budget_us": 300.0, "estimator_budget_us": 650.0}
+              "control_budget_us": 300.0, "estimator_budget_us": 200.0}
 
 
 def _recording(names, log):

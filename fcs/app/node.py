@@ -59,8 +59,8 @@ FCS_TASKS = (
     TaskRow("cross_channel_send", "xch_rate_hz", 21, 400.0, needs="cross_channel"),
 )
 LINK_TASK_RATE_HZ = 10.0
-# the UKF's 50 Hz correction, compiled (fcs.law.kernels.ukf_correct): 30-60 us p50 in a real-time run
-# (docs/timing.md); the reference kernels' filterpy takes 0.5-1.4 ms and needs --estimator-budget-us
+# the UKF's 50 Hz correction, compiled (fcs.law.kernels.ukf_correct): 59 us p50, 88 us p99 in a real-time
+# run of real-step (docs/timing.md); the reference kernels' filterpy takes 0.7-1.4 ms (--estimator-budget-us)
 ESTIMATOR_BUDGET_US = 200.0
 
 # Events of the node (rendered by fcs.app.telemetry's table); value in the comment.

@@ -104,9 +104,9 @@ def build_parser(description: str = "") -> argparse.ArgumentParser:
     p.add_argument("--control-budget-us", type=float, default=300.0,
                    help="time budget of the 1 kHz control task; runs over it are counted as overruns (default 300)")
     p.add_argument("--estimator-budget-us", type=float, default=200.0,
-                   help="time budget of the slow estimator task (the UKF's 50 Hz correction, compiled: 30-60 us; "
-                        "the reference kernels' filterpy: 0.5-1.4 ms); default 200, with the control task's it "
-                        "must fit one period")
+                   help="time budget of the slow estimator task (the UKF's 50 Hz correction, compiled: 59 / 88 us "
+                        "p50 / p99; the reference kernels' filterpy: 0.7-1.4 ms); default 200, with the control "
+                        "task's it must fit one period")
     p.add_argument("--sensor-timeout-ms", type=float, default=20.0,
                    help="realtime: safe mode after this long without a valid sensor sample (default 20)")
     p.add_argument("--idle-timeout-s", type=float, default=10.0,

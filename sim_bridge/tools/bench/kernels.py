@@ -8,8 +8,8 @@ both see the same machine (`steps` cycles each, the first 1000 left out):
   - SMO step (NN form): the observer's step alone on a fig6 run's measurements (reference: NNSMO.advance;
     compiled: fcs.law.kernels.parts.observer_step);
   - UKF 1 kHz step: the estimator's output and advance alone (reference: UKFEstimator; compiled:
-    parts.ukf_step), and the UKF correction: the flight computer's 50 Hz estimator task (filterpy with
-    Python or compiled fx / hx), on real-step;
+    parts.ukf_step), and the UKF correction: the flight computer's 50 Hz estimator task (filterpy, or
+    the compiled correction fcs.law.kernels.ukf_correct), on real-step;
   - plant step: PlantSim.advance (RK4, servo), real-step.
 Whole runs, x real time: fig6 in process (both modes), its ratio to the scipy baseline
 (closed_loop.scipy_baseline), and real-step in process (UKF, realistic sensors and actuators): the

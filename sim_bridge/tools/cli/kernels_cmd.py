@@ -23,7 +23,7 @@ def load_all(log=print) -> dict:
     from fcs.law.kernels.kset import LAW
     from sim_bridge.plant.kernels.kset import PLANT
     out = {}
-    for kset, what in ((LAW, "the flight law's (the control cycle, the UKF's fx and hx)"),
+    for kset, what in ((LAW, "the flight law's (the control cycle, the UKF's correction)"),
                        (PLANT, "the plant's (RK4 with the servo, the sensor model)")):
         log(f"kernels: {what}: compiling or loading (a first compile takes up to a minute) ...")
         sys.stdout.flush()

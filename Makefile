@@ -43,8 +43,14 @@ run: bytecode kernels
 lint: $(STAMP)
 	$(BIN)/lint-imports
 
+# Two passes: the tests that start no process on every core (pytest-xdist: they share nothing and time
+# nothing), then those that start processes one at a time (real time: they must not load each other).
+# Exit code 5 is "no test selected" (a PYTEST_ARGS that names only the other kind).
 test: lint bytecode kernels
-	$(BIN)/pytest -q --durations=15 -m "not acceptance" $(PYTEST_ARGS)
+	@$(BIN)/pytest -q -n auto -m "not process and not acceptance" $(PYTEST_ARGS); rc=$$?; \
+	  [ $$rc -eq 0 ] || [ $$rc -eq 5 ] || exit $$rc; \
+	  $(BIN)/pytest -q --durations=15 -m "process and not acceptance" $(PYTEST_ARGS); rc=$$?; \
+	  [ $$rc -eq 0 ] || [ $$rc -eq 5 ] || exit $$rc
 
 # The acceptance figures that need minutes of real time or many runs (not in CI; see README, Tests).
 acceptance: lint bytecode kernels

@@ -11,6 +11,7 @@ import pytest
 
 from fcs.app.checkpoint import read_checkpoint
 from fcs.runtime.telemetry.readback import read_rrd
+from cold_restart import cold_restart_elevator_deg, takeover_figures
 from hsv_harness import RT_SCHED, hsv, hsv_running, load, wait_for_file, wait_for_step
 from sim_bridge.tools.metrics import compute_metrics
 from sim_bridge.tools.closed_loop import run_inprocess
@@ -59,8 +60,9 @@ def test_realtime_fig2_60_s_tracks_and_reports_rates_and_late_commands(tmp_path)
 
 
 def test_outage_of_half_a_second_trips_both_failsafes_and_control_resumes(tmp_path):
-    hsv("run", "--scenario", "fig2", "--mode", "realtime", "--duration", "30", "--out", str(tmp_path),
-        "--faults", "outage=20:0.5,seed=1", *RT_SCHED, timeout=200)
+    # the outage at 12 s of a 20 s run: 5 s before it and 8 s after are compared with the run in process
+    hsv("run", "--scenario", "fig2", "--mode", "realtime", "--duration", "20", "--out", str(tmp_path),
+        "--faults", "outage=12:0.5,seed=1", *RT_SCHED, timeout=200)
     m, hist = load(tmp_path)
     plant, fcs = _summary(tmp_path, "plant_summary.json"), _summary(tmp_path, "fcs_summary.json")
     fs = plant["failsafe"]
@@ -71,13 +73,13 @@ def test_outage_of_half_a_second_trips_both_failsafes_and_control_resumes(tmp_pa
     t = hist["t_s"]
     # control resumed: the flight computer commanded in every second after the outage (how many of the
     # steps it ran depends on the CPU it gets: not gated)
-    for t0 in range(21, 29):
+    for t0 in range(13, 19):
         assert np.isfinite(hist["fcs_elevator_rad"][(t >= t0) & (t < t0 + 1)]).any(), t0
-    ref = run_inprocess(load_scenario("fig2", duration_s=30.0)).history
+    ref = run_inprocess(load_scenario("fig2", duration_s=20.0)).history
     n = min(len(t), len(ref["h_ft"]))  # a real-time run may end a step short (its last interval slipped)
     t, hist, ref = t[:n], {"h_ft": hist["h_ft"][:n]}, {"h_ft": ref["h_ft"][:n]}
-    before = np.max(np.abs(hist["h_ft"][(t > 15) & (t < 20)] - ref["h_ft"][(t > 15) & (t < 20)]))
-    after = np.max(np.abs(hist["h_ft"][(t >= 20) & (t < 30)] - ref["h_ft"][(t >= 20) & (t < 30)]))
+    before = np.max(np.abs(hist["h_ft"][(t > 7) & (t < 12)] - ref["h_ft"][(t > 7) & (t < 12)]))
+    after = np.max(np.abs(hist["h_ft"][(t >= 12) & (t < 20)] - ref["h_ft"][(t >= 12) & (t < 20)]))
     print(f"altitude vs the in-process reference: before the outage {before:.1f} ft, after {after:.1f} ft")
     assert after - before <= 100.0
     assert not m["diverged"]
@@ -89,9 +91,10 @@ def test_sigkilled_fcs_resumes_from_its_checkpoint_without_an_elevator_kick(tmp_
     300 ms of its start (measured on a quiet machine: README); gated at 1 s, a 3.3x margin for a busy 2-core
     machine, without the compiled kernels' load (numba's import and its cache: 0.58-0.81 s here,
     docs/kernels.md, an open finding of issue 19), which is gated apart at 1.6 s (2x). The figures and where
-    the time went are printed."""
+    the time went are printed. The elevator after the takeover is judged against the same restart in process
+    (tests/support/cold_restart.py: how far it moves depends on how long the vehicle flew on trim first)."""
     p = subprocess.Popen([sys.executable, "-m", "sim_bridge.tools.cli.main", "run", "--scenario", "fig2", "--mode",
-                          "realtime", "--duration", "30", "--out", str(tmp_path), *RT_SCHED],
+                          "realtime", "--duration", "25", "--out", str(tmp_path), *RT_SCHED],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     resumed = None
     try:
@@ -127,15 +130,25 @@ def test_sigkilled_fcs_resumes_from_its_checkpoint_without_an_elevator_kick(tmp_
     assert takeover_ms - kernels_ms <= 1000.0
     assert kernels_ms <= 1600.0
     with np.load(tmp_path / "plant_history.npz") as z:
-        elev = z["elevator_rad"]
+        elev_deg = np.degrees(z["elevator_rad"])
     with np.load(tmp_path / "fcs_history_resumed.npz") as z:
         k0 = int(np.argmax(np.isfinite(z["fcs_elevator_rad"])))
-    kick_deg = np.degrees(np.max(np.abs(elev[k0:k0 + 1000] - elev[k0 - 1])))
-    print(f"resumed from the checkpoint of step {fres['resumed_from_step']}, took over at step {k0} "
-          f"({k0 - killed_after} steps after the checkpoint the kill followed); elevator kick {kick_deg:.2f} deg; "
-          f"plant failsafe {fs}")
-    assert 0 < k0 - fres["resumed_from_step"] < 3000
-    assert kick_deg <= 3.0
+    ck = fres["resumed_from_step"]
+    assert 0 < k0 - ck < 3000
+    # the kill: the first step from which the applied elevator stays put (the plant's HOLD of the last command)
+    kill = next(k for k in range(ck, k0) if np.all(elev_deg[k:k + 20] == elev_deg[k]))
+    ref_deg = cold_restart_elevator_deg("fig2", ck, kill, k0)      # the same restart in process (its docstring)
+    excursion, jump = takeover_figures(elev_deg, k0)
+    ref_excursion, ref_jump = takeover_figures(ref_deg, k0)
+    print(f"resumed from the checkpoint of step {ck}, killed at step {kill}, took over at step {k0} ({k0 - kill} ms "
+          f"of silence); the second after: elevator excursion {excursion:.2f} deg (in process after the same "
+          f"silence {ref_excursion:.2f}), largest change between two commands {jump:.3f} deg (in process "
+          f"{ref_jump:.3f}); plant failsafe {fs}")
+    # no kick: no jump between two commands (the transfer fades in from the applied position: 0.05 deg in
+    # process; 1 deg allows a real-time stale cycle), and the excursion is the in-process law's after the same
+    # silence, within the 1 deg band of real time against in process (issue 18)
+    assert jump <= 1.0
+    assert excursion <= ref_excursion + 1.0
     # every log of the run stays readable
     from pymavlink import mavutil
 

@@ -184,7 +184,8 @@ def test_a_flood_at_the_fcs_port_changes_nothing_and_every_datagram_is_counted(t
 
 def test_a_stopped_flight_computer_goes_to_safe_mode_reseeds_and_sends_nothing_stale(tmp_path):
     run = tmp_path / "run"
-    with hsv_running(*_run_args(run, 12.0, telemetry="on"), run_dir=run) as (p, pids):
+    # 9 s: stopped at 3.5 s for 1 s, then at least 4 s of control after it
+    with hsv_running(*_run_args(run, 9.0, telemetry="on"), run_dir=run) as (p, pids):
         wait_for_flight_step(run, 3500)
         os.kill(pids["fcs"], signal.SIGSTOP)
         t_stop_mono = time.monotonic_ns()

@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from cold_restart import cold_restart_elevator_deg, takeover_figures
 from sim_bridge.tools.closed_loop import run_inprocess
 from sim_bridge.tools.scenario import load_scenario
 
@@ -90,3 +91,18 @@ def test_a_re_seed_after_the_processs_sensor_timeout_does_not_kick_the_elevator(
     print(f"{name}: 25 ms re-seeds, kicks {np.round(excess, 3)} deg beyond the undisturbed run")
     assert not r.diverged
     assert excess.max() <= bound_deg
+
+
+@pytest.mark.parametrize("silence_ms", [300, 1000, 2000])
+def test_a_cold_restart_from_the_checkpoint_fades_in_without_a_jump(silence_ms):
+    """`fcs --resume` in process (tests/support/cold_restart.py): killed 20 ms after its checkpoint of
+    t = 19.5 s, commanding again after `silence_ms` of the plant's HOLD then TRIM. The commands fade in from
+    the applied position: no jump between two commands (measured at most 0.05 deg). How far the elevator
+    then moves is the law correcting the drift on trim (0.9-5.5 deg for 1-2 s), printed."""
+    ck, kill = 19_500, 19_520
+    elev = cold_restart_elevator_deg("fig2", ck, kill, kill + silence_ms)
+    excursion, jump = takeover_figures(elev, kill + silence_ms)
+    print(f"cold restart after {silence_ms} ms: excursion {excursion:.2f} deg, largest change between two "
+          f"commands {jump:.3f} deg")
+    assert np.all(np.isfinite(elev)) and len(elev) >= kill + silence_ms + 1000
+    assert jump <= 0.1

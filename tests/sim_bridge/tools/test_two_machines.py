@@ -247,6 +247,8 @@ def test_forged_frames_from_a_third_machine_get_none_accepted(bench, netns, tmp_
 
 
 @pytest.mark.realtime
+@pytest.mark.acceptance   # 20 s of real time; make test: tests/fcs/icd/test_clock_sync.py and the zero offset
+# of test_realtime_fig2_across_the_machines_meets_its_in_process_figures
 def test_the_offset_estimate_is_within_1_ms_of_an_offset_injected_into_the_boards_clock(bench, netns):
     """The board's monotonic clock 3.7 s ahead and 20 ppm fast (the test-only HSV_TEST_ONLY_CLOCK_SHIFT of
     fcs/runtime/executive/clock.py): theta = plant - fcs = -(3.7 s + 20e-6 x the time since the fcs read it

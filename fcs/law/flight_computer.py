@@ -13,7 +13,9 @@ printed, logged or allocated. Order within a cycle (zero-order hold on the comma
   4. DSC elevator (30)-(50) (the paper's, or fcs.law.control.dsc_limited when the actuators have limits)
      and PI throttle; with known actuator limits the elevator is faded in from trim at start-up and
      kept within the position and rate limits (fcs.law.control.limited_filter.ElevatorLimiter);
-  5. the estimator and command filters advance to the next cycle.
+  5. every block advances to the next cycle (the DSC told the elevator actually sent).
+Every block has one shape (fcs.law.control, as the estimators): `sync(n)` over the n cycles missed,
+`output(...)` for this cycle (nothing advances), `advance(...)` once the commands are known.
 Time base. The cycle's time is `tick`, the sample's is `sample.step`. The step may be called on every
 tick with the newest sample there is: a sample already used (its successor has not arrived) or one
 that arrives a cycle late is fine. The cycles elapsed since the last one (n, up to MAX_CATCH_UP; after
@@ -225,11 +227,13 @@ class FlightComputer:
         hf, Vf = self.h_filter, self.V_filter
         est = self.est
         estimator = self.estimator
-        if n_elapsed > 1:
-            for _ in range(n_elapsed - 1):  # the missed steps, with the raw commands held
-                hf.advance(self._h_cmd_ft)
-                Vf.advance(self._V_cmd_fps)
-            estimator.sync(n_elapsed - 1, dt)
+        dsc, pi = self.dsc, self.pi
+        if n_elapsed > 1:             # the missed cycles, with the raw commands held
+            n_missed = n_elapsed - 1
+            hf.sync(n_missed, self._h_cmd_ft)
+            Vf.sync(n_missed, self._V_cmd_fps)
+            dsc.sync(n_missed)
+            estimator.sync(n_missed, dt)
         estimator.output(s, est, lag)
         hf_y, Vf_y = hf.y, Vf.y
         k_hf = self.cfg.guidance.k_hf_per_s
@@ -238,10 +242,13 @@ class FlightComputer:
                                                         hf.y_ddot, k_hf)
         else:
             gd, gd_dot = flight_path_demand(est.h_ft, hf_y, est.V_fps, est.gamma_rad, hf.y_dot, k_hf)  # (24)
-        dE = self.dsc.step(est.gamma_rad, est.theta_rad, est.q_radps, est.V_fps, gd, gd_dot, n_elapsed)
-        beta_c = self.pi.step(Vf_y, est.V_fps, dt * n_elapsed)
+        dE = dsc.output(est.gamma_rad, est.theta_rad, est.q_radps, est.V_fps, gd, gd_dot)
+        beta_c = pi.output(Vf_y, est.V_fps)
+        adapt = self._run_steps >= self._startup_steps   # no adaptation during the start-up fade
         if self._shaped or self._fade_w < 1.0:
             dE, beta_c = self._shape(dE, beta_c, n_elapsed)
+        dsc.advance(dE, adapt)
+        pi.advance(dt * n_elapsed)
         estimator.advance(s, dE, beta_c, dt, lag, fresh)
         h_cmd = self._h_cmd_ft = self.schedule.h_cmd_ft(t)
         V_cmd = self._V_cmd_fps = self.schedule.V_cmd_fps(t)
@@ -296,22 +303,20 @@ class FlightComputer:
 
     def _shape(self, dE: float, beta_c: float, n_elapsed: int) -> tuple[float, float]:
         """The start-up fade from trim (limit-aware law, adaptation held), the bumpless transfer after
-        safe mode or a warm restart, the known elevator limits, and the law told what was sent."""
-        adapt = True
+        safe mode or a warm restart, and the known elevator limits."""
         if self._run_steps < self._startup_steps:  # start-up: from the trim elevator to the law's
             self._run_steps += n_elapsed
             w = min(1.0, self._run_steps / self._startup_steps)
             dE = self.cfg.trim.elevator_rad + w * (dE - self.cfg.trim.elevator_rad)
-            adapt = False
         if self._fade_w < 1.0:  # bumpless transfer after safe mode or a warm restart
             w = self._fade_w = min(1.0, self._fade_w + self.dt_s * n_elapsed / self.cfg.transfer_time_s)
             e0, t0 = self._fade_from
             dE = e0 + w * (dE - e0)
             beta_c = t0 + w * (beta_c - t0)
-        if self.limiter is not None:
-            dE = self.limiter.apply(dE, n_elapsed)
-        if self._limit_aware:
-            self.dsc.commit(dE, adapt)
+        limiter = self.limiter
+        if limiter is not None:
+            dE = limiter.output(dE, n_elapsed)
+            limiter.advance(dE)
         return dE, beta_c
 
     def _publish(self, t, h_cmd, V_cmd, h_d, V_d, gd, gd_dot, dE, beta_c, dE_applied) -> None:

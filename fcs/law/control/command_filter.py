@@ -14,7 +14,8 @@ from fcs.law.control.zoh_table import ZOH
 
 
 class ThirdOrderFilter:
-    """y(s)/u(s) = gain / (s + pole)^3; outputs y, y_dot, y_ddot at the current sample."""
+    """y(s)/u(s) = gain / (s + pole)^3; outputs y, y_dot, y_ddot at the current sample (strictly proper:
+    the output is the state), `advance(u)` to the next one, `sync(n, u)` over missed cycles."""
 
     def __init__(self, gain: float, pole_radps: float, dt_s: float) -> None:
         if gain <= 0 or pole_radps <= 0 or dt_s <= 0:
@@ -37,6 +38,11 @@ class ThirdOrderFilter:
 
     def set_state(self, d: dict) -> None:
         self.y, self.y_dot, self.y_ddot = float(d["y"]), float(d["y_dot"]), float(d["y_ddot"])
+
+    def sync(self, n_missed: int, u_held: float) -> None:
+        """The n_missed cycles since the last one, with the input u_held held over them."""
+        for _ in range(n_missed):
+            self.advance(u_held)
 
     def advance(self, u: float) -> None:
         """Advance one step with the input u held over the step."""

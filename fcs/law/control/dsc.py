@@ -9,9 +9,10 @@ together as one bank (fcs.law.control.rbf_bank); velocity enters them normalised
 `frozen` stops all adaptation (safe mode); the filters keep running while samples come, so the transfer
 back is bumpless. After a gap without samples (a sensor outage, a stall of the process) the filters are
 stale: `restart_filters()` re-anchors them on the next sample, keeping the weights.
-Time base: `step(..., n_elapsed)` with n_elapsed > 1 (cycles missed since the last step) first brings
-the filters over the n - 1 missed steps and the weights by n - 1 more Euler steps of their update laws,
-so (38), (42), (53) keep the vehicle's time.
+Block shape (fcs.law.control): `output(...)` is the elevator of this sample (nothing advances),
+`advance(dE, adapt)` the update laws and filters by dt, `sync(n)` the n cycles missed since the last one
+(the filters over the missed steps and the weights by n more Euler steps of their update laws), so (38),
+(42), (53) keep the vehicle's time.
 
 No kick after a gap. The filters' lag behind their inputs (x_bar - z = tau z', (53)) is the derivative
 the next stage feeds forward: it must carry across a gap. Over missed steps each filter follows its
@@ -49,8 +50,12 @@ class DSCController:
         self.S1 = self.S2 = self.S3 = 0.0
         self.xbar2 = self.xbar3 = 0.0
         self.z2_dot = self.z3_dot = 0.0
-        self._reanchor = False           # restart_filters(): the next step re-anchors z2, z3 on their lags
+        self._reanchor = False           # restart_filters(): the next output re-anchors z2, z3 on their lags
         self._lag2 = self._lag3 = 0.0
+        # between output and advance (scratch of the cycle, not state): the networks' gf3, g3, y_r', and
+        # the filters as the output used them (anchored at a start or after a gap)
+        self._gf3 = self._g3 = self._y_r_dot = 0.0
+        self._z2_now = self._z3_now = 0.0
 
     def _set_inputs(self, gamma: float, theta: float, q: float, V: float) -> None:
         """The bank's input vector: gf1 (gamma, theta, V), g1 (V), gf3 (gamma, theta, q, V), g3 (V)."""
@@ -66,7 +71,7 @@ class DSCController:
         x[7] = vn
         x[8] = vn
 
-    def catch_up(self, n_missed: int) -> None:
+    def sync(self, n_missed: int) -> None:
         """The n_missed steps since the last cycle: each filter along its input extrapolated at its own
         rate estimate (exact for (38), (42): the lag x_bar - z is kept), the weights by Euler steps."""
         if n_missed <= 0 or not self.started:
@@ -78,11 +83,10 @@ class DSCController:
             for _ in range(n_missed):
                 self.bank.adapt()
 
-    def step(self, gamma: float, theta: float, q: float, V: float, y_r: float, y_r_dot: float,
-             n_elapsed: int = 1) -> float:
-        """Elevator command for this sample; then advances filters and weights by dt."""
-        if n_elapsed > 1:
-            self.catch_up(n_elapsed - 1)
+    def _front(self, gamma: float, theta: float, q: float, V: float, y_r: float, y_r_dot: float) -> float:
+        """What both laws' output begins with: the networks at this sample (the warm start of the weights
+        on the first one, ERRATA E10), S1 (30); keeps gf3, g3 for (48) and y_r_dot for (37); returns
+        x_bar2 (35)."""
         c = self.cfg
         self._set_inputs(gamma, theta, q, V)
         bank = self.bank
@@ -92,38 +96,61 @@ class DSCController:
             self.gf1.set_min_norm_output(-theta)
             self.gf3.set_min_norm_output(-self.elevator_trim_rad)
         out = bank.outputs()
-        gf1, g1, gf3, g3 = float(out[0]), float(out[1]), float(out[2]), float(out[3])
-        S1 = gamma - y_r                                                        # (30)
-        xbar2 = -gf1 + g1 * y_r_dot - c.alpha1 * S1                             # (35)
+        gf1, g1 = float(out[0]), float(out[1])
+        self._gf3, self._g3 = float(out[2]), float(out[3])
+        S1 = self.S1 = gamma - y_r                                              # (30)
+        self._y_r_dot = y_r_dot
+        return -gf1 + g1 * y_r_dot - c.alpha1 * S1                              # (35)
+
+    def _started_now(self) -> None:
+        """The end of `advance`: the filters run (a re-anchor pending over a start waits a cycle)."""
+        if self.started:
+            self._reanchor = False
+        self.started = True
+
+    def output(self, gamma: float, theta: float, q: float, V: float, y_r: float, y_r_dot: float) -> float:
+        """Elevator command dE [rad] for this sample, (48); the filters and weights are not advanced
+        (`advance`). The first output after a (re)start anchors the filters on this sample."""
+        c = self.cfg
+        xbar2 = self._front(gamma, theta, q, V, y_r, y_r_dot)
         if not self.started:
-            self.z2 = xbar2                                                     # (38) z2(0)
+            z2 = xbar2                                                          # (38) z2(0)
         elif self._reanchor:
-            self.z2 = xbar2 - self._lag2                                        # (38) after a gap
-        z2_dot = (xbar2 - self.z2) / c.tau2_s                                   # (53)
-        S2 = theta - self.z2                                                    # (39)
+            z2 = xbar2 - self._lag2                                             # (38) after a gap
+        else:
+            z2 = self.z2
+        z2_dot = (xbar2 - z2) / c.tau2_s                                        # (53)
+        S2 = theta - z2                                                         # (39)
         xbar3 = -c.alpha2 * S2 + z2_dot                                         # (41)
         if not self.started:
-            self.z3 = xbar3                                                     # (42) z3(0)
-            self.started = True
+            z3 = xbar3                                                          # (42) z3(0)
         elif self._reanchor:
-            self.z3 = xbar3 - self._lag3                                        # (42) after a gap
-            self._reanchor = False
-        z3_dot = (xbar3 - self.z3) / c.tau3_s
-        S3 = q - self.z3                                                        # (43)
-        dE = -gf3 + g3 * z3_dot - c.alpha3 * S3                                 # (48)
-        if not self.frozen:
-            sc = bank.s
-            sc[0] = S1                                                          # (36)
-            sc[1] = -S1 * y_r_dot                                               # (37)
-            sc[2] = S3                                                          # (49)
-            sc[3] = -S3 * z3_dot                                                # (50)
-            bank.adapt()
-        self.z2 += self._k2 * (xbar2 - self.z2)                                 # (38)
-        self.z3 += self._k3 * (xbar3 - self.z3)                                 # (42)
-        self.S1, self.S2, self.S3 = S1, S2, S3
+            z3 = xbar3 - self._lag3                                             # (42) after a gap
+        else:
+            z3 = self.z3
+        z3_dot = (xbar3 - z3) / c.tau3_s
+        S3 = q - z3                                                             # (43)
+        self._z2_now, self._z3_now = z2, z3
+        self.S2, self.S3 = S2, S3
         self.xbar2, self.xbar3 = xbar2, xbar3
         self.z2_dot, self.z3_dot = z2_dot, z3_dot
-        return dE
+        return -self._gf3 + self._g3 * z3_dot - c.alpha3 * S3                   # (48)
+
+    def advance(self, dE: float, adapt: bool = True) -> None:
+        """The update laws (36), (37), (49), (50) and the filters (38), (42) by dt, after `output`; dE
+        [rad] is the elevator sent (the paper's law does not use it), adapt=False holds the weights."""
+        if adapt and not self.frozen:
+            S1, S3 = self.S1, self.S3
+            sc = self.bank.s
+            sc[0] = S1                                                          # (36)
+            sc[1] = -S1 * self._y_r_dot                                         # (37)
+            sc[2] = S3                                                          # (49)
+            sc[3] = -S3 * self.z3_dot                                           # (50)
+            self.bank.adapt()
+        z2, z3 = self._z2_now, self._z3_now
+        self.z2 = z2 + self._k2 * (self.xbar2 - z2)                             # (38)
+        self.z3 = z3 + self._k3 * (self.xbar3 - z3)                             # (42)
+        self._started_now()
 
     def state(self) -> dict:
         """Adaptive state for a checkpoint: the four networks' weights and the filter states."""

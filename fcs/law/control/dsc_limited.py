@@ -19,9 +19,10 @@ with three changes for a real airframe (limited, lagging elevator; noisy, estima
    laws (36), (37), (49), (50) use v_i = S_i - xi_i instead of S_i. Then v obeys the error dynamics
    (54)-(56) without the limits' effect, so the networks do not wind up while the elevator saturates;
    the xi decay once it is free again (eigenvalues -alpha1 g1, -alpha2, -alpha3 g3).
-3. Two calls per cycle: `step` (the law's elevator u0 for this cycle, no state change) and, once the
-   flight computer has faded and limited it, `commit(dE, adapt)` (compensation, update laws, filters).
-Time base: `step(..., n_elapsed)` brings filters, xi and weights over missed cycles: xi and weights with
+3. The block shape of every law block (fcs.law.control): `output` (the law's elevator u0 for this cycle,
+   nothing advances) and, once the flight computer has faded and limited it, `advance(dE, adapt)`
+   (compensation, update laws, filters).
+Time base: `sync(n)` brings filters, xi and weights over missed cycles: xi and weights with
 their drives held, each filter along its input extrapolated at its own rate (x += span x', x' and the
 lag x_bar - x kept); after a gap `restart_filters()` re-anchors each filter on the next sample with the
 lag and rate it had (as the paper law's, fcs.law.control.dsc: no kick).
@@ -52,7 +53,9 @@ class LimitAwareDSC(DSCController):
         self._y_r_dot = 0.0
         self._drive = [0.0, 0.0, 0.0]     # dE - u0, z3 - x_bar3, z2 - x_bar2 of the last commit
 
-    def catch_up(self, n_missed: int) -> None:
+    def sync(self, n_missed: int) -> None:
+        """The n_missed cycles since the last one: xi and weights with their drives held, F2, F3 along
+        their inputs' ramps (module docstring, time base)."""
         if n_missed <= 0 or not self.started:
             return
         for _ in range(n_missed):
@@ -65,54 +68,47 @@ class LimitAwareDSC(DSCController):
 
     def restart_filters(self) -> None:
         """Re-anchor F2, F3 on the next sample with the lag and the rate they had (no kick)."""
-        if self.started:      # the lags the last step saw (z2, z3: the filters before that step's advance)
+        if self.started:      # the lags the last output saw (z2, z3: the filters before that cycle's advance)
             self._lag2, self._lag3 = self.xbar2 - self.z2, self.xbar3 - self.z3
             self._reanchor = True
 
-    def step(self, gamma: float, theta: float, q: float, V: float, y_r: float, y_r_dot: float,
-             n_elapsed: int = 1) -> float:
-        """The law's elevator u0 [rad] for this cycle ((48) with the filtered virtual controls)."""
-        if n_elapsed > 1:
-            self.catch_up(n_elapsed - 1)
+    def output(self, gamma: float, theta: float, q: float, V: float, y_r: float, y_r_dot: float) -> float:
+        """The law's elevator u0 [rad] for this cycle ((48) with the filtered virtual controls); F2, F3 as
+        this output sees them (anchored at a start or after a gap) are z2, z2', z3, z3'."""
         c = self.cfg
-        self._set_inputs(gamma, theta, q, V)
-        bank = self.bank
-        bank.basis()
-        if not self.started and c.weight_init == "trim" and not self.weights_loaded:
-            self.gf1.set_min_norm_output(-theta)                                # ERRATA E10
-            self.gf3.set_min_norm_output(-self.elevator_trim_rad)
-        out = bank.outputs()
-        gf1, g1, gf3, g3 = float(out[0]), float(out[1]), float(out[2]), float(out[3])
-        S1 = gamma - y_r                                                        # (30)
-        xbar2 = -gf1 + g1 * y_r_dot - c.alpha1 * S1                             # (35)
+        xbar2 = self._front(gamma, theta, q, V, y_r, y_r_dot)
+        f2, f3 = self.f2, self.f3
         if not self.started:
-            self.f2.reset(xbar2)
+            z2, z2_dot = f2.at_rest(xbar2), 0.0
         elif self._reanchor:
-            self.f2.x = xbar2 - self._lag2                                      # after a gap: its lag, its rate
-        z2, z2_dot = self.f2.x, self.f2.x_dot                                   # F2 replaces (38), (53)
+            z2, z2_dot = xbar2 - self._lag2, f2.x_dot                           # after a gap: its lag, its rate
+        else:
+            z2, z2_dot = f2.x, f2.x_dot                                         # F2 replaces (38), (53)
         S2 = theta - z2                                                         # (39)
         xbar3 = -c.alpha2 * S2 + z2_dot                                         # (41)
         if not self.started:
-            self.f3.reset(xbar3)
-            self.started = True
+            z3, z3_dot = f3.at_rest(xbar3), 0.0
         elif self._reanchor:
-            M = self.f3.M
-            self.f3.x = min(M, max(-M, xbar3 - self._lag3))
-            self._reanchor = False
-        z3, z3_dot = self.f3.x, self.f3.x_dot                                   # F3 replaces (42)
+            M = f3.M
+            z3, z3_dot = min(M, max(-M, xbar3 - self._lag3)), f3.x_dot
+        else:
+            z3, z3_dot = f3.x, f3.x_dot                                         # F3 replaces (42)
         S3 = q - z3                                                             # (43)
-        u0 = -gf3 + g3 * z3_dot - c.alpha3 * S3                                 # (48)
-        self.S1, self.S2, self.S3 = S1, S2, S3
+        u0 = -self._gf3 + self._g3 * z3_dot - c.alpha3 * S3                     # (48)
+        self.S2, self.S3 = S2, S3
         self.xbar2, self.xbar3 = xbar2, xbar3
         self.z2, self.z3 = z2, z3
         self.z2_dot, self.z3_dot = z2_dot, z3_dot
         self.u0 = u0
-        self._y_r_dot = y_r_dot
         return u0
 
-    def commit(self, dE: float, adapt: bool = True) -> None:
+    def advance(self, dE: float, adapt: bool = True) -> None:
         """dE [rad]: the elevator actually commanded this cycle. Compensation, update laws, filters
         (the three steps of `_integrate_xi` and `LimitedFilter.advance`, inlined for the 1 kHz path)."""
+        f = self.f2                  # the filters from where this cycle's output saw them
+        f.x, f.x_dot = self.z2, self.z2_dot
+        f = self.f3
+        f.x, f.x_dot = self.z3, self.z3_dot
         xbar2, xbar3 = self.xbar2, self.xbar3
         d = self._drive
         d0, d1, d2 = dE - self.u0, self.z3 - xbar3, self.z2 - xbar2
@@ -148,6 +144,7 @@ class LimitAwareDSC(DSCController):
         r = R if r > R else (-R if r < -R else r)
         f.x_dot += f.k_rate * (r - f.x_dot)
         f.x += dt * f.x_dot
+        self._started_now()
 
     def _integrate_xi(self) -> None:
         """One explicit-Euler step of the compensating signals (module docstring, item 2)."""

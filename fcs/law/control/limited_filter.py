@@ -12,7 +12,8 @@ Discretised at the loop step: r_f relaxes exactly towards r over dt (|r_f| <= R 
 integrates r_f (explicit Euler; wn dt <= 0.5 is checked by fcs.law.config). Units are the caller's.
 
 `ElevatorLimiter`: the command the flight computer sends, within +-L and moving at most R dt per
-elapsed cycle (rad, rad/s); inf limits pass the command through unchanged.
+elapsed cycle (rad, rad/s); inf limits pass the command through unchanged. Both have the law blocks'
+shape (fcs.law.control): the output (x_c, x_c'; the limited command), then `advance`.
 """
 from __future__ import annotations
 
@@ -32,10 +33,14 @@ class LimitedFilter:
         self.x = 0.0
         self.x_dot = 0.0
 
+    def at_rest(self, x0: float) -> float:
+        """Where the filter rests for an input x0: x0 within the magnitude limit."""
+        M = self.M
+        return M if x0 > M else (-M if x0 < -M else x0)
+
     def reset(self, x0: float) -> None:
         """At rest at x0 (within the magnitude limit)."""
-        M = self.M
-        self.x = M if x0 > M else (-M if x0 < -M else x0)
+        self.x = self.at_rest(x0)
         self.x_dot = 0.0
 
     def advance(self, x_c0: float) -> None:
@@ -58,12 +63,14 @@ class ElevatorLimiter:
         self.R_step = rate_radps * dt_s
         self.last = start_rad
 
-    def apply(self, u_rad: float, n_elapsed: int = 1) -> float:
+    def output(self, u_rad: float, n_elapsed: int = 1) -> float:
         """u within the limits, moved from the last command by at most n_elapsed R dt."""
         step = self.R_step * n_elapsed
         lo, hi = self.last - step, self.last + step
         u = hi if u_rad > hi else (lo if u_rad < lo else u_rad)
         L = self.L
-        u = L if u > L else (-L if u < -L else u)
-        self.last = u
-        return u
+        return L if u > L else (-L if u < -L else u)
+
+    def advance(self, sent_rad: float) -> None:
+        """The command sent this cycle [rad]: where the next cycle's rate limit starts."""
+        self.last = sent_rad

@@ -25,6 +25,7 @@ class PISpeedController:
         self.integral = throttle_trim
         self.saturated = False
         self.frozen = False
+        self._e, self._pushing_out = 0.0, False   # the last output's error [ft/s] and clamp (for advance)
 
     def reset(self, throttle: float | None = None) -> None:
         self.integral = self.throttle_trim if throttle is None else throttle
@@ -36,17 +37,21 @@ class PISpeedController:
     def set_state(self, d: dict) -> None:
         self.integral = float(d["integral"])
 
-    def step(self, V_d_fps: float, V_fps: float, dt_s: float) -> float:
-        """Throttle command beta_c for this sample; advances the integrator by dt_s."""
+    def output(self, V_d_fps: float, V_fps: float) -> float:
+        """Throttle command beta_c for this sample (the integrator is not advanced: `advance`)."""
         c = self.cfg
-        e = V_d_fps - V_fps
+        e = self._e = V_d_fps - V_fps
         u = self.integral + c.kp_per_fps * e
         if u > self.hi:
-            u, self.saturated, pushing_out = self.hi, True, e > 0
+            u, self.saturated, self._pushing_out = self.hi, True, e > 0
         elif u < self.lo:
-            u, self.saturated, pushing_out = self.lo, True, e < 0
+            u, self.saturated, self._pushing_out = self.lo, True, e < 0
         else:
-            self.saturated, pushing_out = False, False
-        if not (pushing_out or self.frozen):
-            self.integral += c.ki_per_fps_s * e * dt_s
+            self.saturated, self._pushing_out = False, False
         return u
+
+    def advance(self, dt_s: float) -> None:
+        """The integrator over dt_s [s] since the last cycle (n cycles: n dt in one step), with this
+        cycle's error, held while the command is clamped and the error pushes it out or while frozen."""
+        if not (self._pushing_out or self.frozen):
+            self.integral += self.cfg.ki_per_fps_s * self._e * dt_s

@@ -10,6 +10,7 @@ from fcs.law.control.command_filter import ThirdOrderFilter
 from fcs.law.control.flight_path import flight_path_demand
 from fcs.law.control.pi_speed import PISpeedController
 from fcs.law.control.rbf import grid_centres
+from block_steps import pi_step
 from rbf_reference import RBFNetwork
 
 
@@ -49,7 +50,7 @@ def test_flight_path_demand_is_eq_24():
 
 def test_pi_integrates_speed_error_in_fps_from_trim_throttle():
     pi = PISpeedController(PIConfig(), 0.1762)
-    u = pi.step(15061.0, 15060.0, 0.001)
+    u = pi_step(pi, 15061.0, 15060.0, 0.001)
     assert u == pytest.approx(0.1762 + 0.6)
     assert pi.integral == pytest.approx(0.1762 + 0.8 * 0.001)
 
@@ -57,17 +58,17 @@ def test_pi_integrates_speed_error_in_fps_from_trim_throttle():
 def test_pi_anti_windup_holds_the_integrator_while_saturated():
     pi = PISpeedController(PIConfig(throttle_max=1.0), 0.1762)
     for _ in range(1000):
-        u = pi.step(16000.0, 15060.0, 0.001)  # 940 ft/s error: saturates at once
+        u = pi_step(pi, 16000.0, 15060.0, 0.001)  # 940 ft/s error: saturates at once
     assert u == 1.0 and pi.saturated
     assert pi.integral == pytest.approx(0.1762)
-    u = pi.step(15059.9, 15060.0, 0.001)  # the error reverses: integrates again at once
+    u = pi_step(pi, 15059.9, 15060.0, 0.001)  # the error reverses: integrates again at once
     assert not pi.saturated and pi.integral < 0.1762
 
 
 def test_pi_frozen_holds_the_integrator():
     pi = PISpeedController(PIConfig(), 0.1762)
     pi.frozen = True
-    pi.step(15070.0, 15060.0, 0.001)
+    pi_step(pi, 15070.0, 15060.0, 0.001)
     assert pi.integral == 0.1762
 
 

@@ -15,6 +15,7 @@ from scipy.linalg import expm
 
 from fcs.law.config import DSCConfig
 from fcs.law.control.dsc import DSCController
+from block_steps import dsc_step
 from law_reference import RefNet
 
 DT = 0.001
@@ -112,7 +113,7 @@ def test_dsc_network_bases_are_eq_27_on_the_E7_grids_with_normalised_V():
     """(33), (34), (46), (47): each network's xi is (27) of (gamma, theta, V/V_n), (V/V_n),
     (gamma, theta, q, V/V_n), (V/V_n) on its even grid."""
     c, ref = make("zero"), RefDSC("zero")
-    c.step(*SAMPLE)
+    dsc_step(c, *SAMPLE)
     ref.step(*SAMPLE)
     for k, net in c.networks().items():
         assert net.size == len(ref.nets[k].centres)
@@ -124,7 +125,7 @@ def test_dsc_first_step_zero_weights_eqs_30_to_50():
     z2_dot = 0 (38), S2 (39), xbar3 (41), z3(0) = xbar3(0) (42), S3 (43), dE (48), the filters
     advanced exactly and the weights after one Euler step of (36), (37), (49), (50)."""
     c, ref = make("zero"), RefDSC("zero")
-    dE = c.step(*SAMPLE)
+    dE = dsc_step(c, *SAMPLE)
     r = ref.step(*SAMPLE)
     assert_matches(c, dE, ref, r, "step 0")
     # The hand numbers of this sample: all networks read 0, so the law reduces to the gains.
@@ -144,7 +145,7 @@ def test_dsc_first_step_trim_warm_start_E10():
     -dE_trim; g1, g3 start at 0; then (30)-(50) as printed: dE(0) = dE_trim - alpha3 S3(0)."""
     c, ref = make("trim"), RefDSC("trim")
     gamma, theta, q, V, y_r, y_r_dot = SAMPLE
-    dE = c.step(*SAMPLE)
+    dE = dsc_step(c, *SAMPLE)
     r = ref.step(*SAMPLE)
     assert_matches(c, dE, ref, r, "step 0")
     # xbar2(0) = theta + 0 - alpha1 S1 and so S2(0) = alpha1 S1(0) - no pitch kick from the networks
@@ -159,7 +160,7 @@ def test_dsc_warm_start_weights_are_the_least_norm_solution_E10():
     trim, zero = make("trim"), make("zero")
     for c in (trim, zero):
         c.frozen = True  # look at the initial weights themselves
-        c.step(*SAMPLE)
+        dsc_step(c, *SAMPLE)
     ref = RefDSC("trim")
     ref.step(*SAMPLE, adapt=False)
     for k in ("gf1", "gf3"):
@@ -178,7 +179,7 @@ def test_dsc_eight_steps_match_eqs_30_to_50(weight_init):
     c, ref = make(weight_init), RefDSC(weight_init)
     for k in range(8):
         u = trajectory(k)
-        dE = c.step(*u)
+        dE = dsc_step(c, *u)
         r = ref.step(*u)
         assert_matches(c, dE, ref, r, f"step {k}")
     assert abs(c.z2_dot) > 1e-3 and abs(c.z3_dot) > 1e-3  # the filters were really exercised
@@ -188,17 +189,17 @@ def test_dsc_frozen_stops_the_update_laws_but_not_the_filters_38_42():
     """frozen: theta^ held (safe mode), z2, z3 keep running. With the sample held after a step the
     frozen xbar2 is constant, so z2 must follow the exact solution of (38), not Euler's."""
     c, ref = make("trim"), RefDSC("trim")
-    c.step(*SAMPLE)
+    dsc_step(c, *SAMPLE)
     ref.step(*SAMPLE)
     c.frozen = True
     held = {k: n.theta.copy() for k, n in c.networks().items()}
     u = trajectory(3)
-    dE = c.step(*u)
+    dE = dsc_step(c, *u)
     r = ref.step(*u, adapt=False)
     assert_matches(c, dE, ref, r, "frozen step")
     xbar2, z2_0 = c.xbar2, r["z2"]
     for k in range(1, 40):
-        dE = c.step(*u)
+        dE = dsc_step(c, *u)
         r = ref.step(*u, adapt=False)
         assert_matches(c, dE, ref, r, f"frozen step +{k}")
         assert c.xbar2 == pytest.approx(xbar2, rel=RTOL)
@@ -206,7 +207,7 @@ def test_dsc_frozen_stops_the_update_laws_but_not_the_filters_38_42():
     for k, n in c.networks().items():
         assert np.array_equal(n.theta, held[k]), k
     c.frozen = False
-    c.step(*u)
+    dsc_step(c, *u)
     assert not np.array_equal(c.gf1.theta, held["gf1"])  # adaptation resumes
 
 
@@ -215,13 +216,13 @@ def test_dsc_state_round_trip_continues_bit_identically():
     filter states of (38), (42); a second controller continues exactly."""
     a = make("trim")
     for k in range(5):
-        a.step(*trajectory(k))
+        dsc_step(a, *trajectory(k))
     d = a.state()
     b = make("trim")
     b.set_state(d, restart_filters=False)
     for k in range(5, 10):
         u = trajectory(k)
-        assert b.step(*u) == a.step(*u)
+        assert dsc_step(b, *u) == dsc_step(a, *u)
         assert (b.z2, b.z3, b.S3) == (a.z2, a.z3, a.S3)
     for k, n in a.networks().items():
         assert np.array_equal(b.networks()[k].theta, n.theta)
@@ -233,7 +234,7 @@ def test_dsc_set_state_restart_filters_reinitialises_z2_z3_and_keeps_the_weights
     z3 = xbar3 (z2_dot = z3_dot = 0), from the restored weights, with no warm start over them."""
     a = make("trim")
     for k in range(6):
-        a.step(*trajectory(k))
+        dsc_step(a, *trajectory(k))
     d = a.state()
     b = make("trim")
     b.set_state(d)
@@ -241,7 +242,7 @@ def test_dsc_set_state_restart_filters_reinitialises_z2_z3_and_keeps_the_weights
     for k, net in ref.nets.items():
         net.theta = d[f"theta_{k}"].copy()
     u = trajectory(12)            # a sample away from the checkpoint's
-    dE = b.step(*u)
+    dE = dsc_step(b, *u)
     r = ref.step(*u)
     assert_matches(b, dE, ref, r, "restart")
     assert b.z2_dot == 0.0 and b.z3_dot == 0.0
@@ -265,7 +266,7 @@ def test_dsc_surfaces_vanish_on_an_exactly_known_chain_of_integrators():
     y_r = 0.01
     window_max = []
     for k in range(6000):
-        dE = c.step(x[0], x[1], x[2], 15060.0, y_r, 0.0)
+        dE = dsc_step(c, x[0], x[1], x[2], 15060.0, y_r, 0.0)
         x = Ad @ x + Bd * dE
         if k % 1000 == 0:
             window_max.append(0.0)

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from airframe_campaign import elevator_figures
+from block_steps import dsc_step, limit, pi_step
 from fcs.law.config import DSCConfig, PIConfig
 from fcs.law.control.dsc_limited import LimitAwareDSC
 from fcs.law.control.limited_filter import ElevatorLimiter, LimitedFilter
@@ -108,25 +109,24 @@ def test_the_limited_filter_is_second_order_and_respects_its_limits():
 
 def test_the_elevator_limiter_holds_position_and_rate():
     lim = ElevatorLimiter(30 * DEG, 60 * DEG, 0.001, TRIM_DE)
-    assert lim.apply(1.0) == pytest.approx(TRIM_DE + 0.06 * DEG)
+    assert limit(lim, 1.0) == pytest.approx(TRIM_DE + 0.06 * DEG)
     for _ in range(2000):
-        u = lim.apply(1.0)
+        u = limit(lim, 1.0)
     assert u == 30 * DEG
-    assert lim.apply(-1.0, n_elapsed=3) == pytest.approx(30 * DEG - 0.18 * DEG)
+    assert limit(lim, -1.0, n_elapsed=3) == pytest.approx(30 * DEG - 0.18 * DEG)
     free = ElevatorLimiter(math.inf, math.inf, 0.001, 0.0)
-    assert free.apply(2.5) == 2.5
+    assert limit(free, 2.5) == 2.5
 
 
 def test_the_compensating_signal_absorbs_the_limit_and_decays_afterwards():
     dsc = LimitAwareDSC(DSCConfig(), 0.001, TRIM_DE, G1_NOMINAL, G3_NOMINAL)
     for k in range(500):
-        dsc.step(0.0, 0.0312, 0.0, 15060.0, 0.0, 0.0)
-        dsc.commit(dsc.u0 - 0.01, adapt=False)        # the elevator 0.01 rad short of the law's
+        u0 = dsc.output(0.0, 0.0312, 0.0, 15060.0, 0.0, 0.0)
+        dsc.advance(u0 - 0.01, adapt=False)           # the elevator 0.01 rad short of the law's
     held = dsc.xi3
     assert held == pytest.approx(-0.01 / DSCConfig().alpha3, rel=0.05)   # xi3 -> g3 e / (alpha3 g3)
     for k in range(500):
-        dsc.step(0.0, 0.0312, 0.0, 15060.0, 0.0, 0.0)
-        dsc.commit(dsc.u0, adapt=False)
+        dsc_step(dsc, 0.0, 0.0312, 0.0, 15060.0, 0.0, 0.0, adapt=False)
     rate = DSCConfig().alpha3 * G3_NOMINAL
     assert abs(dsc.xi3) == pytest.approx(abs(held) * math.exp(-rate * 0.5), rel=0.05)
 
@@ -134,9 +134,9 @@ def test_the_compensating_signal_absorbs_the_limit_and_decays_afterwards():
 def test_the_pi_respects_the_throttle_actuator_and_does_not_wind_up():
     pi = PISpeedController(PIConfig(), 0.176189, actuator_min=0.0, actuator_max=1.0)
     for _ in range(5000):
-        u = pi.step(15160.0, 15060.0, 0.001)            # 100 ft/s short for 5 s
+        u = pi_step(pi, 15160.0, 15060.0, 0.001)            # 100 ft/s short for 5 s
     assert u == 1.0 and pi.saturated and pi.integral < 1.0
-    assert pi.step(15060.0, 15060.0, 0.001) < 1.0        # back within the range at once
+    assert pi_step(pi, 15060.0, 15060.0, 0.001) < 1.0        # back within the range at once
 
 
 def test_a_warm_restart_keeps_the_compensation_and_skips_the_start_up_fade(tmp_path):

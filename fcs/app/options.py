@@ -1,7 +1,8 @@
 """The `fcs` process's options: the command line, parsed into one typed, checked record.
 
-Every numeric option is checked for finiteness and its documented range here, before anything is
-created (StartupError names the option; the process exits 2). `hsv run` calls `parse_options` on the
+Each option is declared once, as a field of `FcsOptions` (fcs.runtime.process.option_fields: the parser,
+the defaults and the ranges are built from the fields). Every numeric option is checked for finiteness
+and its documented range before anything is created (StartupError names the option; the process exits 2). `hsv run` calls `parse_options` on the
 arguments it is about to pass, so a bad option is refused before either process starts.
 """
 from __future__ import annotations
@@ -9,38 +10,81 @@ from __future__ import annotations
 import argparse
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import ClassVar
 
 from fcs.icd.address import (LOOPBACK_HOST, AddressError, UdpAddress, address_option, local_address_for, parse_address,
                              signing_refusal)
-from fcs.runtime.process.options import CommonOptions, StartupError, add_common_arguments, parse_typed
+from fcs.runtime.process.option_fields import add_options, option, redefault
+from fcs.runtime.process.options import CommonOptions, StartupError, parse_typed
+
+PAIR = "redundant pair (hot standby)"   # the argument group of the standby's options
 
 
 @dataclass(frozen=True)
 class FcsOptions(CommonOptions):
-    """What the flight-computer process was asked to do (units in the names)."""
+    """What the flight-computer process was asked to do (units in the names); each field is its option."""
 
-    config: str | None = None
-    plant: str = ""                     # the plant's address ADDR:PORT (resolved: never empty after parsing)
-    plant_port: int = 14600
-    bind: str = ""                      # own address ADDR:PORT (resolved)
-    port: int = 0
-    control_budget_us: float = 300.0
-    estimator_budget_us: float = 650.0
-    sensor_timeout_ms: float = 20.0
-    idle_timeout_s: float = 10.0
-    phase_us: float = 400.0
-    spin_margin_us: float = 0.0
-    rt_priority: int = 60
-    resume: str | None = None
-    no_checkpoint: bool = False
-    no_blueprint: bool = False
-    standby: bool = False
-    cross_channel: str = ""             # the other lane's cross-channel address (resolved; "" = learned)
-    cross_channel_port: int = 0
-    cross_channel_bind: str = ""        # own cross-channel address (resolved)
-    cross_channel_bind_port: int = 0
-    xch_rate_hz: float = 10.0
-    standby_spin_margin_us: float = 0.0
+    CLI: ClassVar[dict] = {"peer": "plant", "rrd_name": "fcs.rrd",
+                           "spin_note": ": the flight computer waits for its sample in ppoll, woken by its arrival; "
+                                        "a margin polls without sleeping for the last part of the wait to the deadline"}
+
+    scenario: str = option("", "scenario TOML path (e.g. sim_bridge/scenarios/fig6.toml): the flight computer reads "
+                           "its commands, gains and estimator from it", cli_default=None, required=True)
+    spin_margin_us: float = redefault(CommonOptions, "spin_margin_us", 0.0)
+    rt_priority: int = redefault(CommonOptions, "rt_priority", 60)
+    config: str | None = option(None, "TOML of gain overrides (same keys as the scenario's [fcs] table), applied last")
+    # the plant's address ADDR:PORT (resolved: never empty after parsing)
+    plant: str = option("", "the plant's IPv4 address and UDP port, e.g. 10.200.0.1:14600 for a plant on another "
+                        "machine (default 127.0.0.1:14600). Off loopback the link must be signed (--key-file)",
+                        cli_default=None, metavar="ADDR:PORT")
+    plant_port: int = option(14600, "the plant's UDP port on 127.0.0.1 (default 14600; the older form of --plant)",
+                             cli_default=None, range=(1, 65535))
+    bind: str = option("", "own IPv4 address and UDP port (default: 127.0.0.1 for a plant on loopback, else the "
+                       "address of the interface that reaches the plant; port: --port)",
+                       cli_default=None, metavar="ADDR[:PORT]")                      # own address (resolved)
+    port: int = option(0, "own UDP port (default 0: any free port)", cli_default=None, range=(0, 65535))
+    control_budget_us: float = option(300.0, "time budget of the 1 kHz control task; runs over it are counted as "
+                                      "overruns (default 300)", range=(1.0, 1e6))
+    estimator_budget_us: float = option(650.0, "time budget of the slow estimator task (the UKF's 50 Hz correction, "
+                                        "about 450 us; default 650, with the control task's it must fit one period)",
+                                        range=(1.0, 1e6))
+    sensor_timeout_ms: float = option(20.0, "realtime: safe mode after this long without a valid sensor sample "
+                                      "(default 20)", range=(1.0, 60_000.0))
+    idle_timeout_s: float = option(10.0, "give up when the plant has been silent this long (default 10)",
+                                   range=(0.1, 3600.0))
+    phase_us: float = option(400.0, "realtime: the deadline of each cycle after the sample grid (default 400). Cycle "
+                             "k runs as soon as sample k arrives; at this deadline it runs on the newest sample there "
+                             "is (counted as a stale cycle; the sample, when it comes, as a late one). The grid is the "
+                             "earliest arrival of the plant's samples on this process's own clock; "
+                             "fcs_summary.json's sample_arrival_after_grid_us shows how late they arrive",
+                             range=(0.0, 1e6))
+    resume: str | None = option(None, "warm restart: restore the adaptive state from CHECKPOINT (default "
+                                "RUN_DIR/fcs_checkpoint.bin) and take over control from the live plant",
+                                nargs="?", const="", metavar="CHECKPOINT")
+    no_checkpoint: bool = option(False, "do not write RUN_DIR/fcs_checkpoint.bin (default: written atomically at 1 Hz)")
+    no_blueprint: bool = option(False, "do not send the run's dashboard (by default the fcs sends it: it knows both "
+                                "sides' channels)")
+    standby: bool = option(False, "be lane B, the hot standby (system id 3): run the law on every sample, send "
+                           "commands only while the plant's samples say this lane is the active one; files carry _b",
+                           group=PAIR)
+    # the other lane's cross-channel address (resolved; "" = learned)
+    cross_channel: str = option("", "the other lane's cross-channel address (its ready file's xch_port), e.g. "
+                                "10.200.0.3:14700 for a lane on another board; a primary given it is lane A of a pair",
+                                cli_default=None, metavar="ADDR:PORT", group=PAIR)
+    cross_channel_port: int = option(0, "the other lane's cross-channel port on 127.0.0.1 (the older form of "
+                                     "--cross-channel). Default: learned from the other lane's first frame",
+                                     cli_default=None, range=(0, 65535), group=PAIR)
+    cross_channel_bind: str = option("", "own cross-channel address (default: 127.0.0.1, or the interface that "
+                                     "reaches --cross-channel; port: --cross-channel-bind-port)",
+                                     cli_default=None, metavar="ADDR[:PORT]", group=PAIR)   # (resolved)
+    cross_channel_bind_port: int = option(0, "own cross-channel UDP port (default 0: any free port, written as "
+                                          "xch_port in the ready file)", cli_default=None, range=(0, 65535),
+                                          group=PAIR)
+    xch_rate_hz: float = option(10.0, "rate of the active lane's state snapshots to the standby (default 10; 0: no "
+                                "cross-channel link); it must divide the loop rate", range=(0.0, 1000.0), group=PAIR)
+    standby_spin_margin_us: float = option(0.0, "realtime: --spin-margin-us while this lane is the standby (default "
+                                           "0: it waits for its samples in ppoll like the active lane, and never "
+                                           "spins)", range=(0.0, 1e6), group=PAIR)
 
     @property
     def lane(self) -> int:
@@ -85,79 +129,15 @@ class FcsOptions(CommonOptions):
 def build_parser(description: str = "") -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="fcs", description=description,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--scenario", required=True,
-                   help="scenario TOML path (e.g. sim_bridge/scenarios/fig6.toml): the flight computer reads "
-                        "its commands, gains and estimator from it")
-    add_common_arguments(p, peer="plant", rrd_name="fcs.rrd", spin_margin_us=0.0, rt_priority=60,
-                         spin_note=": the flight computer waits for its sample in ppoll, woken by its arrival; "
-                                   "a margin polls without sleeping for the last part of the wait to the deadline")
-    p.add_argument("--config", help="TOML of gain overrides (same keys as the scenario's [fcs] table), applied last")
-    p.add_argument("--plant", metavar="ADDR:PORT",
-                   help="the plant's IPv4 address and UDP port, e.g. 10.200.0.1:14600 for a plant on another "
-                        "machine (default 127.0.0.1:14600). Off loopback the link must be signed (--key-file)")
-    p.add_argument("--plant-port", type=int, default=None,
-                   help="the plant's UDP port on 127.0.0.1 (default 14600; the older form of --plant)")
-    p.add_argument("--bind", metavar="ADDR[:PORT]",
-                   help="own IPv4 address and UDP port (default: 127.0.0.1 for a plant on loopback, else the "
-                        "address of the interface that reaches the plant; port: --port)")
-    p.add_argument("--port", type=int, default=None, help="own UDP port (default 0: any free port)")
-    p.add_argument("--control-budget-us", type=float, default=300.0,
-                   help="time budget of the 1 kHz control task; runs over it are counted as overruns (default 300)")
-    p.add_argument("--estimator-budget-us", type=float, default=650.0,
-                   help="time budget of the slow estimator task (the UKF's 50 Hz correction, about 450 us; "
-                        "default 650, with the control task's it must fit one period)")
-    p.add_argument("--sensor-timeout-ms", type=float, default=20.0,
-                   help="realtime: safe mode after this long without a valid sensor sample (default 20)")
-    p.add_argument("--idle-timeout-s", type=float, default=10.0,
-                   help="give up when the plant has been silent this long (default 10)")
-    p.add_argument("--phase-us", type=float, default=400.0,
-                   help="realtime: the deadline of each cycle after the sample grid (default 400). Cycle k runs "
-                        "as soon as sample k arrives; at this deadline it runs on the newest sample there is "
-                        "(counted as a stale cycle; the sample, when it comes, as a late one). The grid is the "
-                        "earliest arrival of the plant's samples on this process's own clock; "
-                        "fcs_summary.json's sample_arrival_after_grid_us shows how late they arrive")
-    p.add_argument("--resume", nargs="?", const="", metavar="CHECKPOINT",
-                   help="warm restart: restore the adaptive state from CHECKPOINT (default RUN_DIR/fcs_checkpoint.bin) "
-                        "and take over control from the live plant")
-    p.add_argument("--no-checkpoint", action="store_true",
-                   help="do not write RUN_DIR/fcs_checkpoint.bin (default: written atomically at 1 Hz)")
-    p.add_argument("--no-blueprint", action="store_true",
-                   help="do not send the run's dashboard (by default the fcs sends it: it knows both sides' channels)")
-    g = p.add_argument_group("redundant pair (hot standby)")
-    g.add_argument("--standby", action="store_true",
-                   help="be lane B, the hot standby (system id 3): run the law on every sample, send commands "
-                        "only while the plant's samples say this lane is the active one; files carry _b")
-    g.add_argument("--cross-channel", metavar="ADDR:PORT",
-                   help="the other lane's cross-channel address (its ready file's xch_port), e.g. 10.200.0.3:14700 "
-                        "for a lane on another board; a primary given it is lane A of a pair")
-    g.add_argument("--cross-channel-port", type=int, default=None,
-                   help="the other lane's cross-channel port on 127.0.0.1 (the older form of --cross-channel). "
-                        "Default: learned from the other lane's first frame")
-    g.add_argument("--cross-channel-bind", metavar="ADDR[:PORT]",
-                   help="own cross-channel address (default: 127.0.0.1, or the interface that reaches "
-                        "--cross-channel; port: --cross-channel-bind-port)")
-    g.add_argument("--cross-channel-bind-port", type=int, default=None,
-                   help="own cross-channel UDP port (default 0: any free port, written as xch_port in the ready file)")
-    g.add_argument("--xch-rate-hz", type=float, default=10.0,
-                   help="rate of the active lane's state snapshots to the standby (default 10; 0: no cross-channel "
-                        "link); it must divide the loop rate")
-    g.add_argument("--standby-spin-margin-us", type=float, default=0.0,
-                   help="realtime: --spin-margin-us while this lane is the standby (default 0: it waits for its "
-                        "samples in ppoll like the active lane, and never spins)")
+    add_options(p, FcsOptions)
     return p
-
-
-RANGES = {"plant_port": (1, 65535), "port": (0, 65535), "control_budget_us": (1.0, 1e6),
-          "estimator_budget_us": (1.0, 1e6), "sensor_timeout_ms": (1.0, 60_000.0), "idle_timeout_s": (0.1, 3600.0),
-          "phase_us": (0.0, 1e6), "cross_channel_port": (0, 65535), "cross_channel_bind_port": (0, 65535),
-          "xch_rate_hz": (0.0, 1000.0), "standby_spin_margin_us": (0.0, 1e6)}
 
 
 def parse_options(argv: list[str] | None, description: str = "", here: bool = True) -> FcsOptions:
     """FcsOptions from a command line; argparse exits 2 on syntax, StartupError on a bad value
     (a bad address, no key off loopback: one line naming the option). here=False: the command line is
     for another machine (`hsv run --remote-fcs` checks the board's): its own address is not looked up."""
-    opts = parse_typed(FcsOptions, build_parser(description), argv, RANGES)
+    opts = parse_typed(FcsOptions, build_parser(description), argv)
     try:
         return resolve_addresses(opts, here)
     except AddressError as exc:

@@ -1,13 +1,16 @@
 """`hsv campaign`: a Monte Carlo campaign of dispersed flights on Dask (embedded or an existing cluster)."""
 from __future__ import annotations
 
+import math
 import os
 import sys
+from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
 from fcs.law.config import ConfigError
 from fcs.law.values import ScenarioError
+from fcs.runtime.process.option_fields import StartupError, add_options, check_ranges, option
 
 HELP = ("Fly a Monte Carlo campaign (SPEC.toml: base scenario, runs, seed, dispersions, pass criteria) on an "
         "embedded Dask cluster or an existing one; writes results.parquet, report.md/json and plots.")
@@ -15,28 +18,30 @@ HELP = ("Fly a Monte Carlo campaign (SPEC.toml: base scenario, runs, seed, dispe
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
 
+@dataclass(frozen=True)
+class CampaignArgs:
+    """The command's options, each declared once (fcs.runtime.process.option_fields: the parser and the
+    range checks are built from the fields)."""
+
+    spec: str | None = option(None, "the campaign spec file, or a built-in spec by name ({builtin}); optional with "
+                              "--resume (the folder keeps a copy)", positional=True, nargs="?", metavar="SPEC.toml")
+    out: str | None = option(None, "campaign folder (default: a new folder logs/<stamp>-campaign-<name>/)")
+    scheduler: str | None = option(None, "an existing Dask cluster, e.g. tcp://127.0.0.1:8786 (default: an embedded "
+                                   "LocalCluster)", metavar="ADDRESS")
+    workers: int | None = option(None, "worker processes of the embedded cluster, one thread each (default: the "
+                                 "cores, {cores} here)", range=(1, math.inf), range_text="at least 1")
+    resume: str | None = option(None, "continue the campaign in DIR: runs already in its table are skipped",
+                                metavar="DIR")
+    dashboard: bool = option(False, "serve the Dask dashboard of the embedded cluster on 127.0.0.1 (a free port; the "
+                             "link is printed)")
+    bench: bool = option(False, "instead of a campaign: measure throughput with 1 and 2 workers, scaling efficiency "
+                         "and the engine's overhead per run (prints figures, writes campaign_bench.json)")
+    bench_runs: int | None = option(None, "--bench: runs per worker for each measurement (default 8)")
+    bench_duration: float = option(60.0, "--bench: simulated seconds of each benchmark flight (default 60)")
+
+
 def add_arguments(p) -> None:
-    p.add_argument("spec", nargs="?", metavar="SPEC.toml",
-                   help=f"the campaign spec file, or a built-in spec by name ({', '.join(_builtin_specs())}); "
-                        "optional with --resume (the folder keeps a copy)")
-    p.add_argument("--out", help="campaign folder (default: a new folder logs/<stamp>-campaign-<name>/)")
-    p.add_argument("--scheduler", metavar="ADDRESS",
-                   help="an existing Dask cluster, e.g. tcp://127.0.0.1:8786 (default: an embedded LocalCluster)")
-    p.add_argument("--workers", type=int,
-                   help="worker processes of the embedded cluster, one thread each "
-                        f"(default: the cores, {os.cpu_count()} here)")
-    p.add_argument("--resume", metavar="DIR",
-                   help="continue the campaign in DIR: runs already in its table are skipped")
-    p.add_argument("--dashboard", action="store_true",
-                   help="serve the Dask dashboard of the embedded cluster on 127.0.0.1 (a free port; the link "
-                        "is printed)")
-    p.add_argument("--bench", action="store_true",
-                   help="instead of a campaign: measure throughput with 1 and 2 workers, scaling efficiency and the "
-                        "engine's overhead per run (prints figures, writes campaign_bench.json)")
-    p.add_argument("--bench-runs", type=int, default=None,
-                   help="--bench: runs per worker for each measurement (default 8)")
-    p.add_argument("--bench-duration", type=float, default=60.0,
-                   help="--bench: simulated seconds of each benchmark flight (default 60)")
+    add_options(p, CampaignArgs, builtin=", ".join(_builtin_specs()), cores=str(os.cpu_count()))
 
 
 def _builtin_specs() -> list[str]:
@@ -50,8 +55,10 @@ def _error(msg: str) -> int:
 
 
 def main(args) -> int:
-    if args.workers is not None and args.workers < 1:
-        return _error(f"--workers must be at least 1, got {args.workers}")
+    try:
+        check_ranges(args, CampaignArgs)
+    except StartupError as exc:
+        return _error(str(exc))
     if args.scheduler and args.workers is not None:
         return _error("--workers sets the size of the embedded cluster; an existing cluster (--scheduler) has its own")
     if args.bench and (args.scheduler or args.resume or args.spec):

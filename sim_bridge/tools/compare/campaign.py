@@ -72,21 +72,55 @@ def run_comparison(out_dir: str | Path, sensors: str = "ideal", duration_s: floa
     out_dir; returns the summary."""
     out_dir = Path(out_dir)
     todo = jobs(sensors, duration_s, seed, rows, scenarios, plants)
+    tables = _checked_tables(todo)                 # every scenario checked before spending minutes
+    refly = _write_run_files(out_dir, tables)
+    order = [(s, p, r) for s in scenarios for p in plants for r in (rows or ROWS)]
+    workers = max(1, min(int(workers), os.cpu_count() or 1, len(todo)))
+    results, workers, wall = _fly(out_dir, todo, tables, order, scheduler, workers)
+    for m in results:
+        m["toml"], m["command"] = refly[(m["scenario"], m["plant_preset"], m["row"])]
+    plots = _plot_groups(out_dir, results, scenarios, plants, sensors)
+    table = [{k: v for k, v in m.items() if not k.startswith("_")} for m in results]
+    summary = {"sensors": sensors, "duration_s": duration_s, "seed": seed, "workers": workers,
+               "engine": f"Dask scheduler {scheduler}" if scheduler else "embedded Dask LocalCluster",
+               "wall_s": round(wall, 1), "runs": len(table), "rows": table, "plots": plots,
+               "results": "results.parquet"}
+    write_json(out_dir / "compare.json", summary)
+    md = format_markdown(table, sensors, wall, workers)
+    tmp = out_dir / "compare.md.tmp"
+    tmp.write_text(md)
+    tmp.replace(out_dir / "compare.md")
+    return summary
+
+
+def _checked_tables(todo: list[tuple]) -> dict:
+    """(scenario, plant, row) -> the run's scenario tables, each checked as a scenario (ScenarioError)."""
     tables = {}
-    for scenario, plant, row, *_ in todo:   # check every scenario before spending minutes
+    for scenario, plant, row, sensors, duration_s, seed in todo:
         t = scenario_tables(scenario, plant, row, sensors, duration_s, seed)
         scenario_from_dict(t)
         tables[(scenario, plant, row)] = t
+    return tables
+
+
+def _write_run_files(out_dir: Path, tables: dict) -> dict:
+    """runs/<scenario>-<plant>-<row>.toml for every run; (scenario, plant, row) -> (its path in out_dir,
+    the `hsv run` command that re-flies it)."""
     runs_dir = out_dir / "runs"
     runs_dir.mkdir(parents=True, exist_ok=True)
-    order = [(s, p, r) for s in scenarios for p in plants for r in (rows or ROWS)]
-    index = {key: i for i, key in enumerate(order)}
     refly = {}
     for key, t in tables.items():
         path = runs_dir / f"{'-'.join(key).replace('+', '_')}.toml"
         path.write_text(dumps(t))
         refly[key] = (str(path.relative_to(out_dir)), f"hsv run --scenario {path.resolve()}")
-    workers = max(1, min(int(workers), os.cpu_count() or 1, len(todo)))
+    return refly
+
+
+def _fly(out_dir: Path, todo: list[tuple], tables: dict, order: list[tuple], scheduler: str | None,
+         workers: int) -> tuple[list[dict], int, float]:
+    """Every run on the campaign engine, each result into results.parquet as it comes (progress.json);
+    (the results in `order`, the engine's threads, the wall time [s])."""
+    index = {key: i for i, key in enumerate(order)}
     store = ResultStore(out_dir)
     progress = Progress("compare-observers", len(todo), 0, out_dir / "progress.json")
     results: dict[int, dict] = {}
@@ -114,24 +148,16 @@ def run_comparison(out_dir: str | Path, sensors: str = "ideal", duration_s: floa
     wall = time.perf_counter() - t0
     progress.close()
     store.compact()
-    results_list = [results[i] for i in sorted(results)]
-    for m in results_list:
-        m["toml"], m["command"] = refly[(m["scenario"], m["plant_preset"], m["row"])]
+    return [results[i] for i in sorted(results)], workers, wall
+
+
+def _plot_groups(out_dir: Path, results: list[dict], scenarios, plants, sensors: str) -> dict:
+    """compare-<scenario>-<plant>.png for each pair; "scenario/plant" -> the file's name."""
     plots = {}
     for s in scenarios:
         for p in plants:
-            group = [m for m in results_list if m["scenario"] == s and m["plant_preset"] == p]
+            group = [m for m in results if m["scenario"] == s and m["plant_preset"] == p]
             path = out_dir / f"compare-{s}-{p}.png"
             plot_comparison(group, f"{s} on the {p} plant, {sensors} sensors", path)
             plots[f"{s}/{p}"] = path.name
-    table = [{k: v for k, v in m.items() if not k.startswith("_")} for m in results_list]
-    summary = {"sensors": sensors, "duration_s": duration_s, "seed": seed, "workers": workers,
-               "engine": f"Dask scheduler {scheduler}" if scheduler else "embedded Dask LocalCluster",
-               "wall_s": round(wall, 1), "runs": len(table), "rows": table, "plots": plots,
-               "results": "results.parquet"}
-    write_json(out_dir / "compare.json", summary)
-    md = format_markdown(table, sensors, wall, workers)
-    tmp = out_dir / "compare.md.tmp"
-    tmp.write_text(md)
-    tmp.replace(out_dir / "compare.md")
-    return summary
+    return plots

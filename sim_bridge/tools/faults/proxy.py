@@ -59,6 +59,23 @@ def _udp_socket(port: int, buffer_bytes: int, host: str = LOOPBACK) -> socket.so
     return sock
 
 
+def _check_arguments(spec, listen_port, plant_addr, plant_side_port, fcs_port, origin_ns) -> None:
+    """FaultProxy's arguments: TypeError / ValueError naming the first that cannot be used."""
+    if not isinstance(spec, FaultSpec):
+        raise TypeError(f"spec must be a FaultSpec, got {type(spec).__name__}")
+    _check_port("listen_port", listen_port, allow_zero=True)
+    _check_port("plant_side_port", plant_side_port, allow_zero=True)
+    if fcs_port is not None:
+        _check_port("fcs_port", fcs_port, allow_zero=False)
+    if not (isinstance(plant_addr, tuple) and len(plant_addr) == 2):
+        raise ValueError(f"plant_addr must be (host, port), got {plant_addr!r}")
+    if plant_addr[0] != LOOPBACK:
+        raise ValueError(f"plant_addr host must be {LOOPBACK} (loopback only), got {plant_addr[0]!r}")
+    _check_port("plant port", plant_addr[1], allow_zero=False)
+    if origin_ns is not None and (isinstance(origin_ns, bool) or not isinstance(origin_ns, int)):
+        raise ValueError(f"origin_ns must be an int (monotonic ns) or None, got {origin_ns!r}")
+
+
 class FaultProxy:
     """Two-socket UDP proxy applying ``spec`` independently to each direction."""
 
@@ -77,19 +94,7 @@ class FaultProxy:
         clock_ns: Callable[[], int] = time.monotonic_ns,
         listen_host: str = LOOPBACK,
     ) -> None:
-        if not isinstance(spec, FaultSpec):
-            raise TypeError(f"spec must be a FaultSpec, got {type(spec).__name__}")
-        _check_port("listen_port", listen_port, allow_zero=True)
-        _check_port("plant_side_port", plant_side_port, allow_zero=True)
-        if fcs_port is not None:
-            _check_port("fcs_port", fcs_port, allow_zero=False)
-        if not (isinstance(plant_addr, tuple) and len(plant_addr) == 2):
-            raise ValueError(f"plant_addr must be (host, port), got {plant_addr!r}")
-        if plant_addr[0] != LOOPBACK:
-            raise ValueError(f"plant_addr host must be {LOOPBACK} (loopback only), got {plant_addr[0]!r}")
-        _check_port("plant port", plant_addr[1], allow_zero=False)
-        if origin_ns is not None and (isinstance(origin_ns, bool) or not isinstance(origin_ns, int)):
-            raise ValueError(f"origin_ns must be an int (monotonic ns) or None, got {origin_ns!r}")
+        _check_arguments(spec, listen_port, plant_addr, plant_side_port, fcs_port, origin_ns)
         self.spec = spec
         self.plant_addr = plant_addr
         self._clock_ns = clock_ns
@@ -98,19 +103,7 @@ class FaultProxy:
         self._fcs_addr: tuple[str, int] | None = None
         self._stop_requested = False
         self._sockets: list[socket.socket] = []
-        try:
-            self._listen = _udp_socket(listen_port, socket_buffer_bytes, listen_host)
-            self._sockets.append(self._listen)
-            self._plant = _udp_socket(plant_side_port, socket_buffer_bytes)
-            self._sockets.append(self._plant)
-            self._plant.connect(plant_addr)
-            self._wake_r, self._wake_w = socket.socketpair()
-            self._sockets += [self._wake_r, self._wake_w]
-            self._wake_r.setblocking(False)
-            self._wake_w.setblocking(False)
-        except OSError:
-            self.close()
-            raise
+        self._open_sockets(listen_port, plant_side_port, socket_buffer_bytes, listen_host)
         self._listen_port = self._listen.getsockname()[1]
         self._plant_side_port = self._plant.getsockname()[1]
         pipeline_kwargs = dict(queue_capacity=queue_capacity, max_datagram_bytes=max_datagram_bytes)
@@ -119,6 +112,24 @@ class FaultProxy:
         self._rlist = [self._listen, self._plant, self._wake_r]
         if fcs_port is not None:
             self._learn_fcs((listen_host, fcs_port))
+
+    def _open_sockets(self, listen_port: int, plant_side_port: int, socket_buffer_bytes: int,
+                      listen_host: str) -> None:
+        """The fcs-side socket (listen_host:listen_port), the plant-side one (connected to the plant) and
+        the wake-up pair; all closed again if one cannot be opened (the OSError is raised)."""
+        try:
+            self._listen = _udp_socket(listen_port, socket_buffer_bytes, listen_host)
+            self._sockets.append(self._listen)
+            self._plant = _udp_socket(plant_side_port, socket_buffer_bytes)
+            self._sockets.append(self._plant)
+            self._plant.connect(self.plant_addr)
+            self._wake_r, self._wake_w = socket.socketpair()
+            self._sockets += [self._wake_r, self._wake_w]
+            self._wake_r.setblocking(False)
+            self._wake_w.setblocking(False)
+        except OSError:
+            self.close()
+            raise
 
     # ------------------------------------------------------------- properties
     @property

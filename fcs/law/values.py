@@ -18,9 +18,14 @@ class ScenarioError(ValueError):
     """A scenario or mission value that cannot be used; the message names the key."""
 
 
+def is_number(v) -> bool:
+    """v is a finite int or float (a bool is not a number here)."""
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
 def number(key: str, v, lo: float = -math.inf, hi: float = math.inf, positive: bool = False) -> float:
     """v as a finite float within [lo, hi] (and > 0 if positive), else ScenarioError naming key."""
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+    if not is_number(v):
         raise ScenarioError(f"{key} must be a finite number, got {v!r}")
     if positive and v <= 0:
         raise ScenarioError(f"{key} must be positive, got {v!r}")

@@ -48,6 +48,7 @@ class PlantParams:
     throttle_min: float = 0.0           # used only when limit_actuators
     throttle_max: float = 2.0
 
+    # duplicates: accepted (docs/duplicates.md): one property per dispersed parameter, eqs (18)-(23)
     @property
     def m_slug(self) -> float:
         return M0_SLUG * (1.0 + self.dm)          # eq (18)

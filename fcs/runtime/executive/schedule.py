@@ -20,6 +20,7 @@ import numpy as np
 _NS_PER_S = 1_000_000_000
 
 
+# duplicates: accepted (docs/duplicates.md): an error class and a frozen record, fcs.law.config's shape only
 class ScheduleError(ValueError):
     """The task table is not runnable; the message names the offending task."""
 

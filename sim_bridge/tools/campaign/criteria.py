@@ -26,6 +26,7 @@ import math
 import re
 from dataclasses import dataclass
 
+from fcs.law.values import is_number
 from sim_bridge.tools.campaign.run_metrics import KNOWN_METRICS
 
 _LIMIT_KEYS = ("max", "min", "abs_max", "equals")
@@ -39,9 +40,6 @@ class CriterionError(ValueError):
     """A criterion that cannot be used; the message names the criterion and its key."""
 
 
-def _number(v) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-
 
 @dataclass(frozen=True)
 class RunLimit:
@@ -52,7 +50,7 @@ class RunLimit:
 
     def value(self, metrics: dict) -> float | None:
         v = metrics.get(self.metric)
-        return None if not _number(v) else self.scale * float(v) + self.offset
+        return None if not is_number(v) else self.scale * float(v) + self.offset
 
     def describe(self) -> str:
         s = self.metric if self.scale == 1.0 else f"{self.scale:g} x {self.metric}"
@@ -68,7 +66,7 @@ class When:
 
     def applies(self, metrics: dict) -> bool:
         v = metrics.get(self.metric)
-        if not _number(v):
+        if not is_number(v):
             return False
         return (self.above is None or v > self.above) and (self.below is None or v < self.below)
 
@@ -194,7 +192,7 @@ def parse_criterion(index: int, t: dict) -> Criterion:
             if isinstance(limits[k], dict) and k != "abs_max":
                 limits[k] = _run_limit(label, k, limits[k])
                 continue
-            if not _number(limits[k]):
+            if not is_number(limits[k]):
                 raise CriterionError(f"{label}: {k} must be a finite number"
                                      f"{' or a table {metric, scale, offset}' if k != 'abs_max' else ''}, "
                                      f"got {limits[k]!r}")
@@ -205,7 +203,7 @@ def parse_criterion(index: int, t: dict) -> Criterion:
     if "equals" in limits:
         v = limits["equals"]
         ok = {"bool": isinstance(v, bool), "str": isinstance(v, str),
-              "number": _number(v), "int": _number(v)}[kind]
+              "number": is_number(v), "int": is_number(v)}[kind]
         if not ok:
             raise CriterionError(f"{label}: equals must be a {kind} like the metric, got {v!r}")
     missing = t.get("missing", "fail")
@@ -234,7 +232,7 @@ def _run_limit(label: str, key: str, t: dict) -> RunLimit:
             raise CriterionError(f"{label}: {key}: unknown key {k!r}; known: {', '.join(sorted(_RUN_LIMIT_KEYS))}")
     m = _numeric_metric(label, key, t)
     for k in ("scale", "offset"):
-        if k in t and not _number(t[k]):
+        if k in t and not is_number(t[k]):
             raise CriterionError(f"{label}: {key}.{k} must be a finite number, got {t[k]!r}")
     return RunLimit(m, float(t.get("scale", 1.0)), float(t.get("offset", 0.0)))
 
@@ -249,7 +247,7 @@ def _when(label: str, t) -> When:
     if "above" not in t and "below" not in t:
         raise CriterionError(f"{label}: when needs above and/or below")
     for k in ("above", "below"):
-        if k in t and not _number(t[k]):
+        if k in t and not is_number(t[k]):
             raise CriterionError(f"{label}: when.{k} must be a finite number, got {t[k]!r}")
     above, below = (float(t[k]) if k in t else None for k in ("above", "below"))
     if above is not None and below is not None and not above < below:

@@ -20,14 +20,14 @@ nothing here.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.special import ndtr, ndtri
 
-from sim_bridge.tools.campaign.keypath import KeyPathError, format_key, get_value, parse_key, set_value
+from fcs.law.values import is_number
 from sim_bridge.plant.params import TABLE1_BOUNDS
+from sim_bridge.tools.campaign.keypath import KeyPathError, format_key, get_value, parse_key, set_value
 
 KINDS = ("uniform", "normal", "integer", "choice", "box_scale")
 OPS = ("set", "add", "scale")
@@ -45,9 +45,6 @@ _COMMON = {"key", "name", "dist", "op"}
 class DispersionError(ValueError):
     """A dispersion that cannot be used; the message names the dispersion and its key."""
 
-
-def _is_number(v) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
 
 
 @dataclass(frozen=True)
@@ -136,7 +133,7 @@ class Dispersion:
                 set_value(scenario, self.parts, v)
                 return
             base = get_value(scenario, self.parts)
-            if not _is_number(base):
+            if not is_number(base):
                 raise DispersionError(f"{self.label}: op {self.op!r} needs a number at {format_key(self.parts)} "
                                       f"in the base scenario, found {base!r}")
             set_value(scenario, self.parts, base + v if self.op == "add" else base * v)
@@ -152,7 +149,7 @@ def _num(label: str, t: dict, key: str, integer: bool = False):
         if isinstance(v, bool) or not isinstance(v, int):
             raise DispersionError(f"{label}: {key} must be an integer, got {v!r}")
         return v
-    if not _is_number(v):
+    if not is_number(v):
         raise DispersionError(f"{label}: {key} must be a finite number, got {v!r}")
     return float(v)
 
@@ -170,7 +167,7 @@ def _choice_params(label: str, t: dict) -> dict:
     values = t.get("values")
     if not isinstance(values, list) or not values:
         raise DispersionError(f"{label}: values must be a non-empty list")
-    kinds = {("number" if _is_number(v) else type(v).__name__) for v in values}
+    kinds = {("number" if is_number(v) else type(v).__name__) for v in values}
     if len(kinds) != 1 or kinds - {"number", "str", "bool"}:
         raise DispersionError(f"{label}: values must be all numbers, all strings or all booleans, got {values!r}")
     if kinds == {"number"} and any(isinstance(v, float) for v in values):
@@ -180,7 +177,7 @@ def _choice_params(label: str, t: dict) -> dict:
         w = np.full(len(values), 1.0 / len(values))
     else:
         if (not isinstance(weights, list) or len(weights) != len(values)
-                or not all(_is_number(x) and x >= 0 for x in weights) or sum(weights) <= 0):
+                or not all(is_number(x) and x >= 0 for x in weights) or sum(weights) <= 0):
             raise DispersionError(f"{label}: weights must be {len(values)} non-negative numbers with a positive sum")
         w = np.asarray(weights, dtype=float) / float(sum(weights))
     return {"values": values, "weights": w, "numeric": kinds == {"number"}}

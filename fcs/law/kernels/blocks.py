@@ -30,7 +30,8 @@ def filter_advance(b, x, phi, gam, u):
 
 @LAW.helper
 def pi_step(b, V_d, V, dt):
-    """fcs.law.control.pi_speed.PISpeedController.step: throttle command; the integrator advances by dt."""
+    """fcs.law.control.pi_speed.PISpeedController.output then .advance: throttle command; the integrator
+    advances by dt."""
     e = V_d - V
     u = b[_PI_I] + b[_KP] * e
     pushing_out = False
@@ -128,7 +129,8 @@ def check_sample(b, valid, required, V, h, q, g, a, th, e, thr):
 
 @LAW.helper
 def limiter_apply(b, u, n_elapsed):
-    """fcs.law.control.limited_filter.ElevatorLimiter.apply: within +-L, at most n R dt from the last."""
+    """fcs.law.control.limited_filter.ElevatorLimiter.output then .advance: within +-L, at most n R dt from
+    the last."""
     step = b[_LIM_R] * n_elapsed
     last = b[_LIM_LAST]
     lo, hi = last - step, last + step

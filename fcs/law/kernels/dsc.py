@@ -1,5 +1,5 @@
 """Compiled DSC (30)-(50) and the limit-aware DSC: transcriptions of fcs.law.control.dsc.DSCController and
-fcs.law.control.dsc_limited.LimitAwareDSC (step, commit, catch-up over missed cycles), the same
+fcs.law.control.dsc_limited.LimitAwareDSC (output, advance, sync over missed cycles), the same
 operations in the same order, on the buffer of fcs.law.kernels.layout. The four networks are one bank
 (fcs.law.kernels.rbf) with the inputs gf1 (gamma, theta, V), g1 (V), gf3 (gamma, theta, q, V), g3 (V),
 V normalised by V_norm.
@@ -26,7 +26,7 @@ _REANCHOR, _LAG2, _LAG3 = OFF["dsc._reanchor"], OFF["dsc._lag2"], OFF["dsc._lag3
 
 @LAW.helper
 def _front(b, d, gamma, theta, q, V, y_r, y_r_dot):
-    """What both laws' step begin with: the bank's inputs (DSCController._set_inputs), its basis, the
+    """What both laws' step begin with (DSCController._front): the bank's inputs (DSCController._set_inputs), its basis, the
     warm start of the weights on the first step (ERRATA E10), its outputs, S1 (30) and x_bar2 (35);
     returns (gf3, g3, S1, xbar2, started)."""
     vn = V / b[_VN]
@@ -45,7 +45,7 @@ def _front(b, d, gamma, theta, q, V, y_r, y_r_dot):
 
 @LAW.helper
 def paper_step(b, gamma, theta, q, V, y_r, y_r_dot, n_elapsed):
-    """DSCController.step: the elevator (48); filters (38), (42) and the weights advance by dt."""
+    """DSCController.output then .advance: the elevator (48); filters (38), (42) and the weights advance by dt."""
     d = int(b[_BANK])
     if n_elapsed > 1:
         paper_catch_up(b, d, n_elapsed - 1)
@@ -83,7 +83,7 @@ def paper_step(b, gamma, theta, q, V, y_r, y_r_dot, n_elapsed):
 
 @LAW.helper
 def paper_catch_up(b, d, n_missed):
-    """DSCController.catch_up: each filter along the ramp it tracks (its lag kept: no kick), weights by Euler."""
+    """DSCController.sync: each filter along the ramp it tracks (its lag kept: no kick), weights by Euler."""
     if n_missed <= 0 or b[_STARTED] == 0.0:
         return
     n = float(n_missed)
@@ -106,7 +106,7 @@ def _integrate_xi(b):
 
 @LAW.helper
 def limit_aware_catch_up(b, d, n_missed):
-    """LimitAwareDSC.catch_up: compensation and weights over the missed cycles with their drives held,
+    """LimitAwareDSC.sync: compensation and weights over the missed cycles with their drives held,
     each filter along its input's ramp at its own rate (x += span x': its lag and rate kept)."""
     if n_missed <= 0 or b[_STARTED] == 0.0:
         return
@@ -121,7 +121,7 @@ def limit_aware_catch_up(b, d, n_missed):
 
 @LAW.helper
 def limit_aware_step(b, gamma, theta, q, V, y_r, y_r_dot, n_elapsed):
-    """LimitAwareDSC.step: the law's elevator u0 [rad] ((48) with the filtered virtual controls)."""
+    """LimitAwareDSC.output: the law's elevator u0 [rad] ((48) with the filtered virtual controls)."""
     d = int(b[_BANK])
     if n_elapsed > 1:
         limit_aware_catch_up(b, d, n_elapsed - 1)
@@ -155,7 +155,7 @@ def limit_aware_step(b, gamma, theta, q, V, y_r, y_r_dot, n_elapsed):
 
 @LAW.helper
 def limit_aware_commit(b, dE, adapt):
-    """LimitAwareDSC.commit: the elevator dE actually commanded; compensation, update laws, filters."""
+    """LimitAwareDSC.advance: the elevator dE actually commanded; compensation, update laws, filters."""
     d = int(b[_BANK])
     xbar2, xbar3 = b[_XB2], b[_XB3]
     d0, d1, d2 = dE - b[_U0], b[_Z3] - xbar3, b[_Z2] - xbar2

@@ -163,7 +163,9 @@ def _judged(clean, baseline, flooded, side: str, kind: str) -> None:
         assert stall_ms < STALL_LIMIT_MS
 
 
-@pytest.mark.parametrize("side", ["plant", "fcs"])
+# make test floods the flight computer's port; the plant's port: its lockstep 2M flood (test_lockstep_attacks)
+# in make test, this real-time one in make acceptance (25 s of real time)
+@pytest.mark.parametrize("side", [pytest.param("plant", marks=pytest.mark.acceptance), "fcs"])
 def test_a_100k_per_s_flood_at_either_port_is_counted_datagram_by_datagram(tmp_path, side):
     _counted(_flooded(tmp_path, side, "100k/s", COUNTED_S), side, "100k/s")
 
@@ -182,7 +184,8 @@ def test_a_flood_at_the_fcs_port_changes_nothing_and_every_datagram_is_counted(t
 
 def test_a_stopped_flight_computer_goes_to_safe_mode_reseeds_and_sends_nothing_stale(tmp_path):
     run = tmp_path / "run"
-    with hsv_running(*_run_args(run, 12.0, telemetry="on"), run_dir=run) as (p, pids):
+    # 9 s: stopped at 3.5 s for 1 s, then at least 4 s of control after it
+    with hsv_running(*_run_args(run, 9.0, telemetry="on"), run_dir=run) as (p, pids):
         wait_for_flight_step(run, 3500)
         os.kill(pids["fcs"], signal.SIGSTOP)
         t_stop_mono = time.monotonic_ns()

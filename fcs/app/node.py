@@ -7,7 +7,7 @@ start-up by fcs.runtime.executive.schedule; a task whose feature is off is not i
 
   task          rate             does
   control       loop (1 kHz)     newest sample -> estimator -> guidance (24) -> DSC + PI -> command
-  estimator     the estimator's  the UKF's filterpy correction (only with a slow estimator task)
+  estimator     the estimator's  the UKF's 50 Hz correction (only with a slow estimator task; compiled)
   telemetry     --telemetry-rate one row of signals into the shared-memory ring
   link          10 Hz            datagram rates, new rejects and estimator resets -> events
   heartbeat     1 Hz             HEARTBEAT and a TIMESYNC request                            } housekeeping:
@@ -17,7 +17,8 @@ start-up by fcs.runtime.executive.schedule; a task whose feature is off is not i
   gc            1 Hz             the objects made since gc.freeze() collected                }
   checkpoint    1 Hz             adaptive state to the checkpoint writer thread
   lane          50 Hz            one lane of a redundant pair (fcs.app.standby): HSV_LANE_STATUS to the plant
-  cross_channel 10 Hz            ... and the active lane's state to the standby over the cross-channel link
+  cross_channel 10 Hz            ... and a snapshot of the active lane's state for the standby
+  cross_channel_send 10 Hz       ... sent over the cross-channel link 4 ticks later (one slot could not hold both)
 Every slow task has its own offset (no two share a tick, none shares the control task's code); a slow task
 whose tick is skipped runs on the first tick after (fcs.runtime.executive.executive).
 
@@ -56,8 +57,12 @@ FCS_TASKS = (
     TaskRow("checkpoint", 1, 500, 600.0, needs="checkpoint"),
     TaskRow("lane", 50, 13, 100.0, needs="lane"),
     TaskRow("cross_channel", "xch_rate_hz", 17, 400.0, needs="cross_channel"),
+    TaskRow("cross_channel_send", "xch_rate_hz", 21, 400.0, needs="cross_channel"),
 )
 LINK_TASK_RATE_HZ = 10.0
+# the UKF's 50 Hz correction, compiled (fcs.law.kernels.ukf_correct): 59 us p50, 88 us p99 in a real-time
+# run of real-step (docs/timing.md); the reference kernels' filterpy takes 0.7-1.4 ms (--estimator-budget-us)
+ESTIMATOR_BUDGET_US = 200.0
 
 # Events of the node, in its block (rendered by fcs.app.telemetry's table); value in the comment. The
 # executive's overruns and slips go on to telemetry with its own codes (already throttled by it), the
@@ -148,7 +153,7 @@ class FcsNode:
         feats.update(lane.features if lane is not None else ())
         values = {"estimator_rate_hz": est_rate, "telemetry_rate_hz": telemetry_rate_hz,
                   "xch_rate_hz": lane.xch_rate_hz if lane is not None else 0.0,
-                  "control_budget_us": 300.0, "estimator_budget_us": 650.0, **(budgets or {})}
+                  "control_budget_us": 300.0, "estimator_budget_us": ESTIMATOR_BUDGET_US, **(budgets or {})}
         self.tasks = task_table(FCS_TASKS, self.rate_hz, values, feats)
         callbacks = {"control": self._control_rt if realtime else self._control, "estimator": self.fc.estimator_task,
                      "link": self._link, "heartbeat": self._heartbeat, "link_status": self._link_status,

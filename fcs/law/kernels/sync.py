@@ -1,11 +1,11 @@
 """Copies between a compiled flight computer's buffer and its reference twin, by the layout's names.
 
 The reference objects are the canonical form of the state: checkpoints, the cross-channel state, safe
-mode, warm restarts and the UKF's filterpy correction run on them (`Twin.call`), so a checkpoint
+mode and warm restarts run on them (`Twin.call`; the UKF's filterpy x and P live there too), so a checkpoint
 written by one kernel mode restores in the other and those rare paths behave as the reference by
 construction; the 1 kHz cycle runs on the buffer. `Twin` binds a reference FlightComputer and a buffer:
 `pull()` copies the buffer into the objects (before a reference call), `push()` the objects into the
-buffer (after it); `groups` restricts a copy to part of the state (the estimator's, for its task).
+buffer (after it); `groups` restricts a copy to part of the state.
 """
 from __future__ import annotations
 

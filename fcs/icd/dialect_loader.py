@@ -17,7 +17,7 @@ old one is never half-overwritten. Beside it, `hsv_<key[:16]>.<cache tag>.code` 
 compiled code (marshal, headed by the interpreter's bytecode magic number): compiling the 1.8 MB
 module costs 0.3-1.3 s, which every process start (and a warm restart) would otherwise pay when
 bytecode caching is off (PYTHONDONTWRITEBYTECODE) or __pycache__ is not writable. Generation writes into a private temporary directory on the
-same filesystem and publishes with an atomic `os.replace`; two processes starting at the same
+same filesystem and publishes with fcs.runtime.process.files.write_atomic (temp file + rename); two processes starting at the same
 moment both generate and the second rename replaces an identical, complete file.
 """
 from __future__ import annotations
@@ -40,6 +40,7 @@ DIALECT_XML = Path(__file__).resolve().parent / "dialect" / "hsv.xml"
 _PACKAGE_OUT_DIR = Path(__file__).resolve().parent / "_generated"
 _MODULE_NAME = "fcs.icd._hsv_dialect"  # name in sys.modules of the imported generated module
 _INCLUDE_RE = re.compile(r"<include>\s*([^<\s]+)\s*</include>")
+_MODULE_MODE = 0o644  # generated code, as pip installs it: readable by every user of the environment
 
 _lock = threading.Lock()
 _loaded: dict[str, ModuleType] = {}
@@ -159,11 +160,13 @@ def generate_dialect(xml_path: Path = DIALECT_XML, out_dir: Path | None = None) 
         return final
     import shutil
     import tempfile
+
+    from fcs.runtime.process.files import write_atomic  # imported where used, as tempfile
     work = Path(tempfile.mkdtemp(dir=out, prefix=f".gen-{os.getpid()}-"))
     try:
         tmp_py = work / f"{xml_path.stem}.py"  # mavgen names the dialect after the file stem
         _run_mavgen(xml_path, tmp_py)
-        os.replace(tmp_py, final)  # atomic on one filesystem; a racing twin wrote the same bytes
+        write_atomic(final, tmp_py.read_bytes(), _MODULE_MODE)  # a racing twin writes the same bytes
     finally:
         shutil.rmtree(work, ignore_errors=True)
     return final
@@ -185,13 +188,10 @@ def _compiled(module_path: Path):
     except (OSError, ValueError, EOFError, TypeError):
         pass  # missing, unreadable or damaged: compile it again
     code = compile(module_path.read_bytes(), str(module_path), "exec", dont_inherit=True)
-    import tempfile
+    from fcs.runtime.process.files import UnsafeFileError, write_atomic
     try:
-        fd, tmp = tempfile.mkstemp(dir=cache.parent, prefix=f".code-{os.getpid()}-")
-        with os.fdopen(fd, "wb") as f:
-            f.write(magic + marshal.dumps(code))
-        os.replace(tmp, cache)
-    except OSError:
+        write_atomic(cache, magic + marshal.dumps(code), _MODULE_MODE)
+    except (OSError, UnsafeFileError):
         pass  # a read-only directory: compile at every start, as before
     return code
 

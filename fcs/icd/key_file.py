@@ -16,26 +16,14 @@ import hashlib
 import os
 from pathlib import Path
 
-from fcs.runtime.process.files import UnsafeFileError, read_private
+from fcs.runtime.process.files import PRIVATE_MODE, UnsafeFileError, create_new, read_private, write_atomic
 
 KEY_LEN_BYTES = 32
-_CREATE = os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW | os.O_CLOEXEC
 
 
 class KeyFileError(ValueError):
     """The key file is missing, unsafe (not a regular file of the user's, readable by others) or has
     the wrong size; the message says which."""
-
-
-def _create(path: Path, data: bytes) -> None:
-    fd = os.open(path, _CREATE, 0o600)
-    try:
-        os.fchmod(fd, 0o600)  # O_CREAT honours the umask; make the mode exact
-        if os.write(fd, data) != len(data):
-            raise KeyFileError(f"short write to signing key file {path}")
-        os.fsync(fd)
-    finally:
-        os.close(fd)
 
 
 def write_key_file(path: str | os.PathLike, data: bytes, overwrite: bool = False) -> Path:
@@ -45,22 +33,18 @@ def write_key_file(path: str | os.PathLike, data: bytes, overwrite: bool = False
         raise KeyFileError(f"a MAVLink 2 signing key is exactly {KEY_LEN_BYTES} bytes")
     if not overwrite:
         try:
-            _create(p, data)
+            create_new(p, data, PRIVATE_MODE, fsync=True)
         except FileExistsError:
             raise KeyFileError(f"signing key file {p} already exists (or is a link); refusing to overwrite "
                                f"it (hsv keygen --force replaces it with a new file)") from None
         except OSError as exc:
             raise KeyFileError(f"cannot create signing key file {p}: {exc.strerror}") from None
         return p
-    tmp = p.with_name(f".{p.name}.new-{os.getpid()}")
     try:
-        _create(tmp, data)
-        os.replace(tmp, p)  # replaces the name, never writes into what it pointed to
+        write_atomic(p, data, PRIVATE_MODE, fsync=True)  # replaces the name, never writes into what it pointed to
+    except UnsafeFileError as exc:
+        raise KeyFileError(f"cannot replace signing key file {p}: {exc}") from None
     except OSError as exc:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
         raise KeyFileError(f"cannot replace signing key file {p}: {exc.strerror}") from None
     return p
 

@@ -16,6 +16,7 @@ from pathlib import Path
 
 from fcs.law.mission import Mission, mission_from_dict
 from fcs.law.values import ScenarioError, read_toml
+from fcs.runtime.process.files import write_atomic
 from sim_bridge.plant.scenario import PlantScenario, builtin_names, plant_scenario_from_dict, scenario_path
 from sim_bridge.tools.toml_write import dumps
 
@@ -88,5 +89,5 @@ def load_scenario_with(name_or_path: str, kernels: str | None = None, **tables) 
 def write_resolved_scenario(name_or_path: str, out_path: Path, **overrides) -> Path:
     """The scenario with its overrides as one TOML file (run folders: what exactly was flown)."""
     _, data = scenario_data(name_or_path, **overrides)
-    out_path.write_text(dumps(data))
+    write_atomic(out_path, dumps(data))
     return out_path

@@ -8,13 +8,13 @@ from __future__ import annotations
 
 import json
 import os
-from pathlib import Path
 
 import numpy as np
 
 from fcs.runtime.executive.histogram import LatencyHistogram
 from fcs.runtime.executive.perf import PerfCounters
 from fcs.runtime.executive.schedule import TaskSpec, validate_schedule
+from fcs.runtime.process.files import save_npz
 
 
 def _hist_arrays(prefix: str, h: LatencyHistogram) -> dict:
@@ -30,14 +30,8 @@ def _hist_from(z, prefix: str) -> LatencyHistogram:
     return h
 
 
-def _atomic_savez(path: Path, arrays: dict) -> None:
-    tmp = path.with_name(path.name + ".tmp.npz")
-    np.savez(tmp, **arrays)
-    os.replace(tmp, path)
-
-
 def save_histogram(path: str | os.PathLike, h: LatencyHistogram) -> None:
-    _atomic_savez(Path(path), _hist_arrays("h", h))
+    save_npz(path, _hist_arrays("h", h))
 
 
 def load_histogram(path: str | os.PathLike) -> LatencyHistogram:
@@ -60,7 +54,7 @@ def save_perf(path: str | os.PathLike, perf: PerfCounters, tasks: list[TaskSpec]
     for i in range(len(tasks)):
         arrays.update(_hist_arrays(f"task{i}.compute", perf.task_compute[i]))
         arrays.update(_hist_arrays(f"task{i}.interval", perf.task_interval[i]))
-    _atomic_savez(Path(path), arrays)
+    save_npz(path, arrays)
 
 
 def load_perf(path: str | os.PathLike) -> PerfCounters:

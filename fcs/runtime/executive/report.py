@@ -7,7 +7,6 @@ error p99 over the floor's p99 (None without a floor). All off the hot path.
 """
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
@@ -16,6 +15,7 @@ from fcs.runtime.executive.histogram import LatencyHistogram
 from fcs.runtime.executive.perf import PerfCounters
 from fcs.runtime.executive.phases import format_phase_table
 from fcs.runtime.executive.steal import format_steal
+from fcs.runtime.process.files import write_json_atomic
 
 _EMPTY = {"count": 0, "min": None, "mean": None, "p50": None, "p99": None, "max": None,
           "underflow": 0, "overflow": 0}
@@ -77,7 +77,7 @@ def write_timing_json(path, report: dict) -> Path:
     """Write `report` as indented JSON; returns the path."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(report, indent=2, sort_keys=False) + "\n")
+    write_json_atomic(path, report)
     return path
 
 

@@ -17,6 +17,7 @@ import subprocess
 import warnings
 from pathlib import Path
 
+from fcs.runtime.process.files import atomic_path
 from fcs.runtime.telemetry.sink import bundled_rerun_executable
 
 MERGE_TIMEOUT_S = 300.0
@@ -49,20 +50,17 @@ def merge_rrd(files: list[str | Path], out: str | Path, *, compact: bool = True,
         _merge_python(paths, out)
         return "python"
     command = "optimize" if compact else "merge"
-    tmp = out.with_name(out.stem + ".partial" + (out.suffix or ".rrd"))
-    try:
-        result = subprocess.run([exe, "rrd", command, *map(str, paths), "-o", str(tmp)],
-                                stdin=subprocess.DEVNULL, capture_output=True, text=True,
-                                timeout=MERGE_TIMEOUT_S)
-    except (OSError, subprocess.TimeoutExpired) as exc:
-        tmp.unlink(missing_ok=True)
-        raise MergeError(f"rerun rrd {command} could not run: {exc}") from exc
-    if result.returncode != 0 or not tmp.is_file():
-        tmp.unlink(missing_ok=True)
-        tail = (result.stderr or result.stdout).strip().splitlines()[-5:]
-        raise MergeError(f"rerun rrd {command} failed (exit {result.returncode}): "
-                         + " | ".join(tail))
-    tmp.replace(out)
+    with atomic_path(out) as tmp:  # published only when the tool succeeded; removed otherwise
+        try:
+            result = subprocess.run([exe, "rrd", command, *map(str, paths), "-o", str(tmp)],
+                                    stdin=subprocess.DEVNULL, capture_output=True, text=True,
+                                    timeout=MERGE_TIMEOUT_S)
+        except (OSError, subprocess.TimeoutExpired) as exc:
+            raise MergeError(f"rerun rrd {command} could not run: {exc}") from exc
+        if result.returncode != 0 or not tmp.is_file():
+            tail = (result.stderr or result.stdout).strip().splitlines()[-5:]
+            raise MergeError(f"rerun rrd {command} failed (exit {result.returncode}): "
+                             + " | ".join(tail))
     return command
 
 
@@ -80,5 +78,5 @@ def _merge_python(paths: list[Path], out: Path) -> None:
     if len(ids) != 1:
         raise MergeError(f"python fallback merges exactly one recording, found {sorted(ids)}")
     app_id, rec_id = ids.pop()
-    LazyChunkStream.merge(*streams).write_rrd(str(out), application_id=app_id,
-                                              recording_id=rec_id)
+    with atomic_path(out) as tmp:
+        LazyChunkStream.merge(*streams).write_rrd(str(tmp), application_id=app_id, recording_id=rec_id)

@@ -27,6 +27,7 @@ from sim_bridge.tools.campaign.report import build_report
 from sim_bridge.tools.campaign.session import CampaignSession
 from sim_bridge.tools.campaign.spec import CampaignSpec, SpecError, load_spec, parse_spec, spec_file
 from sim_bridge.tools.campaign.store import ResultStore
+from fcs.runtime.process.files import write_atomic
 from sim_bridge.tools.cli.rundir import RunDirError, check_out_dir, new_run_dir, write_json
 
 EXIT_OK, EXIT_INCOMPLETE, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
@@ -61,7 +62,7 @@ def open_new(spec_path: str, out: str | None) -> tuple[CampaignSpec, Path]:
     write_json(folder / "campaign.json", {"format": FORMAT, "name": spec.name, "digest": spec.digest,
                                           "spec": spec.raw, "base_scenario": spec.base_raw,
                                           "source_digest": source_digest()})
-    (folder / "spec.toml").write_text(spec_file(spec_path).read_text())
+    write_atomic(folder / "spec.toml", spec_file(spec_path).read_bytes())
     return spec, folder
 
 

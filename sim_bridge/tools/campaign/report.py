@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fcs.runtime.process.files import write_atomic
 from sim_bridge.tools.campaign.derive import derive_run
 from sim_bridge.tools.campaign.report_plots import plot_envelopes, plot_pass_fail_map, plot_settling
 from sim_bridge.tools.campaign.spec import CampaignSpec
@@ -96,7 +97,7 @@ def build_report(spec: CampaignSpec, folder: Path, rows: list[dict], histories: 
             if i not in written:
                 runs_dir.mkdir(exist_ok=True)
                 path = runs_dir / f"run-{i:06d}.toml"
-                path.write_text(derive_run(spec, i).toml)
+                write_atomic(path, derive_run(spec, i).toml)
                 written[i] = path
             lst.append({"run": i, "seed": r["seed"], "value": r.get(c.metric), "passed": bool(r.get(c.column)),
                         **({"limit": _limit_of(c, r)} if c.per_run else {}),
@@ -135,9 +136,7 @@ def build_report(spec: CampaignSpec, folder: Path, rows: list[dict], histories: 
         "plots": plots,
     }
     write_json(folder / "report.json", report)
-    tmp = folder / ".report.md.tmp"
-    tmp.write_text(format_markdown(report))
-    tmp.replace(folder / "report.md")
+    write_atomic(folder / "report.md", format_markdown(report))
     return report
 
 

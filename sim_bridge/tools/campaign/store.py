@@ -1,8 +1,8 @@
 """The campaign's results on disk: one row a run, written as it arrives, never lost, never twice.
 
 A Parquet file has no footer until it is closed, so rows are not appended to one open file: each
-run's row (scalars + its decimated history) is written to parts/.tmp-run-NNNNNN.parquet, fsynced and
-renamed to parts/run-NNNNNN.parquet (atomic). A crash or a stop loses at most the runs in flight; a run
+run's row (scalars + its decimated history) is written to a hidden temp file in parts/, fsynced and
+renamed to parts/run-NNNNNN.parquet (fcs.runtime.process.files.atomic_file). A crash or a stop loses at most the runs in flight; a run
 that a retried task delivers twice overwrites its own file with identical content. `compact()` merges
 results.parquet (if any) and the parts into
 
@@ -22,6 +22,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from fcs.runtime.process.files import atomic_file
 from sim_bridge.tools.campaign.run_metrics import HISTORY_CHANNELS
 
 RESULTS = "results.parquet"
@@ -77,13 +78,9 @@ class ResultStore:
             names.append(HIST_PREFIX + name)
         table = pa.Table.from_arrays(cols, names=names)
         final = self.parts / f"run-{index:06d}.parquet"
-        tmp = self.parts / f".tmp-run-{index:06d}-{os.getpid()}.parquet"
-        with open(tmp, "wb") as fh:
+        with atomic_file(final, fsync=True) as fh:
             pq.write_table(table, fh, compression="snappy")
-            fh.flush()
-            os.fsync(fh.fileno())
             self.bytes_written += fh.tell()
-        os.replace(tmp, final)
         return final
 
     # -- reading --------------------------------------------------------------------------------
@@ -150,7 +147,7 @@ class ResultStore:
                 hist_tables.append(h.rename_columns(["run", *[n[len(HIST_PREFIX):] for n in hist_names]]))
             merged.append(path)
         for path in bad:
-            os.replace(path, path.with_suffix(".bad"))
+            os.replace(path, path.with_suffix(".bad"))  # a quarantine move of a whole file, not a write
         if not res_tables:
             return 0
         results = _dedupe(pa.concat_tables(res_tables, promote_options="permissive"))
@@ -171,9 +168,5 @@ def _dedupe(t: pa.Table) -> pa.Table:
 
 
 def _write_atomic(t: pa.Table, path: Path) -> None:
-    tmp = path.with_name(f".tmp-{path.name}")
-    with open(tmp, "wb") as fh:
+    with atomic_file(path, fsync=True) as fh:
         pq.write_table(t, fh, compression="zstd")
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)

@@ -25,6 +25,7 @@ import tempfile
 from pathlib import Path
 
 from fcs.icd.dialect_loader import DIALECT_NAME, DIALECT_XML, dialect_hash
+from fcs.runtime.process.files import UnsafeFileError, write_atomic
 from sim_bridge.app.gcs_status import mode_map_entry
 
 STAMP_PREFIX = "# hsv-hil dialect "
@@ -57,16 +58,8 @@ def _installed_stamp(py: Path) -> str:
 
 
 def _atomic_write(path: Path, data: bytes) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
+    """`data` at `path`, mode 0644 (pymavlink's files and the mode map are read by every user)."""
+    write_atomic(path, data, 0o644)
 
 
 def _generate(xml: Path, py: Path, wire: str) -> None:
@@ -134,8 +127,9 @@ def install(mode_names: bool = True, mode_map: Path | None = None, force: bool =
                 said.append(f"generated {py} (MAVLink {wire}, mavgen of pymavlink)")
             else:
                 said.append(f"{py}: already current")
-        except PermissionError as exc:
-            raise DialectInstallError(f"cannot write into {folder} ({exc.strerror}): install into a virtual "
+        except (PermissionError, UnsafeFileError) as exc:
+            why = exc.strerror if isinstance(exc, PermissionError) else exc
+            raise DialectInstallError(f"cannot write into {folder} ({why}): install into a virtual "
                                       f"environment you own (e.g. this project's .venv)") from None
     if mode_names:
         said.append(_install_mode_map(mode_map or default_mode_map_path(), force))

@@ -8,11 +8,10 @@ written nothing), so nobody can plant a key, a symlink or a tlog into a run.
 from __future__ import annotations
 
 import os
-import stat
 import time
 from pathlib import Path
 
-from fcs.runtime.process.files import write_json_atomic
+from fcs.runtime.process.files import UnsafeFileError, check_folder, write_json_atomic
 
 RUN_DIR_MODE = 0o750
 
@@ -27,27 +26,15 @@ def logs_root() -> Path:
 
 
 def check_out_dir(out: str) -> None:
-    """RunDirError unless `out` does not exist yet or is an empty directory that is safely ours.
-    Creates nothing (called before any input of a run is acted on)."""
+    """RunDirError unless `out` does not exist yet or is an empty directory that is safely ours
+    (fcs.runtime.process.files.check_folder). Creates nothing (called before any input of a run is
+    acted on)."""
     p = Path(out)
     try:
-        st = os.lstat(p)
-    except FileNotFoundError:
-        return
-    except OSError as exc:
-        raise RunDirError(f"--out {p}: {exc.strerror}") from None
-    if stat.S_ISLNK(st.st_mode):
-        raise RunDirError(f"--out {p} is a symbolic link; give the folder itself (a run folder is created "
-                          f"fresh and never reached through a link)")
-    if not stat.S_ISDIR(st.st_mode):
-        raise RunDirError(f"--out {p} exists and is not a folder")
-    if st.st_uid != os.geteuid():
-        raise RunDirError(f"--out {p} is owned by uid {st.st_uid}, not by this user (uid {os.geteuid()}): "
-                          f"its owner could read the run's key or plant files in it")
-    if st.st_mode & (stat.S_IWGRP | stat.S_IWOTH):
-        raise RunDirError(f"--out {p} is writable by group or others (mode {stat.S_IMODE(st.st_mode):04o}): "
-                          f"they could plant files in it")
-    if any(True for _ in os.scandir(p)):
+        exists = check_folder(p, f"--out {p}")
+    except UnsafeFileError as exc:
+        raise RunDirError(str(exc)) from None
+    if exists and any(True for _ in os.scandir(p)):
         raise RunDirError(f"--out {p} is not empty: a run folder is created fresh (choose a new folder, "
                           f"or remove this one)")
 

@@ -18,6 +18,7 @@ import os
 import time
 from pathlib import Path
 
+from fcs.runtime.process.files import write_atomic
 from sim_bridge.tools.campaign.engine import Engine
 from sim_bridge.tools.campaign.progress import Progress
 from sim_bridge.tools.campaign.store import ResultStore
@@ -84,7 +85,7 @@ def run_comparison(out_dir: str | Path, sensors: str = "ideal", duration_s: floa
     refly = {}
     for key, t in tables.items():
         path = runs_dir / f"{'-'.join(key).replace('+', '_')}.toml"
-        path.write_text(dumps(t))
+        write_atomic(path, dumps(t))
         refly[key] = (str(path.relative_to(out_dir)), f"hsv run --scenario {path.resolve()}")
     workers = max(1, min(int(workers), os.cpu_count() or 1, len(todo)))
     store = ResultStore(out_dir)
@@ -131,7 +132,5 @@ def run_comparison(out_dir: str | Path, sensors: str = "ideal", duration_s: floa
                "results": "results.parquet"}
     write_json(out_dir / "compare.json", summary)
     md = format_markdown(table, sensors, wall, workers)
-    tmp = out_dir / "compare.md.tmp"
-    tmp.write_text(md)
-    tmp.replace(out_dir / "compare.md")
+    write_atomic(out_dir / "compare.md", md)
     return summary

@@ -4,20 +4,14 @@ from __future__ import annotations
 
 import json
 import os
-from pathlib import Path
+
+from fcs.runtime.process import files
 
 
 def write_json_atomic(path: str | os.PathLike, payload: dict) -> None:
-    """Write ``payload`` as JSON to ``path`` via a temp file in the same directory + rename.
-
-    Readers never see a partial file: they see the old content or the new one.
-    """
-    target = Path(path)
-    tmp = target.with_name(f".{target.name}.{os.getpid()}.tmp")
-    with open(tmp, "w", encoding="utf-8") as handle:
-        json.dump(payload, handle, indent=2, sort_keys=True)
-        handle.write("\n")
-    os.replace(tmp, target)
+    """``payload`` as JSON (sorted keys) at ``path``, through the one atomic writer: readers never see
+    a partial file, they see the old content or the new one."""
+    files.write_json_atomic(path, payload, sort_keys=True)
 
 
 def read_json(path: str | os.PathLike) -> dict | None:

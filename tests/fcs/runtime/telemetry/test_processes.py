@@ -142,6 +142,6 @@ def test_merge_refuses_bad_inputs(tmp_path):
         merge_rrd([real], real)
     with pytest.raises(MergeError, match="failed"):
         merge_rrd([real], tmp_path / "out.rrd")
-    assert not (tmp_path / "out.rrd").exists() and not list(tmp_path.glob("*.partial*"))
+    assert not (tmp_path / "out.rrd").exists() and not list(tmp_path.glob(".out.rrd.*.tmp*"))  # no temp file left
     with pytest.raises(MergeError, match="at least one"):
         merge_rrd([], tmp_path / "out.rrd")

@@ -137,7 +137,7 @@ def test_results_store_keeps_one_row_a_run_across_duplicates_crashes_and_compact
     store.write({"run": 2, "x": 2.5}, hist)
     store.write({"run": 0, "x": None}, hist)
     store.write({"run": 2, "x": 2.5}, hist)                  # a retried task delivers run 2 again
-    (store.parts / ".tmp-run-000009-1.parquet").write_bytes(b"PAR1 half a file")  # a writer killed mid-write
+    (store.parts / ".run-000009.parquet.1-0.tmp").write_bytes(b"PAR1 half a file")  # a writer killed mid-write
     assert store.done_indices() == {0, 2}
     assert store.compact() == 2
     store.write({"run": 1, "x": 1.5}, hist)
@@ -147,7 +147,7 @@ def test_results_store_keeps_one_row_a_run_across_duplicates_crashes_and_compact
     t = pq.read_table(tmp_path / "results.parquet")
     assert t.column("run").to_pylist() == [0, 1, 2] and t.column("x").to_pylist() == [None, 1.5, 2.5]
     assert pq.read_table(tmp_path / "histories.parquet").column("run").to_pylist() == [0, 1, 2]
-    assert [p.name for p in store.parts.iterdir()] == [".tmp-run-000009-1.parquet"]
+    assert [p.name for p in store.parts.iterdir()] == [".run-000009.parquet.1-0.tmp"]
 
 
 @pytest.mark.process

@@ -14,11 +14,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from tomli_w import dumps
+
 from fcs.law.mission import Mission, mission_from_dict
 from fcs.law.values import ScenarioError, read_toml
 from fcs.runtime.process.files import write_atomic
 from sim_bridge.plant.scenario import PlantScenario, builtin_names, plant_scenario_from_dict, scenario_path
-from sim_bridge.tools.toml_write import dumps
 
 __all__ = ["Scenario", "ScenarioError", "builtin_names", "load_scenario", "load_scenario_with", "scenario_data",
            "scenario_from_dict", "scenario_path", "write_resolved_scenario"]

@@ -20,13 +20,13 @@ import tomllib
 from dataclasses import dataclass
 
 import numpy as np
+from tomli_w import dumps
 
 from fcs.law.config import ConfigError
 from fcs.law.values import ScenarioError
 from sim_bridge.tools.campaign.dispersions import DispersionError
 from sim_bridge.tools.campaign.spec import CampaignSpec, SpecError
 from sim_bridge.tools.scenario import scenario_from_dict
-from sim_bridge.tools.toml_write import dumps
 
 
 @dataclass(frozen=True)

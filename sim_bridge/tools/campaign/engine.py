@@ -7,7 +7,7 @@ the terminal (sent to the whole process group) reaches only the campaign, which 
 Existing cluster: Client(address) (`dask scheduler` + `dask worker ADDRESS` on other machines).
 
 `map_unordered` keeps a bounded window of tasks in flight (2 x the cluster's threads, at least 4),
-streams results as they complete (distributed.wait, FIRST_COMPLETED), hands each to `on_result` in
+streams results as they complete (distributed.as_completed, a future .add()-ed as it is submitted), hands each to `on_result` in
 the calling thread and releases it, and stops submitting when `should_stop()` says so (in-flight
 tasks are cancelled). A worker that dies mid-task has its task re-run elsewhere by the scheduler
 (at-least-once); the caller keys its rows by run index (exactly-once rows).
@@ -166,9 +166,10 @@ class Engine:
         the cluster could not run (e.g. its worker died `allowed-failures` times); on_tick() about
         every tick_s.
         """
-        from distributed import wait
+        from distributed import as_completed
         it = iter(jobs)
         pending: dict = {}
+        completed = as_completed()          # futures added as they are submitted, emitted as they finish
         exhausted = False
 
         window = [max(4, 2 * self.threads()), time.monotonic()]
@@ -185,6 +186,7 @@ class Engine:
                     return
                 fut = self.client.submit(fn, payload, key=f"{key_prefix}-{index:07d}", pure=False, retries=0)
                 pending[fut] = index
+                completed.add(fut)
 
         fill()
         last_tick = 0.0
@@ -192,11 +194,8 @@ class Engine:
             if should_stop():
                 self.client.cancel(list(pending))
                 return False
-            try:
-                done, _ = wait(list(pending), timeout=tick_s, return_when="FIRST_COMPLETED")
-            except TimeoutError:
-                done = ()
-            for fut in done:
+            _wait_ready(completed, tick_s)
+            for fut in completed.next_batch(block=False):
                 index = pending.pop(fut)
                 if fut.status == "finished":
                     result = fut.result()
@@ -228,6 +227,15 @@ class Engine:
             if self._config is not None:
                 self._config.__exit__(None, None, None)
                 self._config = None
+
+
+def _wait_ready(completed, timeout_s: float) -> None:
+    """Until `completed` (a distributed.as_completed) has a finished future or `timeout_s` passed: its
+    thread condition is notified after each finished future is queued, so the check inside it cannot
+    miss one (as_completed's own iterator waits the same way, without a caller's tick)."""
+    with completed.thread_condition:
+        if not completed.has_ready():
+            completed.thread_condition.wait(timeout=timeout_s)
 
 
 def _main_thread() -> bool:

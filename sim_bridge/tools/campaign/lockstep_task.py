@@ -18,8 +18,9 @@ import tempfile
 import time
 from pathlib import Path
 
+from tomli_w import dumps
+
 from sim_bridge.app.history import load_history
-from sim_bridge.tools.toml_write import dumps
 
 TIMEOUT_S = 3600.0
 

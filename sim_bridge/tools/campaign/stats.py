@@ -2,7 +2,7 @@
 
 - Pass rate: k passes of n runs with the 95 % **Wilson score** interval (it stays inside [0, 1] and
   is not degenerate at 0 or n passes, unlike the normal approximation; Clopper-Pearson would be more
-  conservative).
+  conservative); scipy.stats.binomtest's proportion_ci.
 - Importance of a dispersed parameter for the pass/fail map: when some runs pass and some fail,
   |2 AUC - 1| of the parameter separating failed from passed runs (AUC = Mann-Whitney U / (n_f n_p),
   average ranks for ties): 0 = no separation, 1 = a threshold on the parameter alone separates them.
@@ -11,44 +11,43 @@
 """
 from __future__ import annotations
 
-import math
+import warnings
 
 import numpy as np
-from scipy.stats import rankdata
+from scipy.stats import binomtest, mannwhitneyu, spearmanr
 
-Z95 = 1.959963984540054
+CONFIDENCE = 0.95
 
 
-def wilson_interval(k: int, n: int, z: float = Z95) -> tuple[float, float] | None:
+def wilson_interval(k: int, n: int, confidence: float = CONFIDENCE) -> tuple[float, float] | None:
+    """The Wilson score interval of k passes in n runs (scipy.stats.binomtest), None for no runs."""
     if n <= 0:
         return None
-    p = k / n
-    denom = 1.0 + z * z / n
-    centre = (p + z * z / (2 * n)) / denom
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
-    return max(0.0, centre - half), min(1.0, centre + half)
+    ci = binomtest(k, n).proportion_ci(confidence_level=confidence, method="wilson")
+    return max(0.0, float(ci.low)), min(1.0, float(ci.high))
 
 
 def separation_score(x: np.ndarray, failed: np.ndarray) -> float:
-    """|2 AUC - 1| of x between failed (True) and passed runs; NaN x are left out."""
+    """|2 AUC - 1| of x between failed (True) and passed runs, AUC = Mann-Whitney U / (n_f n_p)
+    (scipy.stats.mannwhitneyu, average ranks for ties); NaN x are left out."""
     ok = np.isfinite(x)
     x, failed = x[ok], failed[ok]
     nf, np_ = int(failed.sum()), int((~failed).sum())
     if nf == 0 or np_ == 0:
         return 0.0
-    r = rankdata(x)
-    u = r[failed].sum() - nf * (nf + 1) / 2.0
+    u = mannwhitneyu(x[failed], x[~failed], method="asymptotic").statistic
     return float(abs(2.0 * u / (nf * np_) - 1.0))
 
 
 def spearman_score(x: np.ndarray, y: np.ndarray) -> float:
+    """|Spearman rho| of x and y (scipy.stats.spearmanr) over the finite pairs; 0 for fewer than three
+    or a constant input (no correlation to speak of)."""
     ok = np.isfinite(x) & np.isfinite(y)
-    if ok.sum() < 3:
+    if ok.sum() < 3 or np.ptp(x[ok]) == 0 or np.ptp(y[ok]) == 0:
         return 0.0
-    rx, ry = rankdata(x[ok]), rankdata(y[ok])
-    if np.std(rx) == 0 or np.std(ry) == 0:
-        return 0.0
-    return float(abs(np.corrcoef(rx, ry)[0, 1]))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return float(abs(spearmanr(x[ok], y[ok]).statistic))
 
 
 def importance(params: dict[str, np.ndarray], failed: np.ndarray, metric: np.ndarray | None) -> tuple[str, dict]:

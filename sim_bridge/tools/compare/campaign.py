@@ -18,6 +18,8 @@ import os
 import time
 from pathlib import Path
 
+from tomli_w import dumps
+
 from fcs.runtime.process.files import write_atomic
 from sim_bridge.tools.campaign.engine import Engine
 from sim_bridge.tools.campaign.progress import Progress
@@ -26,7 +28,6 @@ from sim_bridge.tools.cli.rundir import write_json
 from sim_bridge.tools.compare.report import format_markdown, plot_comparison
 from sim_bridge.tools.compare.run import ROWS, run_timed, scenario_tables
 from sim_bridge.tools.scenario import scenario_from_dict
-from sim_bridge.tools.toml_write import dumps
 
 SCENARIOS = ("fig6", "fig7")
 PLANTS = ("nominal", "paper-corner")

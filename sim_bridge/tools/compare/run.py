@@ -15,11 +15,11 @@ import tomllib
 
 import numpy as np
 from filterpy.stats import NEES
+from tomli_w import dumps
 
 from sim_bridge.tools.metrics import ESTIMATE_FROM_S, compute_metrics
 from sim_bridge.tools.closed_loop import run_inprocess
 from sim_bridge.tools.scenario import Scenario, scenario_data, scenario_from_dict
-from sim_bridge.tools.toml_write import dumps
 
 # Compared rows: label -> (estimator, sensor suite). Truth needs gamma and alpha measured.
 ROWS = {

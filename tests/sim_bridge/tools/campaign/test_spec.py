@@ -16,7 +16,7 @@ from sim_bridge.tools.campaign.dispersions import parse_dispersion
 from sim_bridge.tools.campaign.keypath import KeyPathError, get_value, parse_key, set_value
 from sim_bridge.tools.campaign.run_metrics import CORE_METRICS, KNOWN_METRICS, run_metrics
 from sim_bridge.tools.campaign.spec import SpecError, load_spec, parse_spec
-from sim_bridge.tools.campaign.stats import separation_score, top_two, wilson_interval
+from sim_bridge.tools.campaign.stats import separation_score, spearman_score, top_two, wilson_interval
 from sim_bridge.tools.campaign.store import ResultStore
 from sim_bridge.plant.params import TABLE1_BOUNDS
 from sim_bridge.tools.scenario import scenario_from_dict
@@ -129,6 +129,18 @@ def test_wilson_interval_and_parameter_importance():
     assert separation_score(x, failed) == 1.0
     assert separation_score(np.random.default_rng(1).random(50), failed) < 0.5
     assert top_two({"a": 0.1, "b": 0.9, "c": 0.5}) == ["b", "c"]
+
+
+def test_rank_statistics_match_values_worked_by_hand():
+    # Ties take average ranks: x = 1, 2, 2, 3 -> ranks 1, 2.5, 2.5, 4; failed are the 2nd and 4th runs:
+    # U = (2.5 + 4) - 2*3/2 = 3.5, AUC = 3.5 / (2*2) = 0.875, |2 AUC - 1| = 0.75.
+    assert separation_score(np.array([1.0, 2.0, 2.0, 3.0]), np.array([False, True, False, True])) == 0.75
+    assert separation_score(np.array([1.0, np.nan, 2.0]), np.array([True, True, False])) == 1.0  # NaN left out
+    # Spearman: ranks of y = 1, 2, 4, 5, 3 against 1..5: rho = 1 - 6 * (0+0+1+1+4) / (5 * 24) = 0.7.
+    x, y = np.arange(5.0), np.array([10.0, 20.0, 40.0, 50.0, 30.0])
+    assert spearman_score(x, y) == pytest.approx(0.7, abs=1e-12)
+    assert spearman_score(x, -y) == pytest.approx(0.7, abs=1e-12)       # the magnitude
+    assert spearman_score(x, np.ones(5)) == 0.0 and spearman_score(x[:2], y[:2]) == 0.0
 
 
 def test_results_store_keeps_one_row_a_run_across_duplicates_crashes_and_compactions(tmp_path):

@@ -46,10 +46,17 @@ def _owner_problem(st: os.stat_result) -> str | None:
 def open_for_writing(path: str | os.PathLike, mode: int = PRIVATE_MODE) -> int:
     """A file descriptor of `path`, created with `mode` or truncated: refuses a symlink (O_NOFOLLOW),
     anything but a regular file and a file of another owner (checked before truncating)."""
-    p = Path(path)
+    return _open_checked(Path(path), mode, wrap_os_errors=True)
+
+
+def _open_checked(p: Path, mode: int, wrap_os_errors: bool) -> int:
+    """open_for_writing; with wrap_os_errors False an OSError that is not a refused symlink (a
+    missing or read-only folder, no permission) is raised as it is, as open() would."""
     try:
         fd = os.open(p, _WRITE_FLAGS | os.O_NONBLOCK, mode)
     except OSError as exc:
+        if not wrap_os_errors and exc.errno != errno.ELOOP:
+            raise
         raise UnsafeFileError(f"cannot write {p}: {exc.strerror}"
                               f"{' (a symbolic link is never written through)' if exc.errno == errno.ELOOP else ''}") from None
     try:
@@ -78,10 +85,11 @@ def atomic_file(path: str | os.PathLike, mode: int = SHARED_MODE, fsync: bool = 
     """A binary file object for a writer that wants one (np.savez, pyarrow, json): it writes a temp
     file beside `path`, opened as open_for_writing does; on a clean exit the file is flushed (fsynced
     if `fsync`) and renamed to `path`, so readers see the old or the new file, never half. On an
-    exception the temp file is removed and `path` is untouched."""
+    exception the temp file is removed and `path` is untouched. A missing or unwritable folder raises
+    its OSError (as open() does); what must not be written through raises UnsafeFileError."""
     path = Path(path)
     tmp = _temp_beside(path)
-    fd = open_for_writing(tmp, mode)
+    fd = _open_checked(tmp, mode, wrap_os_errors=False)
     try:
         with os.fdopen(fd, "wb") as fh:
             yield fh

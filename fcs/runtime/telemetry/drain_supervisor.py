@@ -1,8 +1,7 @@
 """Parent side of the drain process: spawn it, hand over the config, hear its status, end it.
 
 `DrainSupervisor.start(config_frame)` runs `python -m fcs.runtime.telemetry.drain_process` (a fresh
-interpreter: subprocess fork+exec, never a bare fork of a process holding sockets and
-threads), writes the framed config to its stdin and waits (bounded) for "ready". A daemon
+interpreter, started as every child is: fcs.runtime.process.child.ChildProcess), writes the framed config to its stdin and waits (bounded) for "ready". A daemon
 thread then blocks on the status pipe (no GIL held while it waits, so it costs the control
 thread nothing) and wakes only when the drain reports a problem or exits. A drain that dies
 mid-run is reported once through `report`; the recorder's rings simply fill and drop.
@@ -17,6 +16,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from fcs.runtime.process.child import ChildProcess
 from fcs.runtime.telemetry.drain_protocol import parse_status_line
 from fcs.runtime.telemetry.sink import TelemetrySinkError
 
@@ -65,7 +65,8 @@ class DrainSupervisor:
 
     def __init__(self, report: Callable[[str], None]) -> None:
         self._report = report
-        self._proc: subprocess.Popen | None = None
+        self._child: ChildProcess | None = None
+        self._proc: subprocess.Popen | None = None   # the child's Popen: its status and config pipes
         self._reader: threading.Thread | None = None
         self._answered = threading.Event()   # ready, fatal or exit seen
         self._ready: ReadyInfo | None = None
@@ -94,9 +95,9 @@ class DrainSupervisor:
         argv = [PYTHON_EXECUTABLE, "-P", "-m", DRAIN_MODULE, "--nice", str(int(nice_increment)),
                 "--avoid-cpus", ",".join(str(c) for c in sorted(pinned_cpus()))]
         try:
-            self._proc = subprocess.Popen(
-                argv, stdin=subprocess.PIPE,
-                stdout=subprocess.PIPE, stderr=None, env=_child_env(), close_fds=True)
+            self._child = ChildProcess("telemetry drain", argv, env=_child_env(), stdin=subprocess.PIPE,
+                                       stdout=subprocess.PIPE, stderr=None)
+            self._proc = self._child.proc
         except OSError as exc:
             self._report(f"telemetry drain process could not start ({exc}); telemetry is not "
                          "recorded (pushes are dropped and counted)")
@@ -152,13 +153,10 @@ class DrainSupervisor:
 
     def kill(self) -> None:
         """SIGKILL the drain process (only ours, by pid) and reap it."""
-        if self._proc is None or self._proc.poll() is not None:
+        if self._child is None or self._child.poll() is not None:
             return
         self._stopping = True
-        try:
-            self._proc.kill()
-        except OSError:
-            pass
+        self._child.kill(KILL_WAIT_S)
         self.wait(KILL_WAIT_S)
 
     # ---- helper threads ------------------------------------------------------------------

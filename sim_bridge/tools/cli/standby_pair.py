@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sim_bridge.tools.cli.process_pair import ChildProcess, wait_ready_file
+from fcs.runtime.process.child import ChildProcess
 
 STANDBY_PRIORITY = 55
 
@@ -37,7 +37,7 @@ def start_standby(args, common: list[str], plant_port: int, run_dir: Path, stop)
             *(["--pin-cpu", str(cpu)] if cpu is not None else []),
             *list(getattr(args, "fcs_args", []) or []), *list(getattr(args, "standby_args", []) or [])]
     child = ChildProcess("fcs_b", argv, run_dir / "fcs_b.log")
-    info = wait_ready_file(run_dir / "fcs_b.ready", child, timeout_s=60.0, stop=stop)
+    info = child.wait_ready_file(run_dir / "fcs_b.ready", timeout_s=60.0, stop=stop)
     if info is None:
         print(f"hsv: error: the standby flight computer did not start (see {run_dir / 'fcs_b.log'})", file=sys.stderr)
         return child, None

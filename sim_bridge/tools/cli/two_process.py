@@ -23,13 +23,13 @@ from fcs.app.main import check_options_against_mission
 from fcs.app.options import parse_options as parse_fcs_options
 from fcs.icd.key_file import generate_key_file
 from fcs.runtime.executive.rt_policy import plan_cpus
+from fcs.runtime.process.child import ChildProcess
 from fcs.runtime.process.lifecycle import EXIT_FAILED
 from fcs.runtime.process.options import StartupError, telemetry_sinks
 from sim_bridge.app.gcs_options import gcs_key
 from sim_bridge.app.main import check_options_against_scenario
 from sim_bridge.app.options import parse_options as parse_plant_options
 from sim_bridge.tools.cli import remote_fcs
-from sim_bridge.tools.cli.process_pair import ChildProcess, wait_ready_file
 from sim_bridge.tools.cli.run_results import collect_results
 from sim_bridge.tools.cli.rundir import write_json
 from sim_bridge.tools.cli.standby_pair import plant_args as standby_plant_args
@@ -108,7 +108,7 @@ def run_two_process(sc, args, run_dir: Path) -> int:
     try:
         plant = ChildProcess("plant", [sys.executable, "-m", "sim_bridge.app.main", *plant_argv],
                              run_dir / "plant.log")
-        info = wait_ready_file(ready, plant, timeout_s=60.0, stop=lambda: requested_stop["signal"])
+        info = plant.wait_ready_file(ready, timeout_s=60.0, stop=lambda: requested_stop["signal"])
         if info is None:
             print(f"hsv: error: the plant did not start (see {run_dir / 'plant.log'})", file=sys.stderr)
             return EXIT_FAILED

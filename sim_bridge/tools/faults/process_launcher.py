@@ -14,12 +14,10 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
+from fcs.runtime.process.child import ChildProcess
 from sim_bridge.tools.faults.status_files import read_json
-
-_POLL_S = 0.02  # ready/exit polling period while starting or stopping (not a hot path)
 
 
 class FaultProxyError(RuntimeError):
@@ -60,11 +58,12 @@ class FaultProxyProcess:
         self.ready: dict | None = None
         self.final_stats: dict | None = None
         self.returncode: int | None = None
-        self._proc: subprocess.Popen | None = None
+        self.name = name
+        self._child: ChildProcess | None = None
 
     @property
     def pid(self) -> int | None:
-        return self._proc.pid if self._proc else None
+        return self._child.pid if self._child else None
 
     @property
     def listen_port(self) -> int:
@@ -88,28 +87,24 @@ class FaultProxyProcess:
 
     def start(self, timeout_s: float = 15.0) -> dict:
         """Launch the process and wait for its ready file; return the ready JSON."""
-        if self._proc is not None:
+        if self._child is not None:
             raise FaultProxyError("proxy already started")
         self.work_dir.mkdir(parents=True, exist_ok=True)
         for path in (self.ready_path, self.stats_path):
             path.unlink(missing_ok=True)
         with open(self.stderr_path, "wb") as stderr_file:
-            self._proc = subprocess.Popen(self.command, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                                          stderr=stderr_file)
-        deadline = time.monotonic() + timeout_s
-        while True:
-            ready = read_json(self.ready_path)
-            if ready is not None and ready.get("pid") == self._proc.pid:
-                self.ready = ready
-                return ready
-            code = self._proc.poll()
-            if code is not None:
-                self.returncode = code
-                raise FaultProxyError(f"fault proxy exited with code {code} during start-up: {self._stderr_text()}")
-            if time.monotonic() > deadline:
-                self.kill()
-                raise FaultProxyError(f"fault proxy not ready after {timeout_s} s: {self._stderr_text()}")
-            time.sleep(_POLL_S)
+            child = self._child = ChildProcess(self.name, self.command, env=dict(os.environ),
+                                               stdout=subprocess.DEVNULL, stderr=stderr_file)
+        ready = child.wait_ready_file(self.ready_path, timeout_s, accept=lambda r: r.get("pid") == child.pid)
+        if ready is not None:
+            self.ready = ready
+            return ready
+        code = child.poll()
+        if code is not None:
+            self.returncode = code
+            raise FaultProxyError(f"fault proxy exited with code {code} during start-up: {self._stderr_text()}")
+        self.kill()
+        raise FaultProxyError(f"fault proxy not ready after {timeout_s} s: {self._stderr_text()}")
 
     def read_stats(self) -> dict | None:
         """Latest stats JSON written by the running proxy (None before the first write)."""
@@ -117,15 +112,11 @@ class FaultProxyProcess:
 
     def stop(self, timeout_s: float = 10.0, signum: int = signal.SIGTERM) -> dict:
         """Signal the proxy (SIGTERM or SIGINT), wait, and return its final stats; raise unless exit 0."""
-        if self._proc is None:
+        if self._child is None:
             raise FaultProxyError("proxy not started")
-        if self._proc.poll() is None:
-            self._proc.send_signal(signum)
-        try:
-            self.returncode = self._proc.wait(timeout=timeout_s)
-        except subprocess.TimeoutExpired:
-            self.kill()
-            raise FaultProxyError(f"fault proxy ignored SIGTERM for {timeout_s} s; killed") from None
+        self.returncode = self._child.stop(timeout_s, signum)
+        if self._child.killed:
+            raise FaultProxyError(f"fault proxy ignored {signal.Signals(signum).name} for {timeout_s} s; killed")
         if self.returncode != 0:
             raise FaultProxyError(f"fault proxy exited with code {self.returncode}: {self._stderr_text()}")
         stats = read_json(self.stats_path)
@@ -136,16 +127,15 @@ class FaultProxyProcess:
 
     def kill(self) -> None:
         """SIGKILL the process if it is still running (no stats are written)."""
-        if self._proc is not None and self._proc.poll() is None:
-            self._proc.kill()
-            self.returncode = self._proc.wait()
+        if self._child is not None:
+            self.returncode = self._child.kill()
 
     def __enter__(self) -> "FaultProxyProcess":
         self.start()
         return self
 
     def __exit__(self, exc_type, exc, tb) -> None:
-        if self._proc is None or self._proc.poll() is not None:
+        if self._child is None or self._child.poll() is not None:
             return
         if exc_type is None:
             self.stop()

@@ -22,7 +22,7 @@ from fcs.law.records import PLANT_END_OF_RUN, SensorSample
 from hostile import CONTENT_KINDS, PLANT_KINDS, Hostile, trim_sample
 from hsv_harness import assert_same_history, attacked_lockstep_run, wait_for_file
 from sim_bridge.plant.scenario import scenario_path
-from sim_bridge.tools.cli.process_pair import ChildProcess
+from fcs.runtime.process.child import ChildProcess
 
 pytestmark = [pytest.mark.process, pytest.mark.slow]
 LEGIT = ("accepted", "other", "duplicate", "stale_step")  # what a correct peer's own traffic produces

@@ -18,7 +18,7 @@ from fcs.icd.tlog_writer import TS_LEN
 from hsv_harness import assert_same_history, hsv, hsv_running, load, wait_for_file
 from sim_bridge.app.history import load_history
 from sim_bridge.plant.scenario import scenario_path
-from sim_bridge.tools.cli.process_pair import ChildProcess
+from fcs.runtime.process.child import ChildProcess
 
 pytestmark = [pytest.mark.process, pytest.mark.slow]
 ACTUATOR_ID, HEARTBEAT_ID = 51901, 0

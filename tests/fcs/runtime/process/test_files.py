@@ -111,3 +111,9 @@ def test_check_folder_accepts_only_a_real_folder_of_ours_that_others_cannot_writ
     os.chown(ours, 65534, 65534)
     with pytest.raises(UnsafeFileError, match="owned by uid 65534"):
         check_folder(ours, "out")
+
+
+def test_a_missing_folder_is_an_oserror_as_open_gives_it(tmp_path):
+    with pytest.raises(FileNotFoundError):
+        write_json_atomic(tmp_path / "no" / "status.json", {})
+    assert not (tmp_path / "no").exists()

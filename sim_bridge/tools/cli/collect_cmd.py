@@ -4,7 +4,8 @@ The flight computer ran on the board and kept its files there (sim_bridge.tools.
 Once they are here, copied into RUN (`scp -p 'BOARD:DIR/fcs*' RUN/`) or given with --from DIR (the
 board's run folder copied or mounted anywhere), this joins them with the plant's exactly as `hsv run`
 does for two local processes: history.npz on one step index, metrics.json, the plot, timing.json
-(real time) and the merged recording run.rrd (plant.rrd + fcs.rrd + the observer error).
+(real time) and the merged recording run.rrd (plant.rrd + fcs.rrd + the observer error). A remote
+run keeps its parts (a second `hsv collect` merges them again): docs/run-folder.md.
 
 Checked first (exit 2, one line, nothing written): RUN is a run folder of `hsv run` (run.json), the
 flight computer's summary and history are there, and its summary names the run's key (key_id): files

@@ -35,6 +35,10 @@ def add_arguments(p) -> None:
     p.add_argument("--out", help="run folder (default: a new folder under logs/)")
     p.add_argument("--duration", type=float, help="override the scenario's duration [s]")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    p.add_argument("--keep-parts", action="store_true",
+                   help="lockstep/realtime: keep each process's history and recording (plant_history.npz, "
+                        "fcs.rrd, ...) beside the merged history.npz and run.rrd (default: removed once "
+                        "the merge is verified)")
     add_telemetry_arguments(p)
     add_passthrough_arguments(p)
     p.add_argument("--faults", metavar="SPEC",

@@ -9,6 +9,7 @@ from fcs.runtime.executive.perf_io import load_histogram, load_perf
 from fcs.runtime.executive.report import format_timing_table, timing_report, write_timing_json, write_timing_png
 from fcs.runtime.process.lifecycle import EXIT_DIVERGED, EXIT_FAILED, EXIT_OK
 from sim_bridge.app.history import load_history, merge_histories, save_history
+from sim_bridge.tools.cli.run_parts import drop_verified_parts
 from sim_bridge.tools.cli.rundir import write_json
 from sim_bridge.tools.cli.standby_pair import combine_lanes, lane_line, lane_metrics
 from sim_bridge.tools.cli.summary import format_summary
@@ -84,8 +85,9 @@ def write_timing(run_dir: Path, plant: dict, floor: dict | None = None, fcs: dic
 
 
 def collect_results(sc, args, run_dir: Path, plant_rc, fcs_rc, stop_signal, wall_s: float,
-                    proxy_stats: dict | None) -> int:
-    """Join both processes' outputs into the run folder, print the summary, return hsv's exit code."""
+                    proxy_stats: dict | None, drop_parts: bool = False) -> int:
+    """Join both processes' outputs into the run folder, print the summary, return hsv's exit code;
+    with `drop_parts`, then remove the parts the merged files verifiably hold (run_parts)."""
     plant = read_json(run_dir / "plant_summary.json")
     fcs = read_json(run_dir / "fcs_summary.json")
     lanes = plant.get("lanes") or {}
@@ -113,6 +115,8 @@ def collect_results(sc, args, run_dir: Path, plant_rc, fcs_rc, stop_signal, wall
     result = RunResult(sc, args.mode, hist, bool(plant.get("diverged")), plant.get("divergence_reason", ""),
                        len(hist["t_s"]), plant.get("wall_time_s") or wall_s, {})
     code = finish(sc, result, run_dir, not args.no_plots, lines, extra)
+    if drop_parts:
+        _tidy(run_dir, bool(tlm.get("run_rrd")))
     if stop_signal:
         print(f"hsv: stopped by {stop_signal}; what was recorded is in {run_dir}")
         return EXIT_OK
@@ -123,6 +127,13 @@ def collect_results(sc, args, run_dir: Path, plant_rc, fcs_rc, stop_signal, wall
               f"and fcs.log", file=sys.stderr)
         return EXIT_FAILED
     return EXIT_OK
+
+
+def _tidy(run_dir: Path, rrd_merged: bool) -> None:
+    """One copy of each thing: the verified parts go; a part kept is named with the reason."""
+    tidy = drop_verified_parts(run_dir, rrd_merged)
+    for name, why in tidy["kept"].items():
+        print(f"hsv: kept {run_dir / name}: {why}", file=sys.stderr)
 
 
 def _telemetry(run_dir: Path, hist: dict, args, plant: dict, fcs: dict) -> dict:

@@ -5,7 +5,8 @@ the seeded UDP fault proxy in between, starts the flight computer (`python -m fc
 waits for both and stops both cleanly (also on Ctrl-C / SIGTERM: the children get SIGTERM, flush
 and exit). Then it joins their outputs into the run folder: history.npz (plant truth + commands
 and the flight computer's internals on one step index), metrics.json, plots, timing.json (real
-time), the .tlog and each process's log.
+time), run.rrd, the .tlog and each process's log; each process's own history and recording are then
+removed once the merge is verified (sim_bridge/tools/cli/run_parts.py; --keep-parts keeps them).
 
 `check_process_options` parses both processes' command lines exactly as they will be given, with the
 processes' own parsers and checks (fcs.app.options, sim_bridge.app.options and their checks against
@@ -150,7 +151,8 @@ def run_two_process(sc, args, run_dir: Path) -> int:
     remote_fcs.write_run_record(args, run_dir, {"plant_exit_code": plant.returncode, "wall_s": round(wall_s, 3),
                                                 "stopped_by": requested_stop["signal"]})
     code = collect_results(sc, args, run_dir, plant.returncode, fcs.returncode if fcs else None,
-                           requested_stop["signal"], wall_s, proxy_stats)
+                           requested_stop["signal"], wall_s, proxy_stats,
+                           drop_parts=not (getattr(args, "keep_parts", False) or getattr(args, "remote_fcs", False)))
     if getattr(args, "remote_fcs", False):
         return remote_fcs.after_run(run_dir, code)
     return code

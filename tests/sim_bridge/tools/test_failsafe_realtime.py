@@ -91,7 +91,7 @@ def test_sigkilled_fcs_resumes_from_its_checkpoint_without_an_elevator_kick(tmp_
     docs/kernels.md, an open finding of issue 19), which is gated apart at 1.6 s (2x). The figures and where
     the time went are printed."""
     p = subprocess.Popen([sys.executable, "-m", "sim_bridge.tools.cli.main", "run", "--scenario", "fig2", "--mode",
-                          "realtime", "--duration", "30", "--out", str(tmp_path), *RT_SCHED],
+                          "realtime", "--duration", "30", "--out", str(tmp_path), "--keep-parts", *RT_SCHED],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     resumed = None
     try:

@@ -182,7 +182,7 @@ def test_a_flood_at_the_fcs_port_changes_nothing_and_every_datagram_is_counted(t
 
 def test_a_stopped_flight_computer_goes_to_safe_mode_reseeds_and_sends_nothing_stale(tmp_path):
     run = tmp_path / "run"
-    with hsv_running(*_run_args(run, 12.0, telemetry="on"), run_dir=run) as (p, pids):
+    with hsv_running(*_run_args(run, 12.0, telemetry="on"), "--keep-parts", run_dir=run) as (p, pids):
         wait_for_flight_step(run, 3500)
         os.kill(pids["fcs"], signal.SIGSTOP)
         t_stop_mono = time.monotonic_ns()
@@ -197,7 +197,7 @@ def test_a_stopped_flight_computer_goes_to_safe_mode_reseeds_and_sends_nothing_s
           plant["failsafe"], "stale commands refused", plant["stale_commands_refused"])
     assert w["stalls"] >= 1 and w["longest_stall_ms"] >= 0.95 * (t_cont_mono - t_stop_mono) / 1e6
     assert fcs["safe_mode_entries"] >= 1
-    texts = read_rrd(run / "fcs.rrd").entities["/events"].texts
+    texts = read_rrd(run / "fcs.rrd").entities["/events"].texts  # the part: kept by --keep-parts
     assert any("stalled for" in t for t in texts), texts
     log = (run / "fcs.log").read_text()
     assert "safe mode off, observer re-seeded" in log

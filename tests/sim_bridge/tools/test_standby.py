@@ -60,7 +60,7 @@ def test_link_outage_to_the_primary_only_the_standby_takes_over(tmp_path, refere
 
 def test_lockstep_sigkill_of_the_primary_gives_the_history_of_a_run_without_the_kill(tmp_path):
     args = ("--scenario", "fig6", "--mode", "lockstep", "--duration", "5", "--standby", "--no-plots",
-            "--telemetry", "off")
+            "--telemetry", "off", "--keep-parts")   # the plant's own history names the plant's channels
     hsv("run", *args, "--out", str(tmp_path / "a"))
     run_b = tmp_path / "b"
     with hsv_running("run", *args, "--out", str(run_b), run_dir=run_b) as (p, pids):

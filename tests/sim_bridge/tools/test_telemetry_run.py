@@ -55,7 +55,7 @@ def test_unreachable_connect_url_does_not_block_the_run(tmp_path):
 
 def test_sigkilled_fcs_leaves_a_readable_recording_up_to_the_kill(tmp_path):
     with hsv_running("run", "--scenario", "fig2", "--mode", "realtime", "--duration", "20", "--out", str(tmp_path),
-                     "--no-plots", *RT_SCHED, run_dir=tmp_path) as (p, pids):
+                     "--no-plots", "--keep-parts", *RT_SCHED, run_dir=tmp_path) as (p, pids):
         wait_for_step(tmp_path, 3500, alive=lambda: p.poll() is None)   # 3.5 s of flight, whatever the machine
         os.kill(pids["fcs"], signal.SIGKILL)
         t_kill = time.time_ns()

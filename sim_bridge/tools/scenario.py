@@ -14,10 +14,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from tomli_w import dumps
+
 from fcs.law.mission import Mission, mission_from_dict
 from fcs.law.values import ScenarioError, read_toml
+from fcs.runtime.process.files import write_atomic
 from sim_bridge.plant.scenario import PlantScenario, builtin_names, plant_scenario_from_dict, scenario_path
-from sim_bridge.tools.toml_write import dumps
 
 __all__ = ["Scenario", "ScenarioError", "builtin_names", "load_scenario", "load_scenario_with", "scenario_data",
            "scenario_from_dict", "scenario_path", "write_resolved_scenario"]
@@ -88,5 +90,5 @@ def load_scenario_with(name_or_path: str, kernels: str | None = None, **tables) 
 def write_resolved_scenario(name_or_path: str, out_path: Path, **overrides) -> Path:
     """The scenario with its overrides as one TOML file (run folders: what exactly was flown)."""
     _, data = scenario_data(name_or_path, **overrides)
-    out_path.write_text(dumps(data))
+    write_atomic(out_path, dumps(data))
     return out_path

@@ -18,6 +18,9 @@ import os
 import time
 from pathlib import Path
 
+from tomli_w import dumps
+
+from fcs.runtime.process.files import write_atomic
 from sim_bridge.tools.campaign.engine import Engine
 from sim_bridge.tools.campaign.progress import Progress
 from sim_bridge.tools.campaign.store import ResultStore
@@ -25,7 +28,6 @@ from sim_bridge.tools.cli.rundir import write_json
 from sim_bridge.tools.compare.report import format_markdown, plot_comparison
 from sim_bridge.tools.compare.run import ROWS, run_timed, scenario_tables
 from sim_bridge.tools.scenario import scenario_from_dict
-from sim_bridge.tools.toml_write import dumps
 
 SCENARIOS = ("fig6", "fig7")
 PLANTS = ("nominal", "paper-corner")
@@ -87,9 +89,7 @@ def run_comparison(out_dir: str | Path, sensors: str = "ideal", duration_s: floa
                "results": "results.parquet"}
     write_json(out_dir / "compare.json", summary)
     md = format_markdown(table, sensors, wall, workers)
-    tmp = out_dir / "compare.md.tmp"
-    tmp.write_text(md)
-    tmp.replace(out_dir / "compare.md")
+    write_atomic(out_dir / "compare.md", md)
     return summary
 
 
@@ -111,7 +111,7 @@ def _write_run_files(out_dir: Path, tables: dict) -> dict:
     refly = {}
     for key, t in tables.items():
         path = runs_dir / f"{'-'.join(key).replace('+', '_')}.toml"
-        path.write_text(dumps(t))
+        write_atomic(path, dumps(t))
         refly[key] = (str(path.relative_to(out_dir)), f"hsv run --scenario {path.resolve()}")
     return refly
 

@@ -94,7 +94,7 @@ def test_sigkilled_fcs_resumes_from_its_checkpoint_without_an_elevator_kick(tmp_
     the time went are printed. The elevator after the takeover is judged against the same restart in process
     (tests/support/cold_restart.py: how far it moves depends on how long the vehicle flew on trim first)."""
     p = subprocess.Popen([sys.executable, "-m", "sim_bridge.tools.cli.main", "run", "--scenario", "fig2", "--mode",
-                          "realtime", "--duration", "25", "--out", str(tmp_path), *RT_SCHED],
+                          "realtime", "--duration", "25", "--out", str(tmp_path), "--keep-parts", *RT_SCHED],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     resumed = None
     try:

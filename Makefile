@@ -57,7 +57,7 @@ acceptance: lint bytecode kernels
 	$(BIN)/pytest -q --durations=30 -m acceptance $(PYTEST_ARGS)
 
 test-fast: lint bytecode kernels
-	$(BIN)/pytest -q -m "not process and not slow and not acceptance"
+	$(BIN)/pytest -q -n auto -m "not process and not slow and not acceptance"
 
 # `make test` with a busy loop on one core, stopped whatever happens (trap), and the wall time.
 test-under-load: $(STAMP)

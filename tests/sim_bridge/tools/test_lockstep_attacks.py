@@ -5,10 +5,12 @@ has spoken (the plant never adopts the replaying socket as its flight computer).
 from __future__ import annotations
 
 import json
+import os
 import socket
 import stat
 import sys
 import time
+from pathlib import Path
 
 import pytest
 
@@ -24,8 +26,19 @@ pytestmark = [pytest.mark.process, pytest.mark.slow]
 ACTUATOR_ID, HEARTBEAT_ID = 51901, 0
 
 
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return not Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] == "Z"
+
+
 def test_a_2m_datagram_flood_at_the_plant_port_in_lockstep_completes_identical_to_a_clean_run(tmp_path):
-    args = ("run", "--scenario", "fig2", "--mode", "lockstep", "--duration", "20", "--no-plots", "--telemetry", "off")
+    # 40 s of flight: under the flood lockstep runs at about 1x real time, and the flood (2,000,000 as fast as
+    # the sender can: 10-21 s here, the longer with a core busy) must end while the plant's socket is open, or
+    # its tail finds no port and cannot be counted by the plant (a 20 s run fell 53,198 short under load)
+    args = ("run", "--scenario", "fig2", "--mode", "lockstep", "--duration", "40", "--no-plots", "--telemetry", "off")
     hsv(*args, "--out", str(tmp_path / "clean"), timeout=600)
     run = tmp_path / "flooded"
     with hsv_running(*args, "--out", str(run), run_dir=run) as (p, pids):
@@ -34,7 +47,7 @@ def test_a_2m_datagram_flood_at_the_plant_port_in_lockstep_completes_identical_t
             flood = flooder.wait(120)
         finally:
             flooder.kill()
-        still_running = p.poll() is None
+        still_running = p.poll() is None and _alive(pids["plant"])   # the plant itself, not only hsv run
         out, err = p.communicate(timeout=600)
     assert p.returncode == 0, err[-2000:]
     m, flooded = load(run)

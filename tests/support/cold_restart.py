@@ -20,10 +20,12 @@ import copy
 import numpy as np
 
 from fcs.law.records import ActuatorCommand
+from sim_bridge.app.failsafe import CommandFailsafe
 from sim_bridge.tools.inprocess_loop import build_inprocess, fly_inprocess
 from sim_bridge.tools.scenario import load_scenario
 
-HOLD_MS, GRACE_MS = 50, 200      # the plant's failsafe defaults: HOLD, then TRIM after a further 200 ms
+_FAILSAFE = CommandFailsafe()   # the plant's defaults: HOLD after timeout_ms, TRIM after a further grace_ms
+HOLD_MS, GRACE_MS = _FAILSAFE.timeout_ns // 1_000_000, _FAILSAFE.grace_ns // 1_000_000
 WINDOW = 1000                    # steps after the takeover that are judged
 
 

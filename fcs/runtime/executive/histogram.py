@@ -6,8 +6,8 @@ plant's sensor-to-actuator latency. All storage is two preallocated int64 numpy 
 
 Bins: `n_bins` bins of `bin_ns` starting at `lo_ns`, plus an underflow bin (values < lo_ns)
 and an overflow bin (values >= lo_ns + n_bins * bin_ns). `record()` only appends the value to a
-preallocated buffer of PENDING values (one store and an index increment, about 0.1 us); the buffer
-is folded into the bins and the exact count/sum/min/max with numpy when it is full (a few tens of
+preallocated buffer of PENDING values (one store and an index increment, about 0.1 us), and
+`record_many()` copies an array into it (one numpy copy); the buffer is folded into the bins and the exact count/sum/min/max with numpy when it is full (a few tens of
 us once per PENDING values) and whenever the histogram is read (`counts`, `stats`, the summaries). Percentiles are read from the bins
 as the upper edge of the bin holding the rank (an upper bound at bin resolution), clamped to
 the exact min/max; a rank in the overflow bin reports the exact max.
@@ -67,40 +67,44 @@ class LatencyHistogram:
             self._fold()
 
     def record_many(self, values: np.ndarray) -> None:
-        """Add an int64 array of values [ns] (the perf counters' fold; off the per-cycle path)."""
-        v = np.asarray(values, dtype=np.int64)
-        if v.size == 0:
+        """Add an int64 array of values [ns] (the perf counters' fold): copied into the pending buffer
+        (one numpy copy, about 1 us), binned with it when it fills or the histogram is read; an array
+        longer than the buffer is binned at once."""
+        v = values if type(values) is np.ndarray and values.dtype == np.int64 else np.asarray(values, dtype=np.int64)
+        k = v.size
+        if k == 0:
             return
-        self._fold()
-        st = self._stats
-        st[_COUNT] += v.size
-        st[_SUM] += int(v.sum())
-        st[_MIN] = min(int(st[_MIN]), int(v.min()))
-        st[_MAX] = max(int(st[_MAX]), int(v.max()))
-        idx = (v - self.lo_ns) // self.bin_ns + 1
-        np.minimum(idx, self._last, out=idx)
-        np.maximum(idx, 0, out=idx)
-        np.add.at(self._counts, idx, 1)
+        i = self._n
+        if i + k > PENDING:
+            self._fold()
+            i = 0
+            if k > PENDING:
+                self._bin(v.ravel(), np.empty(k, dtype=np.int64))
+                return
+        self._pend[i:i + k] = v
+        self._n = i + k
 
     def _fold(self) -> None:
         """The buffered values into the bins and the exact count/sum/min/max."""
         n = self._n
         if n == 0:
             return
-        v = self._pend[:n]
+        self._bin(self._pend[:n], self._idx[:n])
+        self._n = 0
+
+    def _bin(self, v: np.ndarray, idx: np.ndarray) -> None:
+        """Values `v` into the bins and the stats; `idx` is scratch of v's length."""
         st = self._stats
-        st[_COUNT] += n
+        st[_COUNT] += v.size
         st[_SUM] += int(v.sum())
         st[_MIN] = min(int(st[_MIN]), int(v.min()))
         st[_MAX] = max(int(st[_MAX]), int(v.max()))
-        idx = self._idx[:n]
         np.subtract(v, self.lo_ns, out=idx)
         np.floor_divide(idx, self.bin_ns, out=idx)
         np.add(idx, 1, out=idx)
         np.minimum(idx, self._last, out=idx)
         np.maximum(idx, 0, out=idx)
         np.add.at(self._counts, idx, 1)
-        self._n = 0
 
     @property
     def counts(self) -> np.ndarray:

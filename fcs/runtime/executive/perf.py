@@ -80,6 +80,7 @@ class PerfCounters:
         self._task_compute = tuple(LatencyHistogram(n_compute, _BIN_NS) for _ in range(n))
         self._task_interval = tuple(interval_histogram(d * info.period_ns) for d in info.divisors)
         self._task_runs = np.zeros(n, dtype=np.int64)
+        self._task_runs_in_fold = np.zeros(n, dtype=np.int64)   # the single-task cycles' runs in the fold at work
         self.task_overruns = np.zeros(n, dtype=np.int64)
         self.task_faults = np.zeros(n, dtype=np.int64)
         self.task_last_start_ns = np.zeros(n, dtype=np.int64)
@@ -224,12 +225,19 @@ class PerfCounters:
             only = rows[:, 3]
             if only.max() >= 0:
                 single = rows
-                self._task_runs += np.bincount(only[only >= 0], minlength=len(self.task_names))
+                self._task_runs_in_fold = np.bincount(only[only >= 0], minlength=len(self.task_names))
+                self._task_runs += self._task_runs_in_fold
             self.n_cyc = 0
         n = self.n_tsk // 3
         tasks = self.tsk_raw[:3 * n].reshape(n, 3) if n else None
         self.n_tsk = 0
-        for i in range(len(self.task_names)):   # each task's runs in time order, from both rings
+        n_tasks = len(self.task_names)
+        ran = np.zeros(n_tasks, dtype=np.int64)  # which tasks have runs in either ring: the others cost nothing
+        if single is not None:
+            ran += self._task_runs_in_fold
+        if tasks is not None:
+            ran += np.bincount(tasks[:, 0], minlength=n_tasks)
+        for i in np.flatnonzero(ran).tolist():   # each task's runs in time order, from both rings
             a = single[single[:, 3] == i] if single is not None else None
             b = tasks[tasks[:, 0] == i] if tasks is not None else None
             if a is not None and len(a) and b is not None and len(b):
@@ -251,7 +259,7 @@ class PerfCounters:
     def _record_intervals(hist: LatencyHistogram, starts: np.ndarray, last: int) -> None:
         """Intervals between consecutive starts (the first from `last`, if there was one)."""
         if last >= 0:
-            hist.record_many(np.array([starts[0] - last]))
+            hist.record(int(starts[0]) - last)
         if len(starts) > 1:
             hist.record_many(starts[1:] - starts[:-1])
 

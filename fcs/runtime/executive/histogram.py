@@ -83,6 +83,8 @@ class LatencyHistogram:
                 return
         self._pend[i:i + k] = v
         self._n = i + k
+        if i + k == PENDING:      # full: record() stores at _n
+            self._fold()
 
     def _fold(self) -> None:
         """The buffered values into the bins and the exact count/sum/min/max."""

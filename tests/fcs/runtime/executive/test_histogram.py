@@ -2,9 +2,10 @@
 import json
 
 import numpy as np
+import pytest
 from hypothesis import given, settings, strategies as st
 
-from fcs.runtime.executive.histogram import LatencyHistogram
+from fcs.runtime.executive.histogram import PENDING, LatencyHistogram
 
 
 def test_exact_stats_and_percentiles():
@@ -66,3 +67,19 @@ def test_percentile_is_tight_upper_bound(values, p):
     else:
         assert got == arr[-1]       # overflow reports the exact max
     assert h.min_ns == arr[0] and h.max_ns == arr[-1] and h.count == len(arr)
+
+
+@pytest.mark.parametrize("first", [1, PENDING - 1, PENDING, PENDING + 5, 3 * PENDING])
+def test_record_many_then_record_at_every_fill_level_of_the_pending_buffer(first):
+    # record_many copies into the pending buffer; filling it exactly, or going past it, must leave room for
+    # record() (a real-time run once stopped on an IndexError there) and lose nothing
+    h = LatencyHistogram(n_bins=100, bin_ns=10)
+    values = (np.arange(first, dtype=np.int64) * 7) % 1200
+    h.record_many(values)
+    h.record(55)
+    h.record_many(np.array([5, 995], dtype=np.int64))
+    everything = np.concatenate((values, [55, 5, 995]))
+    assert h.count == len(everything)
+    assert h.stats[1] == int(everything.sum())
+    expect = np.bincount(np.clip(everything // 10 + 1, 0, 101), minlength=102)
+    assert h.counts.tolist() == expect.tolist()

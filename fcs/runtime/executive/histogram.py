@@ -7,8 +7,9 @@ plant's sensor-to-actuator latency. All storage is two preallocated int64 numpy 
 Bins: `n_bins` bins of `bin_ns` starting at `lo_ns`, plus an underflow bin (values < lo_ns)
 and an overflow bin (values >= lo_ns + n_bins * bin_ns). `record()` only appends the value to a
 preallocated buffer of PENDING values (one store and an index increment, about 0.1 us), and
-`record_many()` copies an array into it (one numpy copy); the buffer is folded into the bins and the exact count/sum/min/max with numpy when it is full (a few tens of
-us once per PENDING values) and whenever the histogram is read (`counts`, `stats`, the summaries). Percentiles are read from the bins
+`record_many()` copies an array into it (one numpy copy). The buffer is binned, with the exact
+count/sum/min/max, when it is full and whenever the histogram is read (`counts`, `stats`, the
+summaries): about ten numpy calls, whatever the number of values. Percentiles are read from the bins
 as the upper edge of the bin holding the rank (an upper bound at bin resolution), clamped to
 the exact min/max; a rank in the overflow bin reports the exact max.
 """

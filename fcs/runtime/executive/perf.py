@@ -80,7 +80,6 @@ class PerfCounters:
         self._task_compute = tuple(LatencyHistogram(n_compute, _BIN_NS) for _ in range(n))
         self._task_interval = tuple(interval_histogram(d * info.period_ns) for d in info.divisors)
         self._task_runs = np.zeros(n, dtype=np.int64)
-        self._task_runs_in_fold = np.zeros(n, dtype=np.int64)   # the single-task cycles' runs in the fold at work
         self.task_overruns = np.zeros(n, dtype=np.int64)
         self.task_faults = np.zeros(n, dtype=np.int64)
         self.task_last_start_ns = np.zeros(n, dtype=np.int64)
@@ -211,7 +210,7 @@ class PerfCounters:
     def fold(self) -> None:
         """The raw rings into the histograms (numpy, a few tens of us per ring of RING_ROWS rows)."""
         n = self.n_cyc // CYC_WORDS
-        single = None
+        single = single_runs = None
         if n:
             rows = self.cyc_raw[:CYC_WORDS * n].reshape(n, CYC_WORDS)
             starts = rows[:, 0]
@@ -225,16 +224,16 @@ class PerfCounters:
             only = rows[:, 3]
             if only.max() >= 0:
                 single = rows
-                self._task_runs_in_fold = np.bincount(only[only >= 0], minlength=len(self.task_names))
-                self._task_runs += self._task_runs_in_fold
+                single_runs = np.bincount(only[only >= 0], minlength=len(self.task_names))
+                self._task_runs += single_runs
             self.n_cyc = 0
         n = self.n_tsk // 3
         tasks = self.tsk_raw[:3 * n].reshape(n, 3) if n else None
         self.n_tsk = 0
         n_tasks = len(self.task_names)
         ran = np.zeros(n_tasks, dtype=np.int64)  # which tasks have runs in either ring: the others cost nothing
-        if single is not None:
-            ran += self._task_runs_in_fold
+        if single_runs is not None:
+            ran += single_runs
         if tasks is not None:
             ran += np.bincount(tasks[:, 0], minlength=n_tasks)
         for i in np.flatnonzero(ran).tolist():   # each task's runs in time order, from both rings

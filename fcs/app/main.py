@@ -32,6 +32,7 @@ from fcs.icd.replay_state import ReplayKeeper, ReplayStateError, load_replay_sta
 from fcs.law.config import ConfigError, load_config, ukf_correction_period_steps
 from fcs.law.mission import Mission, load_mission
 from fcs.law.values import ScenarioError, read_toml
+from fcs.law.warm_up import prepare_law
 from fcs.runtime.executive import realtime as rt
 from fcs.runtime.executive.steal import StealMeter, format_steal
 from fcs.runtime.executive.clock import MonotonicClock, monotonic_ns
@@ -139,9 +140,8 @@ def main(argv: list[str] | None = None) -> int:
     except (ScenarioError, KeyFileError, StartupError, ReplayStateError) as exc:
         print(f"fcs: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    if mission.fcs.kernels == "compiled":       # numba and the compiled law: loaded now, never in the loop
-        from fcs.law.kernels.kset import LAW, modules_for
-        log(LAW.load_for_process(modules_for(mission.fcs)))
+    for line in prepare_law(mission.fcs, mission.schedule):   # kernels loaded, first cycles' paths warmed
+        log(line)
     marks.mark("kernels")
     os.umask(RUN_UMASK)
     run_dir.mkdir(parents=True, exist_ok=True)

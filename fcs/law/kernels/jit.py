@@ -28,7 +28,8 @@ import time
 from pathlib import Path
 
 import numba
-from numba.core import event
+import numpy.ma  # noqa: F401 -- numba's typeof(ndarray) tests for np.ma.MaskedArray at a kernel's first call;
+from numba.core import event  # numpy 2 imports numpy.ma lazily (12-35 ms: a real-time cycle's first law step)
 
 JIT_OPTIONS = {"fastmath": False, "error_model": "numpy"}   # njit: nopython
 

@@ -325,7 +325,7 @@ class Executive:
         elif e.code == ev.EV_CYCLE_OVERRUN:
             body = f"cycle ran {e.value} us > period {e.limit} us"
         elif e.code == ev.EV_SLIP:
-            body = f"slip: {e.value} ticks skipped"
+            body = f"{e.value} ticks skipped"
         elif e.code == ev.EV_TASK_FAULT:
             exc = self.last_fault[e.task_id] if 0 <= e.task_id < len(self.tasks) else None
             body = f"task {self.task_name(e.task_id)} fault #{e.value}: {exc!r}"

@@ -72,6 +72,8 @@ EV_SAFE_MODE_OFF = FCS_NODE.code(1)     # step at which samples came back
 EV_ESTIMATOR_RESET = FCS_NODE.code(2)   # resets so far (the UKF's covariance went bad; re-initialised)
 EV_STALL = FCS_NODE.code(3)             # this process did not run for [ms] (a cycle started that late)
 EV_STALE_SAMPLE = FCS_NODE.code(4)      # age of a sample too old to act on [ms]
+EV_TASK_OVERRUN_FIRST = FCS_NODE.code(20)   # + the task's row in FCS_TASKS: that task overran its budget [us]
+TASK_OVERRUN_EVENTS = {t.name: EV_TASK_OVERRUN_FIRST + i for i, t in enumerate(FCS_TASKS)}
 TO_TELEMETRY = (exec_events.EV_TASK_OVERRUN, exec_events.EV_SLIP)   # executive events passed on
 
 
@@ -91,7 +93,7 @@ class FcsStatus:
         if ring is None:
             return 0.0
         raw, j = ring.raw, ring.j
-        return float(raw[j + M_SENT] - raw[j + M_TASK_START]) / 1000.0
+        return float(raw[j + M_RECORDED] - raw[j + M_TASK_START]) / 1000.0
 
     overruns = property(lambda self: self._node.exec.perf.task_overruns_total)
     late_samples = property(lambda self: self._node.exec.perf.counter(C_LATE_SAMPLES))
@@ -163,6 +165,7 @@ class FcsNode:
         self.exec = Executive(self.rate_hz, self.tasks, {t.name: callbacks[t.name] for t in self.tasks}, clock,
                               timed=timed)
         self._events = self.tlm if self.tlm is not None else _Quiet()
+        self._overrun_event = tuple(TASK_OVERRUN_EVENTS[t.name] for t in self.tasks)   # by the executive's task id
         self.watchdog = CycleWatchdog(self.exec.period_ns, self.sensor_timeout_ns) if realtime else None
         self.phases = fcs_phase_ring() if realtime else None    # where a real-time cycle's time goes
         # cycle(tick): one executive cycle for base tick `tick` (lockstep / in process: the sample's step),
@@ -208,7 +211,7 @@ class FcsNode:
             if not self.fc.safe_mode and self.last_step_done >= 0:
                 self._step(link.sample, tick, row, j)    # a stale cycle on the newest data
                 return
-        row[j + M_LAW_DONE] = row[j + M_RECORDED] = row[j + M_SENT] = t
+        row[j + M_LAW_DONE] = row[j + M_SENT] = row[j + M_RECORDED] = t
 
     def _step(self, s, tick: int, row=None, j: int = 0) -> None:
         fc = self.fc
@@ -223,15 +226,15 @@ class FcsNode:
         now = self.exec.clock.now_ns
         if row is not None:
             row[j + M_LAW_DONE] = now()
-        self.rec.record(tick, fc.signals)
-        if row is not None:
-            row[j + M_RECORDED] = now()
         w = self.watchdog
-        if w is None or not w.overdue(self.exec.clock.now_ns()):   # (a cycle past its timeout sends nothing)
-            self.link.send_command(cmd)
-        self.last_step_done = tick
+        if w is None or not w.overdue(now()):   # (a cycle past its timeout sends nothing)
+            self.link.send_command(cmd)         # first: the record is not on the sample-to-command path
         if row is not None:
             row[j + M_SENT] = now()
+        self.rec.record(tick, fc.signals)
+        self.last_step_done = tick
+        if row is not None:
+            row[j + M_RECORDED] = now()
 
     # -- watchdogs (real time; fcs.app.watchdog) ----------------------------------------------------
     def _watch(self, tick: int, now_ns: int) -> None:
@@ -284,7 +287,9 @@ class FcsNode:
     def _exec_events(self, tick: int, now_ns: int) -> None:
         for e in self.exec.events.drain():
             self.log(self.exec.format_event(e))
-            if e.code in TO_TELEMETRY:
+            if e.code == exec_events.EV_TASK_OVERRUN and 0 <= e.task_id < len(self._overrun_event):
+                self._events.event(self._overrun_event[e.task_id], e.value)    # the recording names the task
+            elif e.code in TO_TELEMETRY:
                 self._events.event(e.code, e.value)
 
     def _checkpoint(self, tick: int, now_ns: int) -> None:

@@ -30,7 +30,9 @@ FCS_EVENTS = (
     (N.EV_SAFE_MODE_ON, "ERROR", "fcs: safe mode ON: no valid sensor sample for {value:.1f} ms "
                                  "(commands held, adaptation and integrators frozen)"),
     (N.EV_SAFE_MODE_OFF, "INFO", "fcs: safe mode off at step {ivalue}: observer re-seeded"),
-    (EV_TASK_OVERRUN, "WARN", "fcs: control task overran its budget: {value:.0f} us"),
+    (EV_TASK_OVERRUN, "WARN", "fcs: a task overran its budget: {value:.0f} us"),
+    *((code, "WARN", f"fcs: {name} task overran its budget: {{value:.0f}} us")
+      for name, code in N.TASK_OVERRUN_EVENTS.items()),
     (EV_SLIP, "WARN", "fcs: cycle slip, {ivalue} ticks skipped"),
     (N.EV_STALL, "ERROR", "fcs: stalled for {value:.0f} ms (a cycle started that late): safe mode, "
                           "nothing computed from the old state is sent"),
@@ -54,6 +56,9 @@ def network_names(fc) -> tuple[str, ...]:
     return tuple(fc.dsc.networks()) + tuple(fc.estimator.networks())
 
 
+DRAIN_START_TIMEOUT_S = 12.0   # [s] the drain process's start-up, at most (see FcsTelemetry.__init__)
+
+
 class FcsTelemetry:
     """Owns the recorder of the fcs process and fills its rows from the node, by name."""
 
@@ -67,6 +72,10 @@ class FcsTelemetry:
                                      event_table=fcs_event_table(), blueprint=bp,
                                      drain_period_s=0.2,  # 2 % of a core instead of 9 %; live view 0.2 s behind
                                      recording_name=recording_name)
+        # The plant gives up on a flight computer silent for its connect timeout (30 s from its own start),
+        # and ours waits for the drain before its loop: a drain that does not start (nice 19, both cores
+        # busy) must cost the recording, not the flight.
+        self.rec.start_timeout_s = DRAIN_START_TIMEOUT_S
         self.row = self.schema.new_row()
         sig_names = FcsSignals.check_names(c[4] for c in T.FCS_SIGNAL_CHANNELS)
         self._signals = operator.attrgetter(*sig_names)

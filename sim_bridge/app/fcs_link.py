@@ -41,6 +41,7 @@ class FcsLink:
         self.connected = False          # an authentic message from the flight computer has arrived
         self.latency = LatencyHistogram(n_bins=5000, bin_ns=1000)
         self.last_latency_ns = 0
+        self._latency_pending = False   # note_latency's figure, not yet in the histogram
         self.resends = 0
         self.fcs_mode = -1              # custom_mode of the flight computer's last HEARTBEAT (-1: none yet)
         self.fcs_heartbeat_ns = 0       # when it came [ns, CLOCK_MONOTONIC]
@@ -117,6 +118,17 @@ class FcsLink:
         """Sensor-to-actuator latency of `cmd`: its arrival minus the stamp of the sample it answers."""
         self.last_latency_ns = rx_mono_ns - cmd.stamp_ns
         self.latency.record(self.last_latency_ns)
+
+    def note_latency(self, cmd: ActuatorCommand, rx_mono_ns: int) -> None:
+        """record_latency in two halves (lockstep): the figure now, its histogram entry at
+        `flush_latency()`, once the next sample is out (off the command-to-sample path)."""
+        self.last_latency_ns = rx_mono_ns - cmd.stamp_ns
+        self._latency_pending = True
+
+    def flush_latency(self) -> None:
+        if self._latency_pending:
+            self._latency_pending = False
+            self.latency.record(self.last_latency_ns)
 
     def _send(self, frame) -> None:
         self.ep.send(frame)

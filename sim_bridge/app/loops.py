@@ -73,7 +73,7 @@ def _take(node, link, n: int, k: int) -> None:
     """Handle one datagram while waiting for the command for step k."""
     if link.handle(n) == R.ACCEPTED:
         if link.cmd.step == k:
-            link.record_latency(link.cmd, link.ep.rx_mono_ns)
+            link.note_latency(link.cmd, link.ep.rx_mono_ns)   # into the histogram after the next sample
         else:
             # An authentic command for another step cannot answer sample k (a flight computer
             # bug): forget it, and let the real answer for k still be accepted.
@@ -89,8 +89,10 @@ def run_lockstep(node, link, stop, opts, log) -> None:
         if stop.is_set():
             break
         node.cycle(k)                    # integrates interval k-1, publishes sample k
+        link.flush_latency()             # the command k-1's latency, now that sample k is out
         if node.done or not _await_command(node, link, stop, opts, k):
             break
+    link.flush_latency()
     node.t_end_ns = monotonic_ns()
 
 

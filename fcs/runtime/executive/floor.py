@@ -5,7 +5,9 @@ worse than an empty loop on this machine right now". `hsv timing` measures it tw
 its own with the run's real-time policy (fcs.runtime.executive.rt_policy: SCHED_FIFO, memory locked,
 clock_nanosleep to absolute deadlines, the plant's short spin): for a few seconds before the run (the
 period-error floor), and during the whole run at one priority below the loops (its wake-ups more than
-1 ms late are the machine's own stalls in that run: the plant's slips are judged against them).
+1 ms late are the machine's own stalls in that run: the plant's slips are judged against them). Each
+miss's time is kept (CLOCK_MONOTONIC, the first MISS_TIMES of them), so a report can tell the loops'
+slips that came with a stall of the machine from those that came without one.
 
     python -m fcs.runtime.executive.floor --seconds 5 --rate 1000 --spin-margin-us 50 \\
         [--rt-priority 49 | --no-rt] [--until-file PATH] --out floor.json
@@ -16,19 +18,22 @@ import argparse
 import json
 import os
 import sys
+from array import array
 
 from fcs.runtime.executive.clock import MonotonicClock
 from fcs.runtime.executive.histogram import LatencyHistogram
 from fcs.runtime.executive.ticker import Ticker
 
 MISS_NS = 1_000_000     # a wake-up this late is a miss: the loop would have slipped a tick
+MISS_TIMES = 4096       # misses whose times are kept
 
 
 def measure_spin_floor(rate_hz: int, duration_s: float, spin_margin_us: int = 50, clock=None,
                        stop=None) -> dict:
     """Run an empty loop at `rate_hz` [Hz] for `duration_s` [s] of ticks (or until `stop()` says so, checked
     every 100 ticks); return period_error_us {count, min, mean, p50, p99, max, ...}, ticks, slips,
-    ticks_skipped and misses_over_1ms (wake-ups 1 ms or more after their deadline, slips included).
+    ticks_skipped, misses_over_1ms (wake-ups 1 ms or more after their deadline, slips included) and
+    miss_mono_ns (when the first MISS_TIMES of them woke [ns, the clock's time base]).
 
     clock: MonotonicClock by default (real time); a FakeClock makes it instant and exact.
     Allocation-free inside the loop; the histogram is 1 us bins up to two periods.
@@ -47,11 +52,15 @@ def measure_spin_floor(rate_hz: int, duration_s: float, spin_margin_us: int = 50
     last = first
     misses = 0
     slips_seen = 0
+    miss_at = memoryview(array("q", bytes(8 * MISS_TIMES)))
     while last - first + 1 < n_ticks:
         last = ticker.wait_next()
-        late = now() - ticker.deadline_ns
+        t = now()
+        late = t - ticker.deadline_ns
         record(late)
         if late >= MISS_NS or ticker.slips != slips_seen:
+            if misses < MISS_TIMES:
+                miss_at[misses] = t
             misses += 1
             slips_seen = ticker.slips
         if stop is not None and last % 100 == 0 and stop():
@@ -65,6 +74,7 @@ def measure_spin_floor(rate_hz: int, duration_s: float, spin_margin_us: int = 50
         "slips": ticker.slips,
         "ticks_skipped": ticker.ticks_skipped,
         "misses_over_1ms": misses,
+        "miss_mono_ns": miss_at[:min(misses, MISS_TIMES)].tolist(),
         "period_error_us": hist.summary_us(),
     }
 

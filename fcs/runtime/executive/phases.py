@@ -14,9 +14,9 @@ The flight computer's marks (fcs.app.pacer writes the first four, the control ta
   dispatch  decoded -> the control task starting (the executive's own bookkeeping before it)
   watchdog  the stall / stale-sample / sensor-silence checks
   law       the flight computer's step (estimator propagation, guidance, DSC, PI, command filters)
-  record    the history row
   send      encode, sign, send the command
-  after     the command sent -> the next wait starting (the other tasks of the tick and the executive's
+  record    the history row (after the send: it is not on the sample-to-command path)
+  after     the row recorded -> the next wait starting (the other tasks of the tick and the executive's
             end of cycle; the tasks are also timed one by one in the task table)
 """
 from __future__ import annotations
@@ -78,11 +78,11 @@ class PhaseRing:
         return {name: h.summary_us() for name, h in self.histograms().items()}
 
 
-FCS_MARKS = ("wait_start", "arrived", "woke", "decoded", "task_start", "watched", "law_done", "recorded", "sent",
+FCS_MARKS = ("wait_start", "arrived", "woke", "decoded", "task_start", "watched", "law_done", "sent", "recorded",
              "end")
-FCS_PHASES = ("wait", "wake", "receive", "dispatch", "watchdog", "law", "record", "send", "after")
-(M_WAIT_START, M_ARRIVED, M_WOKE, M_DECODED, M_TASK_START, M_WATCHED, M_LAW_DONE, M_RECORDED,
- M_SENT, M_END) = range(len(FCS_MARKS))
+FCS_PHASES = ("wait", "wake", "receive", "dispatch", "watchdog", "law", "send", "record", "after")
+(M_WAIT_START, M_ARRIVED, M_WOKE, M_DECODED, M_TASK_START, M_WATCHED, M_LAW_DONE, M_SENT,
+ M_RECORDED, M_END) = range(len(FCS_MARKS))
 
 
 def fcs_phase_ring() -> PhaseRing:

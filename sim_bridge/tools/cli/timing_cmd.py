@@ -15,6 +15,9 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
+
+from fcs.runtime.executive.perf import C_FIRST_START_NS
 from fcs.runtime.executive.report import write_timing_json
 from fcs.runtime.executive.steal import StealMeter, format_steal
 from fcs.runtime.process.lifecycle import EXIT_BAD_INPUT
@@ -137,6 +140,30 @@ def verdict(t: dict, floor_during: dict | None, steal: dict) -> dict:
             "all_met": judged and all(v["met"] for v in out.values())}
 
 
+def slips_near_stalls(slips_per_s, first_start_ns: int, miss_mono_ns) -> dict:
+    """The flight computer's slips (per second of its loop, from `first_start_ns` [ns]) split by whether the
+    floor saw a stall of the machine (a miss over 1 ms, at miss_mono_ns [ns]) in the same second or the one
+    before or after: {"with_a_stall": n, "without": n, "seconds_with_slips": n, "seconds_with_misses": n}."""
+    sps = np.asarray(slips_per_s)
+    miss_s = {int((t - first_start_ns) // 1_000_000_000) for t in miss_mono_ns if t >= first_start_ns}
+    near = with_stall = 0
+    for sec in np.flatnonzero(sps):
+        n = int(sps[sec])
+        if miss_s & {int(sec) - 1, int(sec), int(sec) + 1}:
+            with_stall += n
+        else:
+            near += n
+    return {"with_a_stall": with_stall, "without": near, "seconds_with_slips": int(np.count_nonzero(sps)),
+            "seconds_with_misses": len(miss_s)}
+
+
+def _fcs_slips_near_stalls(run_dir: Path, floor_during: dict | None) -> dict | None:
+    if not floor_during or "miss_mono_ns" not in floor_during or not (run_dir / "fcs_perf.npz").is_file():
+        return None
+    with np.load(run_dir / "fcs_perf.npz") as z:
+        return slips_near_stalls(z["slips_per_s"], int(z["counters"][C_FIRST_START_NS]), floor_during["miss_mono_ns"])
+
+
 def judge(run_dir: Path, floor_during: dict | None, steal: dict) -> None:
     """Add the floor during the run, the steal and the verdict to timing.json; print them."""
     path = run_dir / "timing.json"
@@ -146,7 +173,11 @@ def judge(run_dir: Path, floor_during: dict | None, steal: dict) -> None:
     t["floor_during_run"] = floor_during
     t.setdefault("host_steal", {})["run"] = steal
     t["acceptance"] = v = verdict(t, floor_during, steal)
+    t["fcs_slips_near_stalls"] = near = _fcs_slips_near_stalls(run_dir, floor_during)
     write_timing_json(path, t)
+    if near is not None:
+        print(f"  fcs slips within a second of a stall the floor saw: {near['with_a_stall']}, without one: "
+              f"{near['without']}")
     print(f"  host steal during the run: {format_steal(steal)}"
           + ("" if v["judged"] else f" (over {STEAL_JUDGED_BELOW_PCT:g} %: reported, not judged)"))
     for name, f in v["figures"].items():

@@ -104,3 +104,13 @@ def test_blocks_that_overlap_or_an_offset_outside_its_block_are_refused():
 def test_a_code_registered_twice_in_a_process_table_is_refused():
     with pytest.raises(ValueError, match="already registered"):
         process_event_table(((I.FCS_LINK.code(FLOOD), "INFO", "twice"),), I.FCS_LINK, "fcs")
+
+
+def test_a_task_overrun_reaches_the_recording_with_the_tasks_name():
+    """The executive's overrun event carries the task's id; the node passes it on with a code of that task."""
+    from fcs.app.node import FCS_TASKS, TASK_OVERRUN_EVENTS
+    table = fcs_event_table()
+    assert list(TASK_OVERRUN_EVENTS) == [t.name for t in FCS_TASKS]
+    for name, code in TASK_OVERRUN_EVENTS.items():
+        assert code in I.FCS_NODE
+        assert table.render(code, 412.4) == ("fcs: " + name + " task overran its budget: 412 us", "WARN")

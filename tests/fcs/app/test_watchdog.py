@@ -121,3 +121,19 @@ def test_the_watchdog_counts_exactly_at_its_limit():
     assert w.fresh(21, 41, 41 * MS) and not w.fresh(20, 41, 41 * MS)
     assert not w.overdue(61 * MS) and w.overdue(61 * MS + 1)
     assert (w.stalls, w.stale_samples, w.suppressed_commands) == (1, 1, 1)
+
+
+def test_an_overrun_goes_to_the_telemetry_with_its_own_tasks_code():
+    """The executive's overrun events name their task by id; the node's 1 Hz events task passes each on
+    with that task's code (the recording then says which task overran, not always "control")."""
+    from fcs.app.node import TASK_OVERRUN_EVENTS
+    from fcs.runtime.executive.events import EV_SLIP, EV_TASK_OVERRUN
+    node = _node()[0]
+    told = []
+    node._events = type("Told", (), {"event": lambda self, code, value: told.append((code, value))})()
+    names = [t.name for t in node.tasks]
+    for name in names:
+        node.exec.events.push(EV_TASK_OVERRUN, 7, names.index(name), 350, 300, 0)
+    node.exec.events.push(EV_SLIP, 9, -1, 2, 0, 0)
+    node._exec_events(10, 0)
+    assert told == [(TASK_OVERRUN_EVENTS[n], 350) for n in names] + [(EV_SLIP, 2)]

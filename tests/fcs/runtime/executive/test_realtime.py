@@ -6,6 +6,7 @@ import threading
 import pytest
 
 from sim_bridge.tools.bench.executive import make_dummy_task
+from sim_bridge.tools.cli.timing_cmd import slips_near_stalls
 from fcs.runtime.executive.clock import FakeClock, MonotonicClock
 from fcs.runtime.executive.executive import Executive
 from fcs.runtime.executive.floor import measure_spin_floor
@@ -59,6 +60,30 @@ def test_floor_on_fake_clock_is_exact():
     assert f["period_error_us"]["count"] == 50 and f["period_error_us"]["max"] == 0.0
     with pytest.raises(ValueError):
         measure_spin_floor(0, 1.0)
+
+
+class _StallingClock(FakeClock):
+    """A FakeClock whose wake-ups of the given waits (1 = the first) come late by the given ns."""
+
+    def __init__(self, stalls: dict) -> None:
+        super().__init__(0)
+        self.stalls, self.n = dict(stalls), 0
+
+    def wait_until_ns(self, deadline_ns: int, spin_margin_ns: int = 0) -> None:
+        self.n += 1
+        if self.n in self.stalls:
+            self.delay_next_wake(self.stalls[self.n])
+        super().wait_until_ns(deadline_ns, spin_margin_ns)
+
+
+def test_the_floor_keeps_the_time_of_each_miss():
+    """1 kHz for 1 s: a wake-up 0.9 ms late is no miss; 1.0 ms and 2.5 ms late are, and slips. A miss's time
+    is when the loop ran again: wait 300 (tick 300) woke at 301 ms and ran tick 301 at once; wait 600 (tick
+    601, after the first slip) woke at 603.5 ms and ran tick 604 at its deadline."""
+    f = measure_spin_floor(1000, 1.0, clock=_StallingClock({100: 900_000, 300: 1_000_000, 600: 2_500_000}))
+    assert (f["misses_over_1ms"], f["slips"], f["ticks_skipped"]) == (2, 2, 1 + 3)
+    assert f["miss_mono_ns"] == [301_000_000, 604_000_000]
+    assert f["period_error_us"]["max"] == 900.0
 
 
 def _in_thread(fn):
@@ -120,3 +145,12 @@ def test_loop_gc_freezes_disables_and_restores():
         assert g.frozen > 0 and gc.get_freeze_count() > 0
         collect_since_freeze(0, 0)     # works while disabled
     assert gc.isenabled() and gc.get_freeze_count() == 0
+
+
+def test_slips_are_split_by_a_stall_of_the_machine_near_them():
+    first = 5_000_000_000
+    sps = [0] * 10
+    sps[2], sps[5], sps[9] = 3, 1, 2                 # seconds of the loop
+    misses = [first + 1_500_000_000, first + 9_999_000_000, first - 10]   # seconds 1 and 9, one before the loop
+    near = slips_near_stalls(sps, first, misses)
+    assert near == {"with_a_stall": 3 + 2, "without": 1, "seconds_with_slips": 3, "seconds_with_misses": 2}

@@ -17,17 +17,16 @@ from fcs.law.flight_computer import make_flight_computer
 from fcs.law.records import VALID_FULL_STATE, SensorSample
 from fcs.law.control.commands import CommandSchedule
 
-V_TRIM_FPS = 15060.0     # the paper's trim (ERRATA E1)
-H_TRIM_FT = 110000.0
 WARM_CYCLES = 45         # past the estimator's first correction (50 Hz: every 20 cycles) twice
 
 
-def trim_sample(cfg: FcsConfig, step: int) -> SensorSample:
-    """A sample at the trim cfg knows, step `step` (dt_s apart), every channel measured."""
+def trim_sample(cfg: FcsConfig, schedule: CommandSchedule, step: int) -> SensorSample:
+    """A sample at the mission's start (schedule.V0_fps, h0_ft) in the trim cfg knows, step `step` (dt_s
+    apart), every channel measured."""
     s = SensorSample()
     s.step = step
     s.t_us = int(round(step * cfg.dt_s * 1e6))
-    s.V_fps, s.h_ft = V_TRIM_FPS, H_TRIM_FT
+    s.V_fps, s.h_ft = schedule.V0_fps, schedule.h0_ft
     s.alpha_rad = s.theta_rad = cfg.trim.alpha_rad
     s.elevator_applied_rad = cfg.trim.elevator_rad
     s.throttle_applied = cfg.trim.throttle
@@ -53,7 +52,7 @@ def warm_up_law(cfg: FcsConfig, schedule: CommandSchedule, cycles: int = WARM_CY
     t0 = time.perf_counter()
     fc = make_flight_computer(cfg, schedule)
     for k in range(cycles):
-        s = trim_sample(cfg, k)
+        s = trim_sample(cfg, schedule, k)
         if k == cycles // 2:
             fc.enter_safe_mode()
             fc.leave_safe_mode(s)

@@ -116,8 +116,8 @@ class FcsLink:
 
     def record_latency(self, cmd: ActuatorCommand, rx_mono_ns: int) -> None:
         """Sensor-to-actuator latency of `cmd`: its arrival minus the stamp of the sample it answers."""
-        self.last_latency_ns = rx_mono_ns - cmd.stamp_ns
-        self.latency.record(self.last_latency_ns)
+        self.note_latency(cmd, rx_mono_ns)
+        self.flush_latency()
 
     def note_latency(self, cmd: ActuatorCommand, rx_mono_ns: int) -> None:
         """record_latency in two halves (lockstep): the figure now, its histogram entry at

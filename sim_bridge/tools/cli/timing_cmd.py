@@ -146,14 +146,13 @@ def slips_near_stalls(slips_per_s, first_start_ns: int, miss_mono_ns) -> dict:
     before or after: {"with_a_stall": n, "without": n, "seconds_with_slips": n, "seconds_with_misses": n}."""
     sps = np.asarray(slips_per_s)
     miss_s = {int((t - first_start_ns) // 1_000_000_000) for t in miss_mono_ns if t >= first_start_ns}
-    near = with_stall = 0
-    for sec in np.flatnonzero(sps):
-        n = int(sps[sec])
-        if miss_s & {int(sec) - 1, int(sec), int(sec) + 1}:
-            with_stall += n
+    with_stall = without = 0
+    for sec in np.flatnonzero(sps).tolist():
+        if miss_s & {sec - 1, sec, sec + 1}:
+            with_stall += int(sps[sec])
         else:
-            near += n
-    return {"with_a_stall": with_stall, "without": near, "seconds_with_slips": int(np.count_nonzero(sps)),
+            without += int(sps[sec])
+    return {"with_a_stall": with_stall, "without": without, "seconds_with_slips": int(np.count_nonzero(sps)),
             "seconds_with_misses": len(miss_s)}
 
 

@@ -28,7 +28,7 @@ prepare_law(m.fcs, m.schedule)                  # what fcs.app.main does before 
 fc = make_flight_computer(m.fcs, m.schedule)
 before = set(sys.modules)
 for k in range(25):
-    s = trim_sample(m.fcs, k)
+    s = trim_sample(m.fcs, m.schedule, k)
     fc.step(s, k)
     fc.estimator_task(k)
 print(json.dumps(sorted(set(sys.modules) - before)))
@@ -73,7 +73,7 @@ def test_the_warm_up_leaves_the_flights_flight_computer_as_built():
     assert warm_up_law(m.fcs, m.schedule) > 0.0
     warm = make_flight_computer(m.fcs, m.schedule)
     for k in range(60):
-        s = trim_sample(m.fcs, k)
+        s = trim_sample(m.fcs, m.schedule, k)
         s.h_ft += 5.0 * k                      # off trim, so that the law and the estimator move
         a, b = cold.step(s, k), warm.step(s, k)
         cold.estimator_task(k)
